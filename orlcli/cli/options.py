@@ -1,0 +1,105 @@
+"""Option types and the option bundle every command shares, defined once.
+
+Parsers accept the notation users type (``1e6`` for an integer) and reject
+anything else with a message that says what the option accepts; range checks
+live in the engines' config dataclasses, so the rules hold outside the CLI too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def parse_count(text: object) -> int:
+    """An integer written as ``1000000``, ``1e6`` or ``1_000_000``; not ``1.5``."""
+    if isinstance(text, bool):
+        raise typer.BadParameter(f"{text!r} is not a whole number")
+    if isinstance(text, int):
+        return text
+    raw = str(text).strip().replace("_", "")
+    try:
+        return int(raw)
+    except ValueError:
+        pass
+    try:
+        value = float(raw)
+    except ValueError:
+        raise typer.BadParameter(f"{text!r} is not a whole number (e.g. 100000 or 1e5)") from None
+    if not math.isfinite(value) or value != int(value):
+        raise typer.BadParameter(f"{text!r} is not a whole number (e.g. 100000 or 1e5)")
+    return int(value)
+
+
+def _split(text: object) -> list[str]:
+    parts = [p.strip() for p in str(text).split(",")]
+    if not parts or any(p == "" for p in parts):
+        raise typer.BadParameter(f"{text!r} is not a comma-separated list of numbers")
+    return parts
+
+
+def parse_count_list(text: object) -> list[int]:
+    """``1,3,10`` or ``1e3,1e4`` -> a list of integers."""
+    if isinstance(text, (list, tuple)):
+        return [parse_count(t) for t in text]
+    return [parse_count(p) for p in _split(text)]
+
+
+def parse_float_list(text: object) -> list[float]:
+    """``0.5,1,2`` -> a list of finite floats."""
+    if isinstance(text, (list, tuple)):
+        return [float(t) for t in text]
+    values = []
+    for part in _split(text):
+        try:
+            value = float(part)
+        except ValueError:
+            raise typer.BadParameter(f"{part!r} in {text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise typer.BadParameter(f"{part!r} in {text!r} is not a finite number")
+        values.append(value)
+    return values
+
+
+OutOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--out",
+        help="Run directory (default runs/<command>-<timestamp>); must be new or empty.",
+        show_default=False,
+    ),
+]
+ForceOption = Annotated[bool, typer.Option("--force", help="Allow a non-empty --out directory.")]
+JsonOption = Annotated[
+    bool, typer.Option("--json", help="Print summary.json to stdout and nothing else.")
+]
+QuietOption = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars on stderr.")]
+PlotsOption = Annotated[
+    bool, typer.Option("--plots/--no-plots", help="Write PNG figures (matplotlib).")
+]
+SeedOption = Annotated[
+    int | None,
+    typer.Option(
+        "--seed",
+        min=0,
+        max=2**32 - 1,
+        help="Seed for every random draw (0..2^32-1); drawn from the OS and recorded if omitted.",
+        show_default=False,
+    ),
+]
+
+
+@dataclass(frozen=True)
+class CommonOptions:
+    """The options every command shares."""
+
+    out: Path | None = None
+    force: bool = False
+    json: bool = False
+    quiet: bool = False
+    plots: bool = True
+    seed: int | None = None

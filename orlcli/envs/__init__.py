@@ -1,0 +1,1 @@
+"""Environments: RiverSwim, CartPole batch evaluation (and their Gymnasium registrations)."""

@@ -1,0 +1,1 @@
+"""One engine per command: a frozen config in, a named result out; pure computation."""

@@ -1,0 +1,1 @@
+"""Finite MDPs as arrays: the model record, exact solvers and reward shaping."""

@@ -1,0 +1,1 @@
+"""Writers: the run directory, atomic files, summary.json, CSV, figures and console tables."""

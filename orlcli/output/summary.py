@@ -1,0 +1,72 @@
+"""summary.json: what ran, with which options and versions, and what it found.
+
+Keys: ``command``, ``version``, ``config`` (every resolved option), ``seed``,
+``results``, ``files`` (relative paths), ``environment`` and ``timing``. Only
+``timing`` (and ``environment`` across machines) may differ between two runs
+with the same seed and options.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import platform
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from orlcli import __version__
+
+_PACKAGES = ("numpy", "scipy", "torch", "gymnasium", "cma", "numba")
+
+
+def environment_info() -> dict[str, Any]:
+    """Python, library versions and platform, read from package metadata (no heavy imports)."""
+    info: dict[str, Any] = {"python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            info[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            info[name] = None
+    info["platform"] = platform.platform()
+    return info
+
+
+def jsonable(value: Any) -> Any:
+    """Plain JSON values from dataclasses, enums, paths, numpy scalars and arrays."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if hasattr(value, "tolist"):  # numpy arrays and scalars
+        return jsonable(value.tolist())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def build_summary(
+    command: str,
+    config: Any,
+    seed: int | None,
+    results: Any,
+    files: list[str],
+    wall_seconds: float,
+) -> dict[str, Any]:
+    return {
+        "command": command,
+        "version": __version__,
+        "config": jsonable(config),
+        "seed": seed,
+        "results": jsonable(results),
+        "files": list(files),
+        "environment": environment_info(),
+        "timing": {"wall_seconds": round(wall_seconds, 3)},
+    }

@@ -1,0 +1,1 @@
+"""Policies: the torch MLP (with or without biases) and linear policies."""
