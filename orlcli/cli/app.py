@@ -12,12 +12,20 @@ import os
 import sys
 from typing import Any
 
-import click
 import typer
 from typer.core import TyperGroup
 
 from orlcli import __version__
 from orlcli.errors import ConfigError, OrlError
+
+
+def _click_class(name: str) -> type[BaseException]:
+    # Typer >= 0.20 vendors click; find its exception classes through a public one.
+    return next(c for c in typer.BadParameter.__mro__ if c.__name__ == name)
+
+
+UsageError = _click_class("UsageError")
+ClickException = _click_class("ClickException")
 
 
 def _error_line(prefix: str, text: str) -> None:
@@ -36,10 +44,14 @@ class OrlGroup(TyperGroup):
             prefix = f"{prefix} {subcommand}"
         try:
             code = super().main(args=args, prog_name=prefix, standalone_mode=False, **extra)
-        except click.UsageError as error:
-            _error_line(prefix, error.format_message())
-            code = 2
-        except click.ClickException as error:
+        except UsageError as error:
+            message = error.format_message()
+            if not message:  # bare `orl`: the help was printed, which is not an error
+                code = 0
+            else:
+                _error_line(prefix, message)
+                code = 2
+        except ClickException as error:
             _error_line(prefix, error.format_message())
             code = error.exit_code
         except ConfigError as error:
@@ -48,7 +60,7 @@ class OrlGroup(TyperGroup):
         except OrlError as error:
             _error_line(prefix, str(error))
             code = 1
-        except (KeyboardInterrupt, click.Abort):
+        except (KeyboardInterrupt, typer.Abort):
             print(f"{prefix}: interrupted; finished work was kept", file=sys.stderr)
             code = 130
         except Exception as error:  # a bug: say so in one line; ORL_DEBUG=1 shows the traceback

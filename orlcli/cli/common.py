@@ -16,9 +16,15 @@ from pathlib import Path
 from typing import Any
 
 from orlcli.cli.options import CommonOptions
+from orlcli.errors import ConfigError
 from orlcli.output import atomic
-from orlcli.output.console import ProgressFn, progress_bar, progress_enabled, stderr_console
-from orlcli.output.console import stdout_console
+from orlcli.output.console import (
+    ProgressFn,
+    progress_bar,
+    progress_enabled,
+    stderr_console,
+    stdout_console,
+)
 from orlcli.output.rundir import RunDir, check_run_dir, default_run_dir
 from orlcli.output.summary import build_summary
 from orlcli.seeding import resolve_seed
@@ -31,10 +37,12 @@ class RunContext:
     command: str
     run_dir: RunDir
     options: CommonOptions
+    config: Any
     resuming: bool = False
 
     def progress(self, description: str, total: int) -> AbstractContextManager[ProgressFn]:
-        return progress_bar(description, total, progress_enabled(self.options.quiet or self.options.json))
+        enabled = progress_enabled(self.options.quiet or self.options.json)
+        return progress_bar(description, total, enabled)
 
     def note(self, text: str) -> None:
         """A diagnostic line on stderr (suppressed by --quiet and --json)."""
@@ -67,9 +75,12 @@ def execute(
     """
     out = resume_dir if resume_dir is not None else (options.out or default_run_dir(command))
     check_run_dir(out, options.force, resume=resume_dir is not None)
-    ctx = RunContext(command, RunDir(Path(out)), options, resuming=resume_dir is not None)
+    ctx = RunContext(command, RunDir(Path(out)), options, config, resuming=resume_dir is not None)
     started = time.perf_counter()
-    ctx.run_dir.create()
+    try:
+        ctx.run_dir.create()
+    except OSError as error:
+        raise ConfigError("out", "a directory that can be created", f"{out}: {error.strerror}") from None
     result = compute(ctx)
     if write is not None:
         write(ctx, result)

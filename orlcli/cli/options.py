@@ -35,6 +35,14 @@ def parse_count(text: object) -> int:
     return int(value)
 
 
+def parse_seed(text: object) -> int:
+    """A seed: a whole number from 0 to 2^32 - 1."""
+    value = parse_count(text)
+    if not 0 <= value <= 2**32 - 1:
+        raise typer.BadParameter(f"{text!r} is not a seed from 0 to 4294967295")
+    return value
+
+
 def _split(text: object) -> list[str]:
     parts = [p.strip() for p in str(text).split(",")]
     if not parts or any(p == "" for p in parts):
@@ -85,8 +93,7 @@ SeedOption = Annotated[
     int | None,
     typer.Option(
         "--seed",
-        min=0,
-        max=2**32 - 1,
+        parser=parse_seed,
         help="Seed for every random draw (0..2^32-1); drawn from the OS and recorded if omitted.",
         show_default=False,
     ),

@@ -54,7 +54,7 @@ def format_cell(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
-        return repr(value)
+        return repr(float(value))
     if value is None:
         return ""
     if hasattr(value, "item"):  # numpy scalar

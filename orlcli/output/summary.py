@@ -36,7 +36,11 @@ def environment_info() -> dict[str, Any]:
 def jsonable(value: Any) -> Any:
     """Plain JSON values from dataclasses, enums, paths, numpy scalars and arrays."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        out = {f.name: jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        # Configs list derived values (defaults resolved from other fields) in RESOLVED.
+        for name in getattr(value, "RESOLVED", ()):
+            out[name] = jsonable(getattr(value, name))
+        return out
     if isinstance(value, enum.Enum):
         return value.value
     if isinstance(value, Path):

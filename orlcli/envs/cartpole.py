@@ -1,0 +1,197 @@
+"""A compiled, batched CartPole-v1 that reproduces gymnasium's episodes exactly, and its start states.
+
+## Description
+The cart-pole of Barto, Sutton and Anderson (1983) as gymnasium's ``CartPole-v1``
+implements it (``gymnasium/envs/classic_control/cartpole.py``): a pole hinged on a
+cart that moves on a frictionless track; the agent pushes the cart left or right.
+
+## Action Space
+0 pushes the cart left with 10 N, 1 pushes it right with 10 N.
+
+## Observation Space
+| Num | Observation           | terminates outside |
+|-----|-----------------------|--------------------|
+| 0   | cart position x       | (-2.4, 2.4)        |
+| 1   | cart velocity         |                    |
+| 2   | pole angle theta      | +-12 degrees       |
+| 3   | pole angular velocity |                    |
+
+As in gymnasium, the state is float64 and the policy sees it rounded to float32.
+
+## Transitions
+Explicit Euler with tau = 0.02 s, gravity 9.8, cart 1.0 kg, pole 0.1 kg, half-length
+0.5 m; every operation in gymnasium's order, so each step is bit-identical to
+``CartPoleEnv.step`` (a test compares trajectories step for step).
+
+## Rewards
++1 for every step, including the terminating one: an episode's return is its length.
+
+## Starting State
+Each component uniform in (-0.05, 0.05), drawn with gymnasium's own
+``gymnasium.utils.seeding.np_random(seed)``, the generator ``env.reset(seed=seed)``
+uses, so ``reset_states([s])[0]`` is the state behind ``env.reset(seed=s)``.
+
+## Episode End
+Termination when x or theta leaves its range (checked on the float64 state after
+the step); truncation after ``max_steps`` = 500 steps, the ``max_episode_steps`` of
+the ``CartPole-v1`` registration. The length of an episode is the number of steps
+taken, at most 500.
+
+## Policies
+The kernels here run the 4-5-1 tanh network of ``orlcli.policies.mlp`` (parameter
+order documented there), evaluated in float64. One call evaluates a whole
+population: an (N, P) array of parameter vectors, one episode each.
+
+>>> import numpy as np
+>>> lengths = rollout_mlp(np.zeros((2, 25)), False, reset_states([1, 2]), 500)
+>>> lengths.shape
+(2,)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numba import njit
+
+GRAVITY = 9.8
+MASSCART = 1.0
+MASSPOLE = 0.1
+TOTAL_MASS = MASSPOLE + MASSCART
+LENGTH = 0.5  # half the pole's length
+POLEMASS_LENGTH = MASSPOLE * LENGTH
+FORCE_MAG = 10.0
+TAU = 0.02
+THETA_THRESHOLD = 12 * 2 * math.pi / 360
+X_THRESHOLD = 2.4
+#: Truncation of CartPole-v1 (its registration's ``max_episode_steps``).
+MAX_STEPS = 500
+#: Gymnasium's default reset bounds.
+RESET_LOW, RESET_HIGH = -0.05, 0.05
+
+_INPUTS, _HIDDEN = 4, 5
+
+
+@njit(cache=True)
+def step(x: float, x_dot: float, theta: float, theta_dot: float, action: int):
+    """One step of gymnasium's CartPole dynamics: returns (x, x_dot, theta, theta_dot, terminated)."""
+    force = FORCE_MAG if action == 1 else -FORCE_MAG
+    costheta = np.cos(theta)
+    sintheta = np.sin(theta)
+    # Same expression trees as gymnasium (left to right), so rounding is identical.
+    temp = (force + POLEMASS_LENGTH * (theta_dot * theta_dot) * sintheta) / TOTAL_MASS
+    thetaacc = (GRAVITY * sintheta - costheta * temp) / (
+        LENGTH * (4.0 / 3.0 - MASSPOLE * (costheta * costheta) / TOTAL_MASS)
+    )
+    xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
+    x = x + TAU * x_dot
+    x_dot = x_dot + TAU * xacc
+    theta = theta + TAU * theta_dot
+    theta_dot = theta_dot + TAU * thetaacc
+    terminated = (
+        x < -X_THRESHOLD or x > X_THRESHOLD or theta < -THETA_THRESHOLD or theta > THETA_THRESHOLD
+    )
+    return x, x_dot, theta, theta_dot, terminated
+
+
+@njit(cache=True)
+def mlp_output(params: np.ndarray, bias: bool, obs: np.ndarray) -> float:
+    """The network's output for one float32 observation, in float64 (order of ``policies.mlp``)."""
+    w2_start = _HIDDEN * _INPUTS + (_HIDDEN if bias else 0)
+    out = 0.0
+    for j in range(_HIDDEN):
+        a = 0.0
+        for k in range(_INPUTS):
+            a += params[j * _INPUTS + k] * np.float64(obs[k])
+        if bias:
+            a += params[_HIDDEN * _INPUTS + j]
+        out += params[w2_start + j] * np.tanh(a)
+    if bias:
+        out += params[w2_start + _HIDDEN]
+    return out
+
+
+@njit(cache=True)
+def mlp_outputs(params: np.ndarray, bias: bool, obs: np.ndarray) -> np.ndarray:
+    """Outputs of N networks (rows of ``params``) on N observations (rows of ``obs``)."""
+    n = params.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = mlp_output(params[i], bias, obs[i])
+    return out
+
+
+@njit(cache=True)
+def _episode(params, bias, start, max_steps, trace_obs, trace_act, record):
+    x, x_dot, theta, theta_dot = start[0], start[1], start[2], start[3]
+    obs = np.empty(4, dtype=np.float32)
+    t = 0
+    while t < max_steps:
+        obs[0] = np.float32(x)
+        obs[1] = np.float32(x_dot)
+        obs[2] = np.float32(theta)
+        obs[3] = np.float32(theta_dot)
+        action = 1 if mlp_output(params, bias, obs) > 0.0 else 0
+        if record:
+            trace_obs[t, :] = obs
+            trace_act[t] = action
+        x, x_dot, theta, theta_dot, terminated = step(x, x_dot, theta, theta_dot, action)
+        t += 1
+        if terminated:
+            break
+    if record:
+        trace_obs[t, 0] = np.float32(x)
+        trace_obs[t, 1] = np.float32(x_dot)
+        trace_obs[t, 2] = np.float32(theta)
+        trace_obs[t, 3] = np.float32(theta_dot)
+    return t
+
+
+@njit(cache=True)
+def _rollout_batch(params, bias, starts, max_steps):
+    n = params.shape[0]
+    lengths = np.empty(n, dtype=np.int64)
+    dummy_obs = np.empty((1, 4), dtype=np.float32)
+    dummy_act = np.empty(1, dtype=np.int64)
+    for i in range(n):
+        lengths[i] = _episode(params[i], bias, starts[i], max_steps, dummy_obs, dummy_act, False)
+    return lengths
+
+
+def rollout_mlp(
+    params: np.ndarray, bias: bool, starts: np.ndarray, max_steps: int = MAX_STEPS
+) -> np.ndarray:
+    """Episode lengths of N networks, network i from start state i: one compiled call.
+
+    ``params`` is (N, 31) or (N, 25), ``starts`` is (N, 4) float64 (from ``reset_states``).
+    """
+    params = np.ascontiguousarray(params, dtype=np.float64)
+    starts = np.ascontiguousarray(starts, dtype=np.float64)
+    if params.ndim != 2 or starts.shape != (params.shape[0], 4):
+        raise ValueError("params must be (N, P) and starts (N, 4)")
+    return _rollout_batch(params, bool(bias), starts, int(max_steps))
+
+
+def trace_mlp(
+    params: np.ndarray, bias: bool, start: np.ndarray, max_steps: int = MAX_STEPS
+) -> tuple[np.ndarray, np.ndarray]:
+    """One episode with its float32 observations (length+1 rows, reset included) and actions."""
+    obs = np.zeros((max_steps + 1, 4), dtype=np.float32)
+    act = np.zeros(max_steps, dtype=np.int64)
+    p = np.ascontiguousarray(params, dtype=np.float64).ravel()
+    s = np.ascontiguousarray(start, dtype=np.float64).ravel()
+    t = _episode(p, bool(bias), s, int(max_steps), obs, act, True)
+    return obs[: t + 1].copy(), act[:t].copy()
+
+
+def reset_states(seeds: Sequence[int]) -> np.ndarray:
+    """The start states ``CartPole-v1`` draws on ``reset(seed=s)``, one row per seed (float64)."""
+    from gymnasium.utils import seeding
+
+    out = np.empty((len(seeds), 4), dtype=np.float64)
+    for i, seed in enumerate(seeds):
+        rng, _ = seeding.np_random(int(seed))
+        out[i] = rng.uniform(low=RESET_LOW, high=RESET_HIGH, size=(4,))
+    return out
