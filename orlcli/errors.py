@@ -19,7 +19,13 @@ class ConfigError(OrlError, ValueError):
         self.field = field
         self.accepts = accepts
         self.got = got
-        shown = "" if got is None else f" (got {got!r})" if not isinstance(got, str) else f" (got {got})"
+        shown = (
+            ""
+            if got is None
+            else f" (got {got!r})"
+            if not isinstance(got, str)
+            else f" (got {got})"
+        )
         super().__init__(f"{field} accepts {accepts}{shown}")
 
     @property

@@ -18,7 +18,9 @@ def orl_command() -> list[str]:
     return [sys.executable, "-c", "from orlcli.cli.app import main; main()"]
 
 
-def run_orl(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+def run_orl(
+    *args: str, cwd: Path | None = None, timeout: float = 300
+) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONHASHSEED="0")
     return subprocess.run(
         [*orl_command(), *args], capture_output=True, text=True, cwd=cwd, timeout=timeout, env=env

@@ -97,7 +97,9 @@ def test_executor_order_and_workers_agree() -> None:
     import math
 
     seen: list[int] = []
-    serial = run_tasks(math.factorial, list(range(6)), workers=1, on_result=lambda i, r: seen.append(i))
+    serial = run_tasks(
+        math.factorial, list(range(6)), workers=1, on_result=lambda i, r: seen.append(i)
+    )
     parallel = run_tasks(math.factorial, list(range(6)), workers=2)
     assert serial == parallel == [1, 1, 2, 6, 24, 120]
     assert sorted(seen) == list(range(6))

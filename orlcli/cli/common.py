@@ -80,7 +80,9 @@ def execute(
     try:
         ctx.run_dir.create()
     except OSError as error:
-        raise ConfigError("out", "a directory that can be created", f"{out}: {error.strerror}") from None
+        raise ConfigError(
+            "out", "a directory that can be created", f"{out}: {error.strerror}"
+        ) from None
     result = compute(ctx)
     if write is not None:
         write(ctx, result)

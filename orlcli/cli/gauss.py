@@ -112,8 +112,13 @@ def _write(ctx: RunContext, result) -> None:
         "covariance_zw.csv",
         ["m", "row", "col", "empirical", "theory"],
         [
-            [s.m, i + 1, j + 1, float(result.empirical_cov_zw[s.m][i, j]),
-             float(s.weights @ s.weights) if i == j else 0.0]
+            [
+                s.m,
+                i + 1,
+                j + 1,
+                float(result.empirical_cov_zw[s.m][i, j]),
+                float(s.weights @ s.weights) if i == j else 0.0,
+            ]
             for s in result.sums
             for i in range(n)
             for j in range(n)
@@ -135,11 +140,18 @@ def _render(console, result) -> None:
     from orlcli.output.console import fmt, table
 
     rows = [
-        [c.statement, fmt(c.theory, 6), fmt(c.observed, 6), fmt(c.tolerance, 3),
-         "[green]pass[/]" if c.passed else "[red]FAIL[/]"]
+        [
+            c.statement,
+            fmt(c.theory, 6),
+            fmt(c.observed, 6),
+            fmt(c.tolerance, 3),
+            "[green]pass[/]" if c.passed else "[red]FAIL[/]",
+        ]
         for c in result.claims
     ]
-    console.print(table("Gaussian facts", ["claim", "theory", "observed", "tolerance", "verdict"], rows))
+    console.print(
+        table("Gaussian facts", ["claim", "theory", "observed", "tolerance", "verdict"], rows)
+    )
     verdict = "all claims hold" if result.all_passed else "SOME CLAIMS FAILED"
     console.print(f"{sum(c.passed for c in result.claims)}/{len(result.claims)} passed: {verdict}")
 

@@ -41,7 +41,9 @@ class GaussConfig:
     """Options of ``orl gauss``."""
 
     dim: int = 5  # n, the dimension of the random vectors
-    m: tuple[int, ...] = ()  # numbers of vectors summed; empty = (n//2, n, 2n), covering m<n and m>=n
+    m: tuple[
+        int, ...
+    ] = ()  # numbers of vectors summed; empty = (n//2, n, 2n), covering m<n and m>=n
     samples: int = 100_000  # Monte Carlo samples of z and z_w per m
     weights: tuple[float, ...] = ()  # w_i for z_w; empty = random positive (Unif(0.1, 1)) per m
     seed: int = 0  # run seed; every draw derives from it
@@ -61,7 +63,8 @@ class GaussConfig:
                 raise ConfigError("weights", "finite numbers, not all zero", list(self.weights))
             if self.m and any(m != len(self.weights) for m in self.m):
                 raise ConfigError(
-                    "weights", f"one weight per summed vector ({len(self.weights)} given)",
+                    "weights",
+                    f"one weight per summed vector ({len(self.weights)} given)",
                     f"--m {','.join(map(str, self.m))}",
                 )
 
@@ -87,7 +90,9 @@ class Claim:
     passed: bool
 
 
-def check_close(claim_id: str, statement: str, theory: float, observed: float, tolerance: float) -> Claim:
+def check_close(
+    claim_id: str, statement: str, theory: float, observed: float, tolerance: float
+) -> Claim:
     passed = bool(abs(observed - theory) <= tolerance)
     return Claim(claim_id, statement, float(theory), float(observed), float(tolerance), passed)
 
@@ -341,7 +346,9 @@ def results_dict(result: GaussResult) -> dict:
         "dim": result.config.dim,
         "m": list(result.config.m_values),
         "weights": {str(s.m): s.weights.tolist() for s in result.sums},
-        "rank_by_m": [{"m": m, "rank": r, "min_m_n": min(m, result.config.dim)} for m, r in result.rank_curve],
+        "rank_by_m": [
+            {"m": m, "rank": r, "min_m_n": min(m, result.config.dim)} for m, r in result.rank_curve
+        ],
         "false_alarm_bound": false_alarm_bound(result.config),
         "tolerance_rule": f"{K_SE:g} standard errors per moment; KS at level {KS_ALPHA:g}; "
         "SVD rank threshold max(shape)*eps*s_max",

@@ -50,7 +50,7 @@ def write_json(path: Path, obj: Any) -> Path:
 
 
 def format_cell(value: Any) -> str:
-    """CSV cell text: floats by ``repr`` (shortest round-tripping form), so files are byte-stable."""
+    """CSV cell text: floats by ``repr`` (shortest round trip), so files are byte-stable."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):

@@ -73,5 +73,7 @@ class RunDir:
         import io
 
         buffer = io.BytesIO()
-        figure.savefig(buffer, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None})
+        figure.savefig(
+            buffer, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None}
+        )
         return self.write_bytes(relative, buffer.getvalue())

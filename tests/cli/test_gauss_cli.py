@@ -15,7 +15,9 @@ SUMMARY_KEYS = {"command", "version", "config", "seed", "results", "files", "env
 
 def test_json_summary_through_runner(runner, tmp_path: Path) -> None:
     out = tmp_path / "run"
-    result = runner.invoke(app, ["gauss", "--samples", "2e3", "--seed", "1", "--json", "--out", str(out)])
+    result = runner.invoke(
+        app, ["gauss", "--samples", "2e3", "--seed", "1", "--json", "--out", str(out)]
+    )
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert set(summary) == SUMMARY_KEYS
@@ -25,7 +27,14 @@ def test_json_summary_through_runner(runner, tmp_path: Path) -> None:
     assert summary["results"]["all_passed"] is True
     claim = summary["results"]["claims"][0]
     assert set(claim) == {"id", "statement", "theory", "observed", "tolerance", "passed"}
-    assert set(summary["environment"]) >= {"python", "numpy", "torch", "gymnasium", "cma", "platform"}
+    assert set(summary["environment"]) >= {
+        "python",
+        "numpy",
+        "torch",
+        "gymnasium",
+        "cma",
+        "platform",
+    }
     for name in summary["files"]:
         assert (out / name).is_file()
     assert {"claims.csv", "rank_by_m.csv", "likelihood.png", "rank.png", "summary.json"} <= set(
@@ -35,7 +44,9 @@ def test_json_summary_through_runner(runner, tmp_path: Path) -> None:
 
 
 def test_real_subprocess_json_is_pipeable(tmp_path: Path) -> None:
-    done = run_orl("gauss", "--json", "--samples", "1e3", "--no-plots", "--out", str(tmp_path / "r"))
+    done = run_orl(
+        "gauss", "--json", "--samples", "1e3", "--no-plots", "--out", str(tmp_path / "r")
+    )
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)  # stdout is the summary and nothing else
     assert summary["results"]["all_passed"] is True
@@ -43,7 +54,10 @@ def test_real_subprocess_json_is_pipeable(tmp_path: Path) -> None:
 
 
 def test_table_output_and_exit_code(runner, tmp_path: Path) -> None:
-    result = runner.invoke(app, ["gauss", "--dim", "3", "--samples", "1000", "--no-plots", "--out", str(tmp_path / "t")])
+    result = runner.invoke(
+        app,
+        ["gauss", "--dim", "3", "--samples", "1000", "--no-plots", "--out", str(tmp_path / "t")],
+    )
     assert result.exit_code == 0
     assert "Gaussian facts" in result.stdout
     assert "passed: all claims hold" in result.stdout
@@ -53,12 +67,26 @@ def test_same_seed_byte_identical_files(tmp_path: Path, runner) -> None:
     for name in ("a", "b", "c"):
         seed = "9" if name != "c" else "10"
         result = runner.invoke(
-            app, ["gauss", "--dim", "3", "--samples", "2000", "--seed", seed, "--no-plots", "--out", str(tmp_path / name)]
+            app,
+            [
+                "gauss",
+                "--dim",
+                "3",
+                "--samples",
+                "2000",
+                "--seed",
+                seed,
+                "--no-plots",
+                "--out",
+                str(tmp_path / name),
+            ],
         )
         assert result.exit_code == 0
     for csv in ("claims.csv", "rank_by_m.csv", "covariance_zw.csv"):
         assert (tmp_path / "a" / csv).read_bytes() == (tmp_path / "b" / csv).read_bytes()
-    assert (tmp_path / "a" / "claims.csv").read_bytes() != (tmp_path / "c" / "claims.csv").read_bytes()
+    assert (tmp_path / "a" / "claims.csv").read_bytes() != (
+        tmp_path / "c" / "claims.csv"
+    ).read_bytes()
     results = [load_summary(tmp_path / n)["results"] for n in ("a", "b")]
     assert results[0] == results[1]
 
@@ -108,6 +136,8 @@ def test_failing_claim_exits_1(runner, tmp_path: Path, monkeypatch) -> None:
     import orlcli.experiments.gauss as gauss
 
     monkeypatch.setattr(gauss, "K_SE", 0.0)  # a zero tolerance makes sampling noise a failure
-    result = runner.invoke(app, ["gauss", "--samples", "500", "--no-plots", "--out", str(tmp_path / "f"), "--json"])
+    result = runner.invoke(
+        app, ["gauss", "--samples", "500", "--no-plots", "--out", str(tmp_path / "f"), "--json"]
+    )
     assert result.exit_code == 1
     assert json.loads(result.stdout)["results"]["all_passed"] is False

@@ -23,7 +23,12 @@ def test_all_claims_hold_for_true_facts() -> None:
     assert {"aaT.rank", "aaT.eigenvector", "aaT.eigenvalue", "likelihood.argmax"} <= ids
     for m in (2, 4, 8):  # n//2, n, 2n
         for label in (f"z[m={m}]", f"z_w[m={m}]"):
-            assert {f"{label}.mean", f"{label}.variance", f"{label}.covariance", f"{label}.normal"} <= ids
+            assert {
+                f"{label}.mean",
+                f"{label}.variance",
+                f"{label}.covariance",
+                f"{label}.normal",
+            } <= ids
         assert f"scatter.rank[m={m}]" in ids
 
 
@@ -53,7 +58,9 @@ def test_wrong_off_diagonal_is_caught() -> None:
     rng = np.random.default_rng(1)
     correlated = np.array([[1.0, 0.3], [0.3, 1.0]])
     samples = rng.multivariate_normal(np.zeros(2), correlated, size=50_000)
-    claims = {c.id: c.passed for c in check_gaussian_sample("x", samples, np.eye(2), np.ones(2) / 2**0.5)}
+    claims = {
+        c.id: c.passed for c in check_gaussian_sample("x", samples, np.eye(2), np.ones(2) / 2**0.5)
+    }
     assert claims["x.covariance"] is False
 
 

@@ -1,0 +1,109 @@
+"""An append-only JSON-lines log of finished trials in a run directory, for ``--resume DIR``.
+
+Line 1 is a header ``{"kind": "header", "command": ..., "seed": ..., "config": ...}``;
+every further line is ``{"kind": "trial", "key": ..., "result": ...}``, appended
+(and fsynced) as soon as a trial finishes. An interruption therefore loses at most
+the trials still running; a torn last line is ignored on reading.
+
+Resuming checks that the header matches the new run's command, seed and config,
+so finished trials are reused only for the same experiment. Any sweep whose units
+are independent and keyed (trials, grid cells) can use this log.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from orlcli.errors import ConfigError
+from orlcli.output import atomic
+
+LOG_NAME = "trials.jsonl"
+
+
+def _line(obj: Any) -> str:
+    return json.dumps(obj, separators=(",", ":"), allow_nan=False)
+
+
+def read_log(path: Path) -> tuple[dict[str, Any] | None, dict[str, Any]]:
+    """The header (None if absent) and the finished results by key (last one wins)."""
+    header: dict[str, Any] | None = None
+    done: dict[str, Any] = {}
+    if not path.exists():
+        return header, done
+    with open(path, encoding="utf-8") as handle:
+        for raw in handle:
+            raw = raw.strip()
+            if not raw:
+                continue
+            try:
+                entry = json.loads(raw)
+            except json.JSONDecodeError:
+                continue  # a torn line from an interrupted append
+            if not isinstance(entry, dict):
+                continue
+            if entry.get("kind") == "header" and header is None:
+                header = entry
+            elif entry.get("kind") == "trial" and isinstance(entry.get("key"), str):
+                done[entry["key"]] = entry.get("result")
+    return header, done
+
+
+class TrialLog:
+    """The log of one run directory: open it with ``start`` (new run) or ``resume``."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+
+    @staticmethod
+    def header_of(command: str, seed: int | None, config: Any) -> dict[str, Any]:
+        return {"kind": "header", "command": command, "seed": seed, "config": config}
+
+    @classmethod
+    def start(cls, directory: Path, header: dict[str, Any], name: str = LOG_NAME) -> TrialLog:
+        """A fresh log (any old one in the directory is replaced)."""
+        log = cls(Path(directory) / name)
+        atomic.write_text(log.path, _line(header) + "\n")
+        return log
+
+    @classmethod
+    def resume(
+        cls, directory: Path, header: dict[str, Any], name: str = LOG_NAME
+    ) -> tuple[TrialLog, dict[str, Any]]:
+        """The existing log of ``directory`` and its finished results; refuses a different run."""
+        log = cls(Path(directory) / name)
+        old, done = read_log(log.path)
+        if old is None:
+            raise ConfigError(
+                "resume", f"a run directory holding {name} from an earlier run", str(directory)
+            )
+        for key in ("command", "seed", "config"):
+            if old.get(key) != header.get(key):
+                differing = _differences(old.get(key), header.get(key), key)
+                raise ConfigError(
+                    "resume",
+                    f"the options of the interrupted run ({differing} differs)",
+                    str(directory),
+                )
+        return log, done
+
+    def append(self, key: str, result: Any) -> None:
+        atomic.append_line(self.path, _line({"kind": "trial", "key": key, "result": result}))
+
+    def appender(self, key_of: Callable[[Any], str], to_json: Callable[[Any], Any]):
+        """A callback ``(index, result)`` for ``run_tasks(on_result=...)`` that logs each result."""
+
+        def on_result(_index: int, result: Any) -> None:
+            self.append(key_of(result), to_json(result))
+
+        return on_result
+
+
+def _differences(old: Any, new: Any, key: str) -> str:
+    if isinstance(old, dict) and isinstance(new, dict):
+        names = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        if names:
+            return ", ".join(names)
+    return key
