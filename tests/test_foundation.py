@@ -127,3 +127,44 @@ def test_help_does_not_import_heavy_libraries() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_ctrl_c_exits_130_and_keeps_finished_files(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "interrupted"
+    code = (
+        "import time, orlcli.experiments.gauss as g\n"
+        "real = g.run_gauss\n"
+        "def slow(config):\n"
+        "    open(%r, 'w').close()\n"
+        "    time.sleep(60)\n"
+        "g.run_gauss = slow\n"
+        "from orlcli.cli.app import main\n"
+        "main()\n"
+    ) % str(tmp_path / "started")
+    process = subprocess.Popen(
+        [sys.executable, "-c", code, "gauss", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "started").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130
+    assert "Traceback" not in stderr
+    assert out.is_dir()  # the run directory (and anything finished) is kept
+    assert not any(p.name.endswith(".tmp") for p in out.iterdir())
+
+
+def test_written_files_have_normal_permissions(tmp_path: Path) -> None:
+    umask = os.umask(0)
+    os.umask(umask)
+    path = atomic.write_text(tmp_path / "x.txt", "x")
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # as open() would, not mkstemp's 0600
