@@ -65,8 +65,8 @@ def _run_chunk(
     """Advance one learner by ``len(uniforms)`` steps, in place.
 
     ``counters`` = [t (steps done), state, next checkpoint index, n_wrong,
-    first_optimal_step (-1: none yet), last step count with a wrong policy (-1: never)]. Kept free of Python objects so
-    numba compiles it in nopython mode.
+    first_optimal_step (-1: none yet), last step count with a wrong policy (-1: never)].
+    Kept free of Python objects so numba compiles it in nopython mode.
     """
     S, A = Q.shape
     t = counters[0]
@@ -212,6 +212,10 @@ def q_learning(
     """
     S, A = R.shape
     checkpoints = np.asarray(checkpoints, dtype=np.int64)
+    if checkpoints.size and (
+        np.any(np.diff(checkpoints) <= 0) or checkpoints[0] < 1 or checkpoints[-1] > steps
+    ):
+        raise ValueError("checkpoints must be strictly increasing step counts in 1..steps")
     cum_P = np.cumsum(P, axis=2)
     vstar = qstar.max(axis=1)
     run = kernel(use_numba)
@@ -244,9 +248,25 @@ def q_learning(
         uniforms = rng.random((size, 3))
         for phi, Q, N, wrong, counters, v_err, q_err, pdiff in states:
             run(
-                cum_P, R, phi, float(gamma), float(epsilon), float(omega), optimal, qstar, vstar,
-                uniforms, checkpoints, Q, N, wrong, counters, v_err, q_err, pdiff,
-            )  # fmt: skip
+                cum_P,
+                R,
+                phi,
+                float(gamma),
+                float(epsilon),
+                float(omega),
+                optimal,
+                qstar,
+                vstar,
+                uniforms,
+                checkpoints,
+                Q,
+                N,
+                wrong,
+                counters,
+                v_err,
+                q_err,
+                pdiff,
+            )
         done += size
     out = []
     for phi, Q, _, _, counters, v_err, q_err, pdiff in states:

@@ -89,8 +89,16 @@ _BINARY: dict[type, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
     ast.Div: np.divide,
     ast.Pow: np.power,
 }
-_BINARY_TEXT = {ast.FloorDiv: "//", ast.Mod: "%", ast.MatMult: "@", ast.LShift: "<<",
-                ast.RShift: ">>", ast.BitOr: "|", ast.BitXor: "^", ast.BitAnd: "&"}  # fmt: skip
+_BINARY_TEXT = {
+    ast.FloorDiv: "//",
+    ast.Mod: "%",
+    ast.MatMult: "@",
+    ast.LShift: "<<",
+    ast.RShift: ">>",
+    ast.BitOr: "|",
+    ast.BitXor: "^",
+    ast.BitAnd: "&",
+}
 
 GRAMMAR = "'vstar' or an arithmetic expression in s and n (see docs/shape.md)"
 
@@ -171,6 +179,10 @@ def parse_potential(text: str) -> Potential:
         raise _refuse(text, "an empty expression")
     if not text.isprintable():
         raise _refuse(text, "one line of printable characters")
+    if not text.isascii():  # also keeps AST offsets (UTF-8 bytes) equal to columns
+        typed = text.lstrip()
+        first = next(i for i, ch in enumerate(typed) if not ch.isascii())
+        raise _refuse(text, f"ASCII characters only ({typed[first]!r})", first + 1)
     if text.strip() == VSTAR:
         raise _refuse(text, "'vstar' is a keyword, not an expression (handled by the caller)")
     try:
@@ -187,6 +199,16 @@ def parse_potential(text: str) -> Potential:
     return Potential(text, tree)
 
 
+def _operator_column(node: ast.BinOp, text: str) -> int:
+    """1-based column of a binary operator: the first character after the left operand
+    that is neither a space nor a closing parenthesis."""
+    stripped = text.strip()
+    position = getattr(node.left, "end_col_offset", 0) or 0
+    while position < len(stripped) and stripped[position] in " )":
+        position += 1
+    return position + 1
+
+
 def _check(node: ast.AST, text: str, depth: int) -> None:
     """Refuse any node outside the grammar, before anything is evaluated."""
     if depth > MAX_DEPTH:
@@ -195,7 +217,9 @@ def _check(node: ast.AST, text: str, depth: int) -> None:
         value = node.value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             kind = "string" if isinstance(value, (str, bytes)) else type(value).__name__
-            raise _refuse(text, f"{kind} literal {ast.unparse(node)[:30]} is not allowed", _column(node))
+            raise _refuse(
+                text, f"{kind} literal {ast.unparse(node)[:30]} is not allowed", _column(node)
+            )
         try:
             number = float(value)
         except OverflowError:
@@ -213,7 +237,7 @@ def _check(node: ast.AST, text: str, depth: int) -> None:
     if isinstance(node, ast.BinOp):
         if type(node.op) not in _BINARY:
             symbol = _BINARY_TEXT.get(type(node.op), type(node.op).__name__)
-            raise _refuse(text, f"operator '{symbol}' is not allowed", _column(node.right) - 1)
+            raise _refuse(text, f"operator '{symbol}' is not allowed", _operator_column(node, text))
         _check(node.left, text, depth + 1)
         _check(node.right, text, depth + 1)
         return
@@ -257,7 +281,9 @@ def _check(node: ast.AST, text: str, depth: int) -> None:
     raise _refuse(text, f"{kind} is not allowed", _column(node))
 
 
-def _evaluate(node: ast.AST, env: dict[str, np.ndarray], text: str, numbers: np.ndarray) -> np.ndarray:
+def _evaluate(
+    node: ast.AST, env: dict[str, np.ndarray], text: str, numbers: np.ndarray
+) -> np.ndarray:
     """Interpret a checked node on float64 arrays (never reached for an unchecked tree)."""
     if isinstance(node, ast.Constant):
         return np.asarray(float(node.value))

@@ -1,0 +1,78 @@
+"""Figures of ``orl shape``: R against R' per state and action, and the learning curves.
+
+Each function takes the engine's ``ShapeResult`` and returns a matplotlib figure;
+matplotlib is imported inside (Agg backend), so importing this module is cheap.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def rewards_figure(result: Any) -> Any:
+    """Grouped bars of R(s, a) and R'(s, a) by state, one panel per action."""
+    import numpy as np
+
+    plt = _pyplot()
+    problem = result.problem
+    S, A = problem.R.shape
+    numbers = np.array(problem.state_numbers)
+    fig, axes = plt.subplots(1, A, figsize=(min(4.5 * A, 18), 3.6), squeeze=False, sharey=True)
+    width = 0.4
+    for a, ax in enumerate(axes[0]):
+        ax.bar(numbers - width / 2, problem.R[:, a], width, label="R (original)", color="#4c72b0")
+        ax.bar(
+            numbers + width / 2,
+            result.shaped_reward[:, a],
+            width,
+            label="R' (shaped)",
+            color="#dd8452",
+        )
+        ax.axhline(0.0, color="black", linewidth=0.6)
+        ax.set_title(f"action {problem.action_names[a]}")
+        ax.set_xlabel(f"state s (numbered from {problem.index_base})")
+        if S <= 30:
+            ax.set_xticks(numbers)
+    axes[0][0].set_ylabel("reward")
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(
+        f"Potential-based shaping, Phi = {result.config.phi.strip()}, gamma = {problem.gamma:g}"
+    )
+    fig.tight_layout()
+    return fig
+
+
+def learning_figure(result: Any) -> Any:
+    """PolicyDiff(t) and ||V* - V_t||_inf (M's terms): mean over runs and 95% band, log t."""
+    plt = _pyplot()
+    learning = result.learning
+    t = learning.checkpoints
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    for setting in learning.settings:
+        line = left.plot(t, setting.policy_diff_mean, label=setting.name)[0]
+        left.fill_between(t, *setting.policy_diff_band, color=line.get_color(), alpha=0.2)
+        line = right.plot(t, setting.v_error_mean, label=setting.name)[0]
+        right.fill_between(t, *setting.v_error_band, color=line.get_color(), alpha=0.2)
+    runs = len(learning.settings[0].settled_steps)
+    for ax, label in ((left, "PolicyDiff(t)"), (right, "||V* - V_t||_inf (in M's terms)")):
+        ax.set_xscale("log")
+        ax.set_xlabel("step t")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    left.legend(fontsize=8)
+    fig.suptitle(
+        f"Q-learning with and without shaping: mean and 95% band over {runs} runs "
+        f"(epsilon = {result.config.epsilon:g}, alpha = 1/N(s,a)^{result.config.step_exponent:g})",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,292 @@
+"""``orl shape`` through Typer's runner and as a real subprocess: outputs, exit codes, errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from orltest import load_summary, run_orl
+
+from orlcli.cli.app import app
+
+# R' of 6-state RiverSwim, gamma = 0.98, Phi = s/2 (s = 1..6), worked out by hand
+# (see tests/mdp/test_shaping.py): left -(0.02 s + 0.98)/2 for s >= 2, right below
+HAND = {
+    1: (0.04, 0.186),
+    2: (-0.51, 0.1515),
+    3: (-0.52, 0.1415),
+    4: (-0.53, 0.1315),
+    5: (-0.54, 0.1215),
+    6: (-0.55, 0.744),
+}
+
+
+def _check_assignment_summary(summary: dict) -> None:
+    results = summary["results"]
+    assert summary["command"] == "shape"
+    assert results["states"] == [1, 2, 3, 4, 5, 6]
+    assert results["index_base"] == 1
+    assert results["phi"] == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+    for s, (left, right) in HAND.items():
+        assert results["shaped_reward"][s - 1] == pytest.approx([left, right], abs=1e-12)
+    assert results["reward"][0] == [0.05, 0.0] and results["reward"][5] == [0.0, 1.0]
+    assert results["optimal_policy"] == ["right"] * 6
+    assert results["shaped_optimal_policy"] == ["right"] * 6
+    assert results["policy_invariant"] is True
+    assert 0 <= results["value_identity_max_error"] < 1e-12
+    assert results["identities_hold"] is True
+
+
+def test_json_through_runner(runner, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    result = runner.invoke(
+        app, ["shape", "--states", "6", "--phi", "s/2", "--json", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    _check_assignment_summary(summary)
+    assert summary["config"]["phi"] == "s/2" and summary["config"]["index_base"] == 1
+    assert load_summary(out) == summary
+    assert {"rewards.csv", "values.csv", "rewards.png", "summary.json"} <= set(summary["files"])
+    with open(out / "rewards.csv", newline="") as handle:
+        rows = list(csv.reader(handle))
+    assert rows[0] == ["state", "action", "reward", "shaped_reward", "phi"]
+    assert len(rows) == 1 + 12
+    assert rows[1][:2] == ["1", "left"] and float(rows[1][3]) == pytest.approx(0.04)
+    assert rows[12][:2] == ["6", "right"] and float(rows[12][3]) == pytest.approx(0.744)
+    assert float(rows[12][4]) == 3.0
+
+
+def test_real_subprocess_default_run_dir(tmp_path: Path) -> None:
+    done = run_orl("shape", "--states", "6", "--phi", "s/2", "--json", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)  # stdout is the summary and nothing else
+    _check_assignment_summary(summary)
+    run_dirs = list((tmp_path / "runs").iterdir())
+    assert len(run_dirs) == 1 and run_dirs[0].name.startswith("shape-")
+    assert (run_dirs[0] / "rewards.csv").is_file()
+
+
+def test_table_output_names_the_index_base(runner, tmp_path: Path) -> None:
+    result = runner.invoke(app, ["shape", "--no-plots", "--out", str(tmp_path / "t")])
+    assert result.exit_code == 0, result.output
+    text = result.stdout
+    assert "states numbered from 1 (--index-base 1)" in text
+    assert "R'(s,right)" in text and "0.744" in text and "-0.51" in text
+    assert "V*_M' = V*_M - Phi" in text and "holds" in text
+    assert "pi*_M  = right right right right right right" in text
+    assert "index base 1: all identities hold" in text
+
+
+def test_index_base_zero(runner, tmp_path: Path) -> None:
+    one = runner.invoke(app, ["shape", "--json", "--no-plots", "--out", str(tmp_path / "a")])
+    zero = runner.invoke(
+        app, ["shape", "--index-base", "0", "--json", "--no-plots", "--out", str(tmp_path / "b")]
+    )
+    assert one.exit_code == zero.exit_code == 0
+    r1, r0 = json.loads(one.stdout)["results"], json.loads(zero.stdout)["results"]
+    assert r0["index_base"] == 0 and r0["states"] == [0, 1, 2, 3, 4, 5]
+    shift = np.array(r0["shaped_reward"]) - np.array(r1["shaped_reward"])
+    np.testing.assert_allclose(shift, (1 - 0.98) / 2, atol=1e-12)
+    table = runner.invoke(
+        app, ["shape", "--index-base", "0", "--no-plots", "--out", str(tmp_path / "c")]
+    )
+    assert "states numbered from 0 (--index-base 0)" in table.stdout
+
+
+def test_vstar_potential(runner, tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["shape", "--phi", "vstar", "--no-plots", "--out", str(tmp_path / "v")]
+    )
+    assert result.exit_code == 0, result.output
+    assert "Phi = V*_M gives V*_M' = 0" in result.stdout
+    summary = load_summary(tmp_path / "v")["results"]
+    assert summary["vstar_potential_zero_value"] is True
+    assert summary["shaped_value_max_abs"] < 1e-12
+    np.testing.assert_allclose(summary["phi"], summary["v_star"], atol=0)
+
+
+@pytest.mark.parametrize(
+    ("phi", "fragment"),
+    [
+        ("__import__('os').system('touch {marker}')", "attribute access '.system' is not allowed"),
+        ("open('{marker}', 'w')", "function 'open' is not allowed"),
+        ("s + y", "name 'y' is not allowed"),
+        ("log(s - 1)", "Phi = -inf at state s = 1"),
+        ("s ** 500", "exponents of ** at most 100"),
+    ],
+)
+def test_bad_phi_exit_2_one_line_nothing_run(
+    runner, tmp_path: Path, phi: str, fragment: str
+) -> None:
+    marker = tmp_path / "marker"
+    out = tmp_path / "never"
+    result = runner.invoke(
+        app, ["shape", "--phi", phi.replace("{marker}", str(marker)), "--out", str(out)]
+    )
+    assert result.exit_code == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("orl shape: error: --phi accepts")
+    assert fragment in lines[0]
+    assert not marker.exists() and not out.exists()
+    assert result.stdout == ""
+
+
+def test_hostile_phi_in_a_real_subprocess(tmp_path: Path) -> None:
+    marker = tmp_path / "pwned"
+    done = run_orl("shape", "--phi", f"__import__('os').system('touch {marker}')", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "attribute access '.system' is not allowed at column 17" in done.stderr
+    assert not marker.exists() and not (tmp_path / "runs").exists()
+
+
+def _write_mdp(tmp_path: Path, P, R, **names) -> Path:
+    path = tmp_path / "mdp.json"
+    path.write_text(json.dumps({"P": P, "R": R, **names}))
+    return path
+
+
+def test_mdp_file(runner, tmp_path: Path) -> None:
+    path = _write_mdp(
+        tmp_path,
+        [[[0.5, 0.5], [1.0, 0.0]], [[0.0, 1.0], [0.5, 0.5]]],
+        [[0.0, 1.0], [2.0, 0.0]],
+        states=["low", "high"],
+        actions=["wait", "work"],
+    )
+    out = tmp_path / "m"
+    result = runner.invoke(
+        app,
+        [
+            "shape",
+            "--mdp",
+            str(path),
+            "--phi",
+            "10*s",
+            "--gamma",
+            "0.9",
+            "--no-plots",
+            "--out",
+            str(out),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert "low" in result.stdout and "R'(s,work)" in result.stdout
+    summary = load_summary(out)["results"]
+    assert summary["mdp"] == str(path) and summary["state_names"] == ["low", "high"]
+    # R'(1, wait) = 0 + 0.9 * (0.5*10 + 0.5*20) - 10 = 3.5 (s numbered 1, 2)
+    assert summary["shaped_reward"][0][0] == pytest.approx(3.5)
+    assert summary["policy_invariant"] is True
+
+
+@pytest.mark.parametrize(
+    ("P", "R", "fragments"),
+    [
+        (
+            [[[0.5, 0.4]], [[0.0, 1.0]]],
+            [[0.0], [1.0]],
+            ["P[0][0]", "state 0", "action 0", "sums to 0.9"],
+        ),
+        ([[[1.0, 0.0]], [[-0.5, 1.5]]], [[0.0], [1.0]], ["P[1][0][0]", "state 1", "action 0"]),
+        ([[[1.0, 0.0]], [[0.0, 1.0]]], [[0.0], [1.0, 2.0]], ["R[1]", "state 1", "1 rewards"]),
+    ],
+)
+def test_mdp_validation_exit_2(runner, tmp_path: Path, P, R, fragments) -> None:
+    path = _write_mdp(tmp_path, P, R)
+    out = tmp_path / "never"
+    result = runner.invoke(app, ["shape", "--mdp", str(path), "--out", str(out)])
+    assert result.exit_code == 2
+    line = result.stderr.strip()
+    assert "\n" not in line and line.startswith("orl shape: error: --mdp accepts")
+    for fragment in fragments:
+        assert fragment in line, line
+    assert not out.exists()
+
+
+def test_states_with_mdp_is_refused(runner, tmp_path: Path) -> None:
+    path = _write_mdp(tmp_path, [[[1.0]]], [[0.0]])
+    result = runner.invoke(app, ["shape", "--mdp", str(path), "--states", "4"])
+    assert (
+        result.exit_code == 2 and "--states accepts no value together with --mdp" in result.stderr
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "option"),
+    [
+        (["--gamma", "1"], "--gamma"),
+        (["--index-base", "2"], "--index-base"),
+        (["--states", "1.5"], "--states"),
+        (["--runs", "0", "--learn"], "--runs"),
+    ],
+)
+def test_bad_options_exit_2(runner, tmp_path: Path, args, option: str) -> None:
+    result = runner.invoke(app, ["shape", *args, "--out", str(tmp_path / "never")])
+    assert result.exit_code == 2
+    assert option in result.stderr
+    assert not (tmp_path / "never").exists()
+
+
+def test_failed_identity_exits_1(runner, tmp_path: Path, monkeypatch) -> None:
+    import orlcli.mdp.shaping as shaping
+
+    real = shaping.shaping_term
+
+    def broken(P, gamma, phi):  # an action-dependent bonus is not potential-based
+        term = real(P, gamma, phi)
+        term[:, 0] += 5.0
+        return term
+
+    monkeypatch.setattr(shaping, "shaping_term", broken)
+    result = runner.invoke(app, ["shape", "--no-plots", "--out", str(tmp_path / "f")])
+    assert result.exit_code == 1
+    assert "FAILS" in result.stdout and "AN IDENTITY FAILED" in result.stdout
+    summary = load_summary(tmp_path / "f")["results"]
+    assert summary["policy_invariant"] is False and summary["identities_hold"] is False
+
+
+def _learn(runner, out: Path, *extra: str):
+    args = ["--learn", "--runs", "3", "--steps", "2e3", "--seed", "11", "--json", "--out", str(out)]
+    result = runner.invoke(app, ["shape", *args, *extra])
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)
+
+
+def test_learn_is_deterministic_and_writes_its_files(runner, tmp_path: Path) -> None:
+    first = _learn(runner, tmp_path / "a")
+    second = _learn(runner, tmp_path / "b", "--no-plots")
+    assert first["results"] == second["results"]
+    for name in ("learning_curves.csv", "learning_runs.csv", "rewards.csv", "values.csv"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    assert "learning.png" in first["files"] and "learning.png" not in second["files"]
+    learning = first["results"]["learning"]
+    assert [s["name"] for s in learning["settings"]] == ["Phi = 0", "Phi = s/2", "Phi = V*"]
+    assert learning["checkpoints"][-1] == 2000
+    with open(tmp_path / "a" / "learning_runs.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 9
+    assert {r["setting"] for r in rows} == {"Phi = 0", "Phi = s/2", "Phi = V*"}
+
+
+def test_learn_table(runner, tmp_path: Path) -> None:
+    result = runner.invoke(
+        app,
+        [
+            "shape",
+            "--learn",
+            "--runs",
+            "2",
+            "--steps",
+            "1000",
+            "--no-plots",
+            "--out",
+            str(tmp_path / "t"),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert "Q-learning: 2 runs x 1000 steps" in result.stdout
+    assert "Phi = V*" in result.stdout and "settled" in result.stdout
+    assert "Phi = 0   │ 0/2" in result.stdout  # the unshaped learner has not settled

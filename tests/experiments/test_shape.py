@@ -1,0 +1,145 @@
+"""The ``orl shape`` engine: config validation, results, learning comparison and determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from orlcli.envs.riverswim import riverswim_model
+from orlcli.errors import ConfigError
+from orlcli.experiments.shape import (
+    ShapeConfig,
+    checkpoint_steps,
+    learning_settings,
+    load_problem,
+    results_dict,
+    run_shape,
+)
+from orlcli.mdp.finite import policy_iteration
+
+
+@pytest.mark.parametrize(
+    ("fields", "field"),
+    [
+        ({"states": 1}, "states"),
+        ({"states": 4, "mdp": "x.json"}, "states"),
+        ({"gamma": 1.0}, "gamma"),
+        ({"gamma": 0.0}, "gamma"),
+        ({"index_base": 2}, "index_base"),
+        ({"tolerance": 0.0}, "tolerance"),
+        ({"runs": 0}, "runs"),
+        ({"steps": 0}, "steps"),
+        ({"epsilon": 1.5}, "epsilon"),
+        ({"step_exponent": 0.5}, "step_exponent"),
+        ({"workers": 0}, "workers"),
+        ({"phi": "s.real"}, "phi"),
+        ({"phi": "__import__('os')"}, "phi"),
+    ],
+)
+def test_config_refuses_bad_fields(fields: dict, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        ShapeConfig(**fields)
+    assert info.value.field == field
+
+
+def test_defaults_are_the_assignment_case() -> None:
+    config = ShapeConfig()
+    problem = load_problem(config)
+    assert problem.n_states == 6 and problem.gamma == 0.98 and problem.index_base == 1
+    np.testing.assert_array_equal(problem.phi, np.arange(1, 7) / 2)
+    assert problem.state_numbers == [1, 2, 3, 4, 5, 6]
+
+
+def test_results_block() -> None:
+    config = ShapeConfig(states=6, phi="s/2")
+    result = run_shape(config, load_problem(config))
+    block = results_dict(result)
+    assert block["states"] == [1, 2, 3, 4, 5, 6] and block["index_base"] == 1
+    assert block["phi"] == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+    assert len(block["reward"]) == 6 and all(len(row) == 2 for row in block["shaped_reward"])
+    assert block["shaped_reward"][0] == pytest.approx([0.04, 0.186])
+    assert block["shaped_reward"][5] == pytest.approx([-0.55, 0.744])
+    assert block["optimal_policy"] == ["right"] * 6 == block["shaped_optimal_policy"]
+    assert block["policy_invariant"] is True
+    assert block["value_identity_max_error"] < 1e-12
+    assert block["identities_hold"] is True and result.identities_hold
+    assert block["vstar_potential_zero_value"] is None
+    assert "learning" not in block
+    np.testing.assert_allclose(
+        np.array(block["shaped_v_star"]),
+        np.array(block["v_star"]) - np.arange(1, 7) / 2,
+        atol=1e-12,
+    )
+
+
+def test_index_base_zero_shifts_by_one_minus_gamma_over_two() -> None:
+    one = run_shape(ShapeConfig(phi="s/2"), load_problem(ShapeConfig(phi="s/2")))
+    config0 = ShapeConfig(phi="s/2", index_base=0)
+    zero = run_shape(config0, load_problem(config0))
+    np.testing.assert_allclose(zero.shaped_reward - one.shaped_reward, (1 - 0.98) / 2, atol=1e-12)
+    assert results_dict(zero)["states"] == [0, 1, 2, 3, 4, 5]
+
+
+def test_vstar_potential() -> None:
+    config = ShapeConfig(phi="vstar")
+    result = run_shape(config, load_problem(config))
+    P, R = riverswim_model(6)
+    q, _, _ = policy_iteration(P, R, 0.98)
+    np.testing.assert_allclose(result.problem.phi, q.max(axis=1), atol=1e-12)
+    assert result.vstar_zero is True and result.identities_hold
+    assert result.check.shaped_value_max_abs < 1e-12
+
+
+def test_learning_settings_do_not_repeat() -> None:
+    vstar = np.ones(6)
+    for phi, names in [
+        ("s/2", ["Phi = 0", "Phi = s/2", "Phi = V*"]),
+        ("0", ["Phi = 0", "Phi = V*"]),
+        ("vstar", ["Phi = 0", "Phi = V*"]),
+    ]:
+        config = ShapeConfig(phi=phi)
+        got = [name for name, _ in learning_settings(config, load_problem(config), vstar)]
+        assert got == names
+
+
+def test_checkpoints() -> None:
+    steps = checkpoint_steps(300_000)
+    assert steps[0] == 1 and steps[-1] == 300_000
+    assert np.all(np.diff(steps) > 0)
+    assert checkpoint_steps(1).tolist() == [1]
+
+
+def _learn(**kwargs):
+    config = ShapeConfig(learn=True, runs=4, steps=3000, **kwargs)
+    return results_dict(run_shape(config, load_problem(config)))
+
+
+def test_learning_is_deterministic_under_a_seed() -> None:
+    first = _learn(seed=7)
+    assert first == _learn(seed=7)
+    assert first["learning"] != _learn(seed=8)["learning"]
+
+
+def test_learning_block_and_shaping_helps_on_riverswim() -> None:
+    block = _learn(seed=3)["learning"]
+    names = [s["name"] for s in block["settings"]]
+    assert names == ["Phi = 0", "Phi = s/2", "Phi = V*"]
+    by_name = {s["name"]: s for s in block["settings"]}
+    for setting in block["settings"]:
+        assert setting["runs"] == 4
+        assert len(setting["policy_diff_mean"]) == len(block["checkpoints"])
+        for settled, first in zip(
+            setting["settled_steps"], setting["first_optimal_steps"], strict=True
+        ):
+            assert settled is None or (first is not None and first <= settled <= 3000)
+    # unshaped epsilon-greedy Q-learning stays on the left bank (the 0.05 reward) here;
+    # both potentials lead every run to the optimal "always right" policy
+    assert by_name["Phi = 0"]["settled_runs"] == 0
+    assert by_name["Phi = V*"]["settled_runs"] == 4
+    assert by_name["Phi = s/2"]["settled_runs"] >= 3
+    assert by_name["Phi = V*"]["final_v_error_mean"] < by_name["Phi = 0"]["final_v_error_mean"]
+
+
+@pytest.mark.slow
+def test_workers_do_not_change_results() -> None:
+    assert _learn(seed=5, workers=2) == _learn(seed=5, workers=1)

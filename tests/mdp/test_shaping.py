@@ -1,0 +1,133 @@
+"""The shaping transform against hand computations, and its invariance claims as properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from orlcli.envs.riverswim import riverswim_model
+from orlcli.mdp.finite import policy_evaluation
+from orlcli.mdp.shaping import (
+    action_gaps,
+    optimal_value,
+    shaped_reward,
+    shaping_term,
+    verify_shaping,
+)
+
+
+def test_two_state_table_by_hand() -> None:
+    # state 0: action 0 stays (reward 1), action 1 goes to state 1 w.p. 0.5 (reward 0)
+    # state 1: both actions go to state 0 (rewards 2 and 3)
+    P = np.zeros((2, 2, 2))
+    P[0, 0] = [1.0, 0.0]
+    P[0, 1] = [0.5, 0.5]
+    P[1, 0] = [1.0, 0.0]
+    P[1, 1] = [1.0, 0.0]
+    R = np.array([[1.0, 0.0], [2.0, 3.0]])
+    gamma, phi = 0.5, np.array([2.0, 4.0])
+    # R'(s,a) = R(s,a) + gamma * E[Phi(s')] - Phi(s), worked out by hand:
+    # (0,0): 1 + 0.5*2 - 2 = 0;      (0,1): 0 + 0.5*(0.5*2 + 0.5*4) - 2 = -0.5
+    # (1,0): 2 + 0.5*2 - 4 = -1;     (1,1): 3 + 0.5*2 - 4 = 0
+    expected = np.array([[0.0, -0.5], [-1.0, 0.0]])
+    np.testing.assert_allclose(shaped_reward(P, R, gamma, phi), expected, atol=1e-15)
+    np.testing.assert_allclose(shaping_term(P, gamma, phi), expected - R, atol=1e-15)
+
+
+def test_riverswim_six_states_phi_half_s_by_hand() -> None:
+    P, R = riverswim_model(6)
+    gamma = 0.98
+    phi = np.arange(1, 7) / 2  # s/2 with s = 1..6
+    got = shaped_reward(P, R, gamma, phi)
+    # left from s >= 2 goes to s-1: R' = 0.98 (s-1)/2 - s/2 = -(0.02 s + 0.98)/2
+    for s in range(2, 7):
+        assert got[s - 1, 0] == pytest.approx(-(0.02 * s + 0.98) / 2, abs=1e-12)
+    # interior right: E[s'] = s + 0.35, so R' = (0.98 (s + 0.35) - s)/2
+    for s in range(2, 6):
+        assert got[s - 1, 1] == pytest.approx((0.98 * (s + 0.35) - s) / 2, abs=1e-12)
+    assert got[0, 0] == pytest.approx(0.05 + 0.98 * 0.5 - 0.5)  # 0.04
+    assert got[0, 1] == pytest.approx(0.98 * (0.6 * 0.5 + 0.4 * 1.0) - 0.5)  # 0.186
+    assert got[5, 1] == pytest.approx(1.0 + 0.98 * (0.6 * 3.0 + 0.4 * 2.5) - 3.0)  # 0.744
+
+
+def test_riverswim_verification_and_vstar() -> None:
+    P, R = riverswim_model(6)
+    check = verify_shaping(P, R, 0.98, np.arange(1, 7) / 2)
+    assert check.policy_invariant and check.value_identity_holds
+    assert check.optimal_policy.tolist() == [1] * 6 == check.shaped_optimal_policy.tolist()
+    assert check.value_identity_max_error < 1e-12
+    vstar = optimal_value(P, R, 0.98)
+    # V* of "always right" by an independent linear solve
+    v_right, _ = policy_evaluation(P, R, 0.98, np.ones(6, dtype=int))
+    np.testing.assert_allclose(vstar, v_right, atol=1e-12)
+    hindsight = verify_shaping(P, R, 0.98, vstar)
+    assert hindsight.shaped_value_max_abs < 1e-12
+    # with Phi = V*, every shaped reward of an optimal action has mean zero future: R' <= 0
+    assert np.all(shaped_reward(P, R, 0.98, vstar) <= 1e-12)
+
+
+@pytest.mark.parametrize("c", [1.0, -3.0, 0.5])
+def test_index_base_shift_is_constant(c: float) -> None:
+    # numbering 0..S-1 instead of 1..S lowers every s by 1; for Phi = c*s this changes
+    # R' by gamma*(-c) - (-c) = (1 - gamma) c, the same in every entry
+    P, R = riverswim_model(6)
+    gamma = 0.98
+    base1 = shaped_reward(P, R, gamma, c * np.arange(1, 7))
+    base0 = shaped_reward(P, R, gamma, c * np.arange(0, 6))
+    np.testing.assert_allclose(base0 - base1, (1 - gamma) * c, atol=1e-12)
+
+
+def test_near_tie_does_not_flip_the_verdict() -> None:
+    # two identical actions: the optimal set is both; rounding could make argmax differ
+    P = np.zeros((2, 2, 2))
+    P[:, :, 0] = 0.3
+    P[:, :, 1] = 0.7
+    R = np.array([[1.0, 1.0], [0.0, 0.0]])
+    check = verify_shaping(P, R, 0.9, np.array([0.1, 1e6 / 3]))
+    assert check.policy_invariant
+    assert check.optimal_actions == check.shaped_optimal_actions == [frozenset({0, 1})] * 2
+
+
+def test_action_gaps() -> None:
+    gaps = action_gaps(np.array([[1.0, 3.0], [2.0, 2.0]]))
+    np.testing.assert_array_equal(gaps, [[2.0, 0.0], [0.0, 0.0]])
+
+
+@st.composite
+def mdps(draw):
+    S = draw(st.integers(1, 6))
+    A = draw(st.integers(1, 4))
+    weights = draw(
+        st.lists(st.floats(0.0, 1.0) | st.just(0.0), min_size=S * A * S, max_size=S * A * S)
+    )
+    P = np.array(weights).reshape(S, A, S) + 1e-3 * (np.arange(S) == 0)  # no empty row
+    P = P / P.sum(axis=2, keepdims=True)
+    R = np.array(draw(st.lists(st.floats(-1.0, 1.0), min_size=S * A, max_size=S * A)))
+    phi = np.array(draw(st.lists(st.floats(-10.0, 10.0), min_size=S, max_size=S)))
+    gamma = draw(st.floats(0.05, 0.95))
+    return P, R.reshape(S, A), phi, gamma
+
+
+@settings(max_examples=150, deadline=None)
+@given(mdps())
+def test_property_policies_coincide_and_value_identity(case) -> None:
+    P, R, phi, gamma = case
+    check = verify_shaping(P, R, gamma, phi)
+    assert check.policy_invariant
+    assert check.value_identity_max_error <= 1e-8
+    # an optimal policy of M is optimal in M' (its shaped Q attains the max)
+    states = np.arange(P.shape[0])
+    shaped_best = check.q_shaped.max(axis=1)
+    assert np.all(check.q_shaped[states, check.optimal_policy] >= shaped_best - 1e-8)
+    # and Q*_M' = Q*_M - Phi entry by entry
+    np.testing.assert_allclose(check.q_shaped, check.q - phi[:, None], atol=1e-8)
+
+
+@settings(max_examples=60, deadline=None)
+@given(mdps())
+def test_property_hindsight_potential_zeroes_the_value(case) -> None:
+    P, R, _, gamma = case
+    vstar = optimal_value(P, R, gamma)
+    assert verify_shaping(P, R, gamma, vstar).shaped_value_max_abs <= 1e-8
