@@ -27,7 +27,7 @@ def gauss(
         str | None,
         typer.Option(
             help="Comma-separated numbers of summed vectors, e.g. 2,5,10 "
-            "[default: n//2, n, 2n, covering m < n and m >= n].",
+            "(default: n//2, n, 2n, covering m < n and m >= n).",
             show_default=False,
         ),
     ] = None,
@@ -37,7 +37,7 @@ def gauss(
     weights: Annotated[
         str | None,
         typer.Option(
-            help="Comma-separated weights w_1..w_m for z_w [default: random positive].",
+            help="Comma-separated weights w_1..w_m for z_w (default: random positive).",
             show_default=False,
         ),
     ] = None,

@@ -1,4 +1,4 @@
-"""A compiled, batched CartPole-v1 that reproduces gymnasium's episodes exactly, and its start states.
+"""A compiled, batched CartPole-v1 that reproduces gymnasium's episodes exactly; its start states.
 
 ## Description
 The cart-pole of Barto, Sutton and Anderson (1983) as gymnasium's ``CartPole-v1``
@@ -76,7 +76,7 @@ _INPUTS, _HIDDEN = 4, 5
 
 @njit(cache=True)
 def step(x: float, x_dot: float, theta: float, theta_dot: float, action: int):
-    """One step of gymnasium's CartPole dynamics: returns (x, x_dot, theta, theta_dot, terminated)."""
+    """One step of gymnasium's CartPole dynamics: (x, x_dot, theta, theta_dot, terminated)."""
     force = FORCE_MAG if action == 1 else -FORCE_MAG
     costheta = np.cos(theta)
     sintheta = np.sin(theta)
@@ -124,28 +124,33 @@ def mlp_outputs(params: np.ndarray, bias: bool, obs: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _episode(params, bias, start, max_steps, trace_obs, trace_act, record):
+def _episode(params, bias, start, max_steps, trace_states, trace_act, record):
     x, x_dot, theta, theta_dot = start[0], start[1], start[2], start[3]
     obs = np.empty(4, dtype=np.float32)
     t = 0
     while t < max_steps:
+        if record:
+            trace_states[t, 0] = x
+            trace_states[t, 1] = x_dot
+            trace_states[t, 2] = theta
+            trace_states[t, 3] = theta_dot
+        # The policy sees what gymnasium returns: the float64 state rounded to float32.
         obs[0] = np.float32(x)
         obs[1] = np.float32(x_dot)
         obs[2] = np.float32(theta)
         obs[3] = np.float32(theta_dot)
         action = 1 if mlp_output(params, bias, obs) > 0.0 else 0
         if record:
-            trace_obs[t, :] = obs
             trace_act[t] = action
         x, x_dot, theta, theta_dot, terminated = step(x, x_dot, theta, theta_dot, action)
         t += 1
         if terminated:
             break
     if record:
-        trace_obs[t, 0] = np.float32(x)
-        trace_obs[t, 1] = np.float32(x_dot)
-        trace_obs[t, 2] = np.float32(theta)
-        trace_obs[t, 3] = np.float32(theta_dot)
+        trace_states[t, 0] = x
+        trace_states[t, 1] = x_dot
+        trace_states[t, 2] = theta
+        trace_states[t, 3] = theta_dot
     return t
 
 
@@ -153,10 +158,10 @@ def _episode(params, bias, start, max_steps, trace_obs, trace_act, record):
 def _rollout_batch(params, bias, starts, max_steps):
     n = params.shape[0]
     lengths = np.empty(n, dtype=np.int64)
-    dummy_obs = np.empty((1, 4), dtype=np.float32)
-    dummy_act = np.empty(1, dtype=np.int64)
+    no_states = np.empty((1, 4))
+    no_actions = np.empty(1, dtype=np.int64)
     for i in range(n):
-        lengths[i] = _episode(params[i], bias, starts[i], max_steps, dummy_obs, dummy_act, False)
+        lengths[i] = _episode(params[i], bias, starts[i], max_steps, no_states, no_actions, False)
     return lengths
 
 
@@ -177,13 +182,16 @@ def rollout_mlp(
 def trace_mlp(
     params: np.ndarray, bias: bool, start: np.ndarray, max_steps: int = MAX_STEPS
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One episode with its float32 observations (length+1 rows, reset included) and actions."""
-    obs = np.zeros((max_steps + 1, 4), dtype=np.float32)
+    """One episode: its float64 states (length+1 rows, the start included) and its actions.
+
+    The observations gymnasium returns are ``states.astype(np.float32)``.
+    """
+    states = np.zeros((max_steps + 1, 4))
     act = np.zeros(max_steps, dtype=np.int64)
     p = np.ascontiguousarray(params, dtype=np.float64).ravel()
     s = np.ascontiguousarray(start, dtype=np.float64).ravel()
-    t = _episode(p, bool(bias), s, int(max_steps), obs, act, True)
-    return obs[: t + 1].copy(), act[:t].copy()
+    t = _episode(p, bool(bias), s, int(max_steps), states, act, True)
+    return states[: t + 1].copy(), act[:t].copy()
 
 
 def reset_states(seeds: Sequence[int]) -> np.ndarray:

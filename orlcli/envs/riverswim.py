@@ -44,3 +44,24 @@ def riverswim_model(n_states: int) -> tuple[np.ndarray, np.ndarray]:
     R[0, LEFT] = 0.05
     R[S - 1, RIGHT] = 1.0
     return P, R
+
+
+def noisy_pair(n_states: int, variant: str) -> tuple[int, int] | None:
+    """The (state, action) whose reward is drawn from Unif[0, 2] in ``variant``, 0-based.
+
+    ``standard``: none (every reward is its mean). ``uniform-reward``: (L, right), L = S - 1,
+    the course's state L (the right bank); its mean reward stays 1.
+    """
+    if variant == "standard":
+        return None
+    if variant == "uniform-reward":
+        return (n_states - 1, RIGHT)
+    raise ConfigError("variant", f"one of {', '.join(VARIANTS)}", variant)
+
+
+def sample_reward(R: np.ndarray, noisy: tuple[int, int] | None, s: int, a: int, u: float) -> float:
+    """The reward of taking ``a`` in ``s``: ``2u`` (Unif[0, 2] for u ~ Unif[0, 1)) at the noisy
+    pair, else the mean reward ``R[s, a]``."""
+    if noisy is not None and (s, a) == noisy:
+        return 2.0 * u
+    return float(R[s, a])

@@ -137,4 +137,6 @@ def policy_iteration(
 def optimal_action_sets(Q: np.ndarray, tol: float) -> list[frozenset[int]]:
     """Per state, the actions within ``tol`` of the best: the set of optimal actions."""
     best = Q.max(axis=1, keepdims=True)
-    return [frozenset(np.flatnonzero(row >= b - tol).tolist()) for row, b in zip(Q, best, strict=True)]
+    return [
+        frozenset(np.flatnonzero(row >= b - tol).tolist()) for row, b in zip(Q, best, strict=True)
+    ]

@@ -1,0 +1,204 @@
+"""``orl riverswim``: CE-OPO on RiverSwim, exact at every step (assignment part 2)."""
+
+from __future__ import annotations
+
+import enum
+from typing import Annotated
+
+import typer
+
+from orlcli.cli.common import RunContext, execute, seed_of
+from orlcli.cli.options import (
+    CommonOptions,
+    ForceOption,
+    JsonOption,
+    OutOption,
+    PlotsOption,
+    QuietOption,
+    SeedOption,
+    parse_count,
+)
+from orlcli.parallel import default_workers
+
+
+class Variant(enum.StrEnum):
+    standard = "standard"
+    uniform_reward = "uniform-reward"
+
+
+METRICS_HEADER = ["variant", "run", "t", "q_error", "policy_diff", "return_loss"]
+
+
+def riverswim(
+    states: Annotated[
+        int, typer.Option(parser=parse_count, help="S, the number of states (>= 2).")
+    ] = 4,
+    gamma: Annotated[float, typer.Option(help="Discount, strictly between 0 and 1.")] = 0.98,
+    epsilon: Annotated[
+        float, typer.Option(help="Exploration rate of the epsilon-greedy behaviour, in [0, 1].")
+    ] = 0.15,
+    alpha: Annotated[float, typer.Option(help="Smoothing parameter of P^ and R^ (>= 0).")] = 0.1,
+    horizon: Annotated[
+        int, typer.Option(parser=parse_count, help="T, steps per run (>= 1; 1e6 is accepted).")
+    ] = 1_000_000,
+    variant: Annotated[
+        list[Variant] | None,
+        typer.Option(
+            help="standard, or uniform-reward (r(L, right) ~ Unif[0, 2]); repeat the option "
+            "to run both, which adds the part (iii) comparison (default: standard).",
+            show_default=False,
+        ),
+    ] = None,
+    runs: Annotated[
+        int, typer.Option(parser=parse_count, help="Independent runs per variant (>= 1).")
+    ] = 10,
+    record: Annotated[
+        str,
+        typer.Option(
+            help="When metrics are recorded: 'log:N' (N log-spaced times in 1..T), 'every:K' "
+            "(every K-th step) or both, comma-separated, e.g. log:200,every:10000; T is always "
+            "recorded.",
+        ),
+    ] = "log:200",
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            parser=parse_count,
+            help="Worker processes for the runs (default: all cores); results do not depend on it.",
+            show_default=False,
+        ),
+    ] = None,
+    seed: SeedOption = None,
+    out: OutOption = None,
+    force: ForceOption = False,
+    json: JsonOption = False,
+    quiet: QuietOption = False,
+    plots: PlotsOption = True,
+) -> None:
+    """Run CE-OPO on RiverSwim, re-solving the empirical MDP exactly at every step.
+
+    Writes metrics.csv (Q error, PolicyDiff and ReturnLoss at each recorded time of
+    each run), one PNG per metric, and, with both variants, the part (iii) comparison.
+    """
+    from orlcli.experiments.riverswim import RiverSwimConfig
+
+    options = CommonOptions(out, force, json, quiet, plots, seed)
+    config = RiverSwimConfig(
+        states=states,
+        gamma=gamma,
+        epsilon=epsilon,
+        alpha=alpha,
+        horizon=horizon,
+        variants=tuple(v.value for v in variant) if variant else ("standard",),
+        runs=runs,
+        record=record,
+        workers=default_workers() if workers is None else workers,
+    )
+    run_seed = seed_of(options)
+    code = execute(
+        "riverswim",
+        options,
+        config,
+        compute=lambda ctx: _compute(ctx, run_seed),
+        results_of=lambda result: result.results(),
+        write=_write,
+        render=_render,
+        seed=run_seed,
+    )
+    raise typer.Exit(code)
+
+
+def _compute(ctx: RunContext, seed: int):
+    from orlcli.experiments.riverswim import run_riverswim
+
+    config = ctx.config
+    total = config.runs * len(config.variants)
+    with ctx.progress(f"CE-OPO, {total} runs of {config.horizon} steps", total) as advance:
+        return run_riverswim(config, seed, on_run=lambda i, r: advance(1))
+
+
+def _write(ctx: RunContext, result) -> None:
+    ctx.run_dir.write_csv("metrics.csv", METRICS_HEADER, result.metrics_rows())
+    if ctx.options.plots:
+        from orlcli.output import figures_riverswim as figures
+
+        for metric in figures.FIGURE_METRICS:
+            ctx.run_dir.save_figure(f"{metric}.png", figures.metric_figure(result, metric))
+
+
+def _render(console, result) -> None:
+    from orlcli.experiments.riverswim import METRICS
+    from orlcli.output.console import fmt, table
+
+    cfg = result.config
+    rows = [
+        [s + 1, fmt(float(q[0]), 6), fmt(float(q[1]), 6), result.optimal_policy[s]]
+        for s, q in enumerate(result.q_star)
+    ]
+    console.print(
+        table(
+            f"Q* of {cfg.states}-state RiverSwim, gamma = {cfg.gamma} (state 1 = left bank)",
+            ["state", "Q*(s, left)", "Q*(s, right)", "pi*(s)"],
+            rows,
+        )
+    )
+    res = result.results()
+
+    def ci(pair) -> str:
+        return "n/a" if pair is None else f"[{fmt(pair[0])}, {fmt(pair[1])}]"
+
+    rows = []
+    for name, v in res["variants"].items():
+        for m in METRICS:
+            rows.append([name, m, fmt(v["final"][m]), ci(v["final_ci95"][m])])
+        settle = v["settle_time"]
+        rows.append(
+            [
+                name,
+                "settle time",
+                f"median {fmt(settle['median'])}",
+                f"{settle['n_settled']}/{cfg.runs} runs settle",
+            ]
+        )
+    console.print(
+        table(
+            f"At T = {cfg.horizon}: means over {cfg.runs} runs, 95% t-intervals; settle time = "
+            "first t after which the greedy policy stays optimal",
+            ["variant", "quantity", "mean", "95% CI"],
+            rows,
+        )
+    )
+    comparison = res["comparison"]
+    if comparison is not None:
+        a, b = comparison["variants"]
+        rows = [
+            [
+                r["metric"],
+                fmt(r["difference"]),
+                ci(r["difference_ci95"]),
+                fmt(r["welch_p"], 3),
+                fmt(r["mann_whitney_p"], 3),
+                "yes" if r["meaningful"] else "no",
+            ]
+            for r in comparison["rows"]
+        ]
+        console.print(
+            table(
+                f"Part (iii): {b} - {a}",
+                ["quantity", "difference", "95% CI", "Welch p", "M-W p", "meaningful"],
+                rows,
+            )
+        )
+        for r in comparison["rows"]:
+            console.print(r["statement"], highlight=False)
+        console.print(comparison["statement"], highlight=False)
+    solver = res["solver"]
+    console.print(
+        f"Exact per-step solve: max Bellman residual {fmt(solver['max_bellman_residual'], 3)}, "
+        f"so ||Q_t - Q^*_t|| <= {fmt(solver['error_bound'], 3)} at every step.",
+        highlight=False,
+    )
+
+
+def register(app: typer.Typer) -> None:
+    app.command("riverswim")(riverswim)

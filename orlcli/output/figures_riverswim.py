@@ -1,0 +1,70 @@
+"""Figures of `orl riverswim`: one per metric against t (log x-axis), variants overlaid.
+
+Each figure shows, per variant, the mean over runs (solid line), a 95% band (the
+t-interval of the mean at each recorded time, shaded), and every single run drawn
+faintly. The band is clipped to the range the runs cover at that time, so a count
+never shows a band below 0 and a log axis never a band through 0. The Q error also
+gets a log y-axis, since it falls over orders of magnitude.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+FIGURE_METRICS = ("q_error", "policy_diff", "return_loss")
+
+LABELS = {
+    "q_error": r"$\|Q^* - Q_t\|_\infty$",
+    "policy_diff": r"PolicyDiff$(t) = \#\{s: \hat\pi_t(s) \neq \pi^*(s)\}$",
+    "return_loss": r"ReturnLoss$(t) = Q^*(1,\mathrm{right}) - Q^{\hat\pi_t}(1,\mathrm{right})$",
+}
+COLORS = {"standard": "tab:blue", "uniform-reward": "tab:orange"}
+
+
+def mean_band(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per column: the mean and the ends of its 95% t-interval (the mean itself for one run)."""
+    from scipy import stats
+
+    values = np.asarray(values, dtype=float)
+    mean = values.mean(axis=0)
+    n = values.shape[0]
+    if n < 2:
+        return mean, mean, mean
+    half = stats.t.ppf(0.5 + level / 2, n - 1) * values.std(axis=0, ddof=1) / np.sqrt(n)
+    return mean, mean - half, mean + half
+
+
+def metric_figure(result, metric: str):
+    """The figure of one metric for every variant of a ``RiverSwimResult``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    cfg = result.config
+    t = result.times
+    fig = Figure(figsize=(7.5, 4.5))
+    ax = fig.add_subplot()
+    for name, vr in result.variants.items():
+        color = COLORS.get(name, None)
+        values = vr.metric(metric).astype(float)
+        for run in values:
+            ax.plot(t, run, color=color, alpha=0.15, linewidth=0.7)
+        mean, lo, hi = mean_band(values)
+        # the t-interval is clipped to the range the runs cover (it cannot go below a count of 0)
+        lo, hi = np.maximum(lo, values.min(axis=0)), np.minimum(hi, values.max(axis=0))
+        ax.fill_between(t, lo, hi, color=color, alpha=0.25, linewidth=0)
+        ax.plot(t, mean, color=color, linewidth=2, label=f"{name}: mean of {values.shape[0]} runs")
+    ax.set_xscale("log")
+    if metric == "q_error":
+        ax.set_yscale("log")
+    ax.set_xlabel("t (steps)")
+    ax.set_ylabel(LABELS[metric])
+    ax.set_title(
+        f"CE-OPO on {cfg.states}-state RiverSwim ($\\gamma$={cfg.gamma}, "
+        f"$\\epsilon$={cfg.epsilon}, $\\alpha$={cfg.alpha}); band: 95% CI of the mean",
+        fontsize=9,
+    )
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig

@@ -1,0 +1,146 @@
+"""``orl riverswim`` through Typer's runner and as a real subprocess."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+from orltest import load_summary, run_orl
+
+from orlcli.cli.app import app
+
+TINY = ["--horizon", "2000", "--runs", "2", "--record", "log:20,every:500", "--seed", "3"]
+BOTH = ["--variant", "standard", "--variant", "uniform-reward"]
+
+
+def test_json_summary_files_and_csv(runner, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["riverswim", *TINY, *BOTH, "--json", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["command"] == "riverswim"
+    assert summary["seed"] == 3
+    config = summary["config"]
+    assert config["horizon"] == 2000 and config["variants"] == ["standard", "uniform-reward"]
+    assert (config["states"], config["gamma"], config["epsilon"], config["alpha"]) == (
+        4,
+        0.98,
+        0.15,
+        0.1,
+    )
+    res = summary["results"]
+    assert res["optimal_policy"] == ["right"] * 4
+    assert len(res["q_star"]) == 4
+    assert res["recording"]["spec"] == "log:20,every:500"
+    for name in ("standard", "uniform-reward"):
+        assert set(res["variants"][name]["final"]) == {"q_error", "policy_diff", "return_loss"}
+    assert res["comparison"]["statement"]
+    assert set(summary["files"]) == {
+        "metrics.csv",
+        "q_error.png",
+        "policy_diff.png",
+        "return_loss.png",
+        "summary.json",
+    }
+    for name in summary["files"]:
+        assert (out / name).is_file()
+    assert load_summary(out) == summary
+    with open(out / "metrics.csv", newline="") as handle:
+        rows = list(csv.reader(handle))
+    assert rows[0] == ["variant", "run", "t", "q_error", "policy_diff", "return_loss"]
+    n_times = len(res["recording"]["times"])
+    assert len(rows) == 1 + 2 * 2 * n_times
+    assert rows[1][:3] == ["standard", "0", "1"]
+    assert rows[-1][:3] == ["uniform-reward", "1", "2000"]
+    last = [r for r in rows[1:] if r[0] == "standard" and r[2] == "2000"]
+    mean = sum(float(r[3]) for r in last) / len(last)
+    assert mean == pytest.approx(res["variants"]["standard"]["final"]["q_error"])
+
+
+def test_table_output_names_the_comparison(runner, tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["riverswim", *TINY, *BOTH, "--no-plots", "--quiet", "--out", str(tmp_path / "t")]
+    )
+    assert result.exit_code == 0, result.output
+    for needle in (
+        "Q*(s, right)",
+        "Part (iii)",
+        "Welch",
+        "M-W p",
+        "Mann-Whitney",
+        "runs per variant",
+    ):
+        assert needle in result.stdout
+    assert not list((tmp_path / "t").glob("*.png"))
+
+
+def test_default_variant_alone_has_no_comparison(runner, tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["riverswim", *TINY, "--no-plots", "--json", "--out", str(tmp_path / "one")]
+    )
+    assert result.exit_code == 0, result.output
+    res = json.loads(result.stdout)["results"]
+    assert list(res["variants"]) == ["standard"] and res["comparison"] is None
+
+
+def test_same_seed_same_bytes_any_workers(runner, tmp_path: Path) -> None:
+    outs = []
+    for i, workers in enumerate(("1", "2", "1")):
+        out = tmp_path / f"r{i}"
+        args = ["riverswim", *TINY, *BOTH, "--no-plots", "--workers", workers, "--out", str(out)]
+        if i == 2:
+            args[args.index("3")] = "4"  # another seed
+        assert runner.invoke(app, args).exit_code == 0
+        outs.append(out)
+    csv0, csv1, csv2 = ((o / "metrics.csv").read_bytes() for o in outs)
+    assert csv0 == csv1 and csv0 != csv2
+    assert load_summary(outs[0])["results"] == load_summary(outs[1])["results"]
+
+
+def test_real_subprocess_json_is_pipeable(tmp_path: Path) -> None:
+    done = run_orl("riverswim", *TINY, "--json", "--no-plots", "--out", str(tmp_path / "p"))
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["results"]["states"] == 4
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--states", "1"], "--states"),
+        (["--states", "2.5"], "'--states'"),
+        (["--gamma", "1"], "--gamma"),
+        (["--gamma", "0"], "--gamma"),
+        (["--epsilon", "1.5"], "--epsilon"),
+        (["--epsilon", "-0.1"], "--epsilon"),
+        (["--alpha", "-1"], "--alpha"),
+        (["--horizon", "0"], "--horizon"),
+        (["--horizon", "1.5e0"], "'--horizon'"),
+        (["--variant", "muddy"], "'--variant'"),
+        (["--runs", "0"], "--runs"),
+        (["--record", "log:1"], "--record"),
+        (["--record", "every:"], "--record"),
+        (["--workers", "0"], "--workers"),
+    ],
+)
+def test_bad_input_exit_2_one_line_no_run_dir(
+    runner, tmp_path: Path, args: list[str], needle: str
+) -> None:
+    out = tmp_path / "never"
+    result = runner.invoke(app, ["riverswim", *args, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("orl riverswim: error:")
+    assert needle in lines[0]
+    assert "Traceback" not in result.stderr
+    assert not out.exists()
+
+
+def test_bad_input_in_a_real_subprocess(tmp_path: Path) -> None:
+    done = run_orl("riverswim", "--gamma", "1.2", "--out", str(tmp_path / "x"))
+    assert done.returncode == 2
+    assert done.stderr.strip() == (
+        "orl riverswim: error: --gamma accepts a discount strictly between 0 and 1 (got 1.2)"
+    )

@@ -1,0 +1,170 @@
+"""The `orl riverswim` engine: config validation, the recording grid, parallel determinism,
+and the part (iii) comparison."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from orlcli.errors import ConfigError
+from orlcli.experiments.riverswim import (
+    RecordSpec,
+    RiverSwimConfig,
+    compare,
+    parse_record,
+    run_riverswim,
+)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("states", 1),
+        ("states", 0),
+        ("gamma", 0.0),
+        ("gamma", 1.0),
+        ("gamma", -0.5),
+        ("epsilon", -0.01),
+        ("epsilon", 1.01),
+        ("alpha", -0.1),
+        ("alpha", float("inf")),
+        ("horizon", 0),
+        ("runs", 0),
+        ("workers", 0),
+        ("variants", ("standard", "muddy")),
+        ("variants", ()),
+        ("variants", ("standard", "standard")),
+        ("record", "log:1"),
+    ],
+)
+def test_config_refuses_bad_values_naming_the_field(field: str, value: object) -> None:
+    with pytest.raises(ConfigError) as info:
+        RiverSwimConfig(**{field: value})
+    assert info.value.field == {"variants": "variant"}.get(field, field)
+
+
+def test_config_accepts_the_edges() -> None:
+    RiverSwimConfig(states=2, gamma=1e-6, epsilon=0.0, alpha=0.0, horizon=1)
+    RiverSwimConfig(epsilon=1.0, gamma=0.999999, variants=("uniform-reward", "standard"))
+
+
+@pytest.mark.parametrize(
+    ("text", "log", "every"),
+    [
+        ("log:200", 200, None),
+        ("every:1000", None, 1000),
+        ("log:50,every:1e4", 50, 10_000),
+        (" every:10 , LOG:3 ", 3, 10),
+    ],
+)
+def test_record_syntax(text: str, log, every) -> None:
+    assert parse_record(text) == RecordSpec(log=log, every=every)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "",
+        "log",
+        "log:",
+        "log:1",
+        "log:x",
+        "every:0",
+        "every:1.5",
+        "steps:3",
+        "log:2,log:3",
+        "log:3;",
+    ],
+)
+def test_record_syntax_errors(text: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_record(text)
+    assert info.value.option == "--record"
+    assert "log:N" in info.value.message()
+
+
+def test_record_grid() -> None:
+    spec = parse_record("log:5,every:300")
+    assert spec.times(1000).tolist() == [1, 6, 32, 178, 300, 600, 900, 1000]
+    assert RecordSpec(log=200).times(1_000_000)[[0, -1]].tolist() == [1, 1_000_000]
+    assert RecordSpec(log=200).times(3).tolist() == [1, 2, 3]
+    assert RecordSpec(log=None, every=7).times(20).tolist() == [7, 14, 20]
+    # the grid, not the horizon, sets the size
+    assert RecordSpec(log=200).times(10**9).size <= 201
+    with pytest.raises(ConfigError, match="record"):
+        RiverSwimConfig(horizon=10**9, record="every:10")
+
+
+def small(**changes) -> RiverSwimConfig:
+    base = RiverSwimConfig(
+        horizon=3_000, runs=3, record="log:30,every:1000", variants=("standard", "uniform-reward")
+    )
+    return dataclasses.replace(base, **changes)
+
+
+def test_results_do_not_depend_on_the_number_of_workers() -> None:
+    one = run_riverswim(small(workers=1), seed=12)
+    two = run_riverswim(small(workers=2), seed=12)
+    assert one.results() == two.results()
+    assert list(one.metrics_rows()) == list(two.metrics_rows())
+
+
+def test_a_variant_is_the_same_alone_or_beside_the_other() -> None:
+    both = run_riverswim(small(), seed=5)
+    alone = run_riverswim(small(variants=("uniform-reward",)), seed=5)
+    np.testing.assert_array_equal(
+        both.variants["uniform-reward"].q_error, alone.variants["uniform-reward"].q_error
+    )
+    assert alone.comparison is None
+    other = run_riverswim(small(variants=("uniform-reward",)), seed=6)
+    assert not np.array_equal(
+        other.variants["uniform-reward"].q_error, alone.variants["uniform-reward"].q_error
+    )
+
+
+def test_results_layout() -> None:
+    result = run_riverswim(small(), seed=1)
+    res = result.results()
+    assert len(res["q_star"]) == 4 and all(len(row) == 2 for row in res["q_star"])
+    assert res["optimal_policy"] == ["right"] * 4
+    assert res["recording"]["spec"] == "log:30,every:1000"
+    assert res["recording"]["times"] == result.times.tolist()
+    assert res["recording"]["times"][-1] == 3_000
+    for name in ("standard", "uniform-reward"):
+        v = res["variants"][name]
+        assert set(v["final"]) == {"q_error", "policy_diff", "return_loss"}
+        arr = result.variants[name]
+        assert v["final"]["q_error"] == pytest.approx(arr.q_error[:, -1].mean())
+        assert len(v["runs"]) == 3
+        assert v["settle_time"]["n_runs"] == 3
+    comparison = res["comparison"]
+    assert comparison["variants"] == ["standard", "uniform-reward"]
+    assert [r["metric"] for r in comparison["rows"]] == [
+        "final q_error",
+        "final policy_diff",
+        "final return_loss",
+        "settle time",
+    ]
+    assert all(r["statement"] for r in comparison["rows"]) and comparison["statement"]
+    rows = list(result.metrics_rows())
+    assert len(rows) == 2 * 3 * result.times.size
+    assert rows[0][:3] == ("standard", 0, 1)
+    assert res["solver"]["error_bound"] < 1e-9
+
+
+def test_comparison_wording() -> None:
+    rng = np.random.default_rng(0)
+    same = compare("x", np.zeros(10), np.zeros(10), ("standard", "uniform-reward"))
+    assert not same["meaningful"] and "identical in every run" in same["statement"]
+    far = compare("x", rng.normal(0, 1, 10), rng.normal(5, 1, 10), ("standard", "uniform-reward"))
+    assert far["meaningful"] and far["welch_p"] < 1e-4 and far["mann_whitney_p"] < 1e-3
+    assert "statistically meaningful" in far["statement"]
+    lo, hi = far["difference_ci95"]
+    assert lo < far["difference"] < hi and lo > 0
+    near = compare("x", rng.normal(0, 1, 10), rng.normal(0.1, 1, 10), ("a", "b"))
+    assert not near["meaningful"] and "no meaningful difference" in near["statement"]
+    assert "n = 10" in near["statement"]
+    single = compare("x", np.array([1.0]), np.array([2.0]), ("a", "b"))
+    assert single["welch_p"] is None and "too few runs" in single["statement"]
