@@ -37,7 +37,7 @@ class Evaluation:
 
 
 class Evaluator(Protocol):
-    """Scores ``candidates`` (k, n); ``first_evaluation`` is the count of evaluations before them."""
+    """Scores ``candidates`` (k, n); ``first_evaluation`` counts the evaluations before them."""
 
     def evaluate(self, candidates: np.ndarray, first_evaluation: int) -> Evaluation: ...
 
@@ -54,6 +54,9 @@ class Optimizer(Protocol):
     @property
     def step_size(self) -> float: ...
 
+    @property
+    def name(self) -> str: ...
+
 
 def default_popsize(n: int) -> int:
     """pycma's default population size, 4 + floor(3 ln n)."""
@@ -62,6 +65,8 @@ def default_popsize(n: int) -> int:
 
 class CMAES:
     """pycma's ``CMAEvolutionStrategy`` with explicit seed and every output file switched off."""
+
+    name = "pycma"
 
     def __init__(
         self,
@@ -125,7 +130,7 @@ class SearchResult:
     solved: bool
     evaluations: int
     generations: int
-    stop_reason: str  # "solved", "budget" or "pycma:<criteria>"
+    stop_reason: str  # "solved", "budget" or "<optimizer name>:<its stop criteria>"
     x_best: np.ndarray  # the solution if solved, else the best candidate seen (first on ties)
     f_best: float
     record_best: Any  # the evaluator's record of x_best's evaluation
@@ -187,7 +192,7 @@ def run_search(
         optimizer.tell(population, fitness)
         stop = optimizer.stop()
         if stop:
-            stop_reason = "pycma:" + ",".join(sorted(str(k) for k in stop))
+            stop_reason = f"{optimizer.name}:" + ",".join(sorted(str(k) for k in stop))
             break
     assert x_best is not None
     return SearchResult(

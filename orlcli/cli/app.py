@@ -39,11 +39,10 @@ class OrlGroup(TyperGroup):
         extra.pop("standalone_mode", None)
         argv = list(sys.argv[1:] if args is None else args)
         subcommand = next((a for a in argv if not a.startswith("-")), None)
-        prefix = prog_name or "orl"
-        if subcommand in self.commands:
-            prefix = f"{prefix} {subcommand}"
+        program = prog_name or "orl"
+        prefix = f"{program} {subcommand}" if subcommand in self.commands else program
         try:
-            code = super().main(args=args, prog_name=prefix, standalone_mode=False, **extra)
+            code = super().main(args=args, prog_name=program, standalone_mode=False, **extra)
         except UsageError as error:
             message = error.format_message()
             if not message:  # bare `orl`: the help was printed, which is not an error
@@ -99,9 +98,14 @@ def root(
 
 def _register() -> None:
     # One line per command module; each exposes ``register(app)``.
-    from orlcli.cli import gauss
+    from orlcli.cli import gauss, neuroevo, riverswim, shape
 
-    for module in (gauss,):
+    for module in (
+        gauss,
+        riverswim,
+        shape,
+        neuroevo,
+    ):
         module.register(app)
 
 

@@ -87,7 +87,21 @@ class TrialLog:
                     f"the options of the interrupted run ({differing} differs)",
                     str(directory),
                 )
+        log._end_torn_line()
         return log, done
+
+    def _end_torn_line(self) -> None:
+        # An append cut short leaves no final newline; end that line so the next
+        # append starts a line of its own (the torn one stays unreadable and is skipped).
+        with open(self.path, "rb") as handle:
+            handle.seek(0, 2)
+            if handle.tell() == 0:
+                return
+            handle.seek(-1, 2)
+            last = handle.read(1)
+        if last != b"\n":
+            with open(self.path, "a", encoding="utf-8") as handle:
+                handle.write("\n")
 
     def append(self, key: str, result: Any) -> None:
         atomic.append_line(self.path, _line({"kind": "trial", "key": key, "result": result}))

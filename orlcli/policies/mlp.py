@@ -1,4 +1,4 @@
-"""The CartPole policy network of assignment part 1.2: 4 inputs, 5 tanh hidden units, 1 linear output.
+"""The CartPole policy of assignment part 1.2: 4 inputs, 5 tanh hidden units, 1 linear output.
 
 Two architectures, chosen by ``bias``: the hidden and the output neurons both have a
 bias (31 parameters) or neither has one (25 parameters). The action is

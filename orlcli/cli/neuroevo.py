@@ -1,0 +1,498 @@
+"""``orl neuroevo``: CMA-ES neuroevolution on CartPole-v1 (assignment part 1.2).
+
+Three modes: a new run (``--bias``, ``--no-bias`` or ``--compare``), ``--resume DIR``
+to finish an interrupted run from its trial log, and ``--evaluate FILE`` to re-test
+a saved policy. The engine is ``orlcli.experiments.neuroevo``.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from orlcli.cli.common import RunContext, execute, seed_of
+from orlcli.cli.options import (
+    CommonOptions,
+    ForceOption,
+    JsonOption,
+    OutOption,
+    PlotsOption,
+    QuietOption,
+    SeedOption,
+    parse_count,
+)
+from orlcli.errors import ConfigError
+
+COMMAND = "neuroevo"
+
+
+class Start(enum.StrEnum):
+    """Mirror of the engine's StartMode (kept here so --help needs no engine import)."""
+
+    random = "random"
+    fixed = "fixed"
+
+
+def neuroevo(
+    bias: Annotated[
+        bool,
+        typer.Option(
+            "--bias/--no-bias",
+            help="Hidden and output neurons with biases (31 weights) or without (25).",
+        ),
+    ] = True,
+    compare: Annotated[
+        bool, typer.Option("--compare", help="Run both architectures and compare them.")
+    ] = False,
+    start: Annotated[
+        Start,
+        typer.Option(
+            help="Training starts: a fresh random start per evaluation, or one fixed start."
+        ),
+    ] = Start.random,
+    sigma0: Annotated[float, typer.Option(help="CMA-ES initial step size.")] = 0.01,
+    popsize: Annotated[
+        int | None,
+        typer.Option(
+            parser=parse_count,
+            help="CMA-ES population size (default: pycma's 4 + floor(3 ln n)).",
+            show_default=False,
+        ),
+    ] = None,
+    budget: Annotated[
+        int, typer.Option(parser=parse_count, help="Evaluations (episodes) per trial at most.")
+    ] = 20000,
+    trials: Annotated[
+        int, typer.Option(parser=parse_count, help="Independent trials per architecture.")
+    ] = 10,
+    test_episodes: Annotated[
+        int,
+        typer.Option(
+            parser=parse_count, help="Random-start test episodes per solution (or --evaluate)."
+        ),
+    ] = 100,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            parser=parse_count,
+            help="Worker processes for trials (default: all cores); 1 runs serially.",
+            show_default=False,
+        ),
+    ] = None,
+    resume: Annotated[
+        Path | None,
+        typer.Option(
+            help="Finish an interrupted run in DIR (same options), reusing its finished trials.",
+            show_default=False,
+        ),
+    ] = None,
+    evaluate: Annotated[
+        Path | None,
+        typer.Option(
+            help="Re-test the saved policy FILE from --test-episodes random starts.",
+            show_default=False,
+        ),
+    ] = None,
+    seed: SeedOption = None,
+    out: OutOption = None,
+    force: ForceOption = False,
+    json_out: JsonOption = False,
+    quiet: QuietOption = False,
+    plots: PlotsOption = True,
+) -> None:
+    """Evolve 4-5-1 tanh networks for CartPole-v1 with CMA-ES; test, compare, save policies.
+
+    Writes trials.csv, generations.csv, train_episodes.csv, test_episodes.csv,
+    policies/<architecture>-<trial>.json, trials.jsonl (the resume log) and figures.
+    """
+    from orlcli.experiments.neuroevo import NeuroevoConfig
+    from orlcli.parallel import default_workers
+
+    options = CommonOptions(out, force, json_out, quiet, plots, seed)
+    if workers is not None and workers < 1:
+        raise ConfigError("workers", "an integer >= 1", workers)
+    n_workers = default_workers() if workers is None else workers
+    if evaluate is not None:
+        raise typer.Exit(_evaluate(evaluate, test_episodes, options))
+    if resume is not None and out is not None:
+        raise ConfigError("out", "nothing together with --resume (the run directory is DIR)", out)
+    log_seed = _resume_seed(resume, seed) if resume is not None else None
+    run_seed = log_seed if log_seed is not None else seed_of(options)
+    config = NeuroevoConfig(
+        bias=bias,
+        compare=compare,
+        start=start.value,
+        sigma0=sigma0,
+        popsize=popsize,
+        budget=budget,
+        trials=trials,
+        test_episodes=test_episodes,
+        seed=run_seed,
+    )
+    done, log = _open_resume(resume, config) if resume is not None else ({}, None)
+    code = execute(
+        COMMAND,
+        options,
+        config,
+        compute=lambda ctx: _compute(ctx, n_workers, done, log),
+        results_of=_results,
+        write=_write,
+        render=_render,
+        seed=run_seed,
+        resume_dir=resume,
+    )
+    raise typer.Exit(code)
+
+
+# ----------------------------------------------------------------------------- resume
+
+
+def _header(config: Any) -> dict:
+    from orlcli.output.summary import jsonable
+    from orlcli.output.trial_log import TrialLog
+
+    return TrialLog.header_of(COMMAND, config.seed, jsonable(config))
+
+
+def _resume_seed(directory: Path, seed: int | None) -> int:
+    """The interrupted run's seed (so --seed may be omitted on --resume)."""
+    from orlcli.output.trial_log import LOG_NAME, read_log
+
+    if not directory.is_dir():
+        raise ConfigError("resume", "an existing run directory", str(directory))
+    header, _ = read_log(directory / LOG_NAME)
+    if header is None or not isinstance(header.get("seed"), int):
+        raise ConfigError("resume", f"a run directory holding {LOG_NAME}", str(directory))
+    if seed is not None and seed != header["seed"]:
+        raise ConfigError(
+            "resume", f"the interrupted run's seed {header['seed']}", f"--seed {seed}"
+        )
+    return int(header["seed"])
+
+
+def _open_resume(directory: Path, config: Any):
+    from orlcli.experiments.neuroevo import TrialResult
+    from orlcli.output.trial_log import TrialLog
+
+    log, raw = TrialLog.resume(directory, _header(config))
+    done = {}
+    for key, value in raw.items():
+        try:
+            done[key] = TrialResult.from_json(value)
+        except (KeyError, TypeError, ValueError):
+            continue  # an unreadable entry is simply run again
+    return done, log
+
+
+# ----------------------------------------------------------------------------- run
+
+
+def _compute(ctx: RunContext, workers: int, done: dict, log: Any):
+    from orlcli.experiments.neuroevo import run_neuroevo, trial_specs
+    from orlcli.output.trial_log import LOG_NAME, TrialLog
+
+    config = ctx.config
+    if log is None:
+        log = TrialLog.start(ctx.run_dir.path, _header(config))
+    if LOG_NAME not in ctx.run_dir.files:
+        ctx.run_dir.files.append(LOG_NAME)
+    total = len(trial_specs(config))
+    if done:
+        ctx.note(f"resuming: {len(done)} of {total} trials already finished")
+    with ctx.progress("trials", total) as advance:
+        advance(len(done))
+
+        def on_trial(result) -> None:
+            log.append(result.key, result.to_json())
+            advance(1)
+
+        return run_neuroevo(config, workers=workers, done=done, on_trial=on_trial)
+
+
+def _results(result) -> dict:
+    from orlcli.experiments.neuroevo import results_dict
+
+    return results_dict(result)
+
+
+def _write(ctx: RunContext, result) -> None:
+    from orlcli.policies.mlp import policy_document
+
+    trials = result.trials
+    ctx.run_dir.write_csv(
+        "trials.csv",
+        [
+            "architecture",
+            "bias",
+            "trial",
+            "seed",
+            "solved",
+            "evaluations",
+            "generations",
+            "popsize",
+            "stop_reason",
+            "best_steps",
+            "solved_on_reset_seed",
+            "test_episodes",
+            "test_mean_steps",
+            "test_std_steps",
+            "test_median_steps",
+            "test_min_steps",
+            "test_max_steps",
+            "test_frac_500",
+            "test_mirror_agreement",
+            "policy_file",
+        ],
+        [
+            [
+                t.architecture,
+                t.bias,
+                t.trial,
+                t.seed,
+                t.solved,
+                t.evaluations,
+                t.generations,
+                t.popsize,
+                t.stop_reason,
+                t.best_steps,
+                t.solved_on_reset_seed,
+                t.test.episodes,
+                t.test.mean,
+                t.test.std,
+                t.test.median,
+                t.test.min,
+                t.test.max,
+                t.test.frac_500,
+                t.mirror_agreement,
+                t.policy_file,
+            ]
+            for t in trials
+        ],
+    )
+    ctx.run_dir.write_csv(
+        "generations.csv",
+        [
+            "architecture",
+            "trial",
+            "generation",
+            "evaluations",
+            "best_steps",
+            "best_steps_so_far",
+            "sigma",
+        ],
+        [[t.architecture, t.trial, *h] for t in trials for h in t.history],
+    )
+    ctx.run_dir.write_csv(
+        "train_episodes.csv",
+        ["architecture", "trial", "evaluation", "generation", "candidate", "reset_seed", "steps"],
+        _train_rows(trials),
+    )
+    ctx.run_dir.write_csv(
+        "test_episodes.csv",
+        ["architecture", "trial", "episode", "reset_seed", "steps", "mirror_steps"],
+        [
+            [t.architecture, t.trial, i, s, n, m]
+            for t in trials
+            for i, ((s, n), m) in enumerate(
+                zip(t.test_episodes, t.test_mirror_steps, strict=True), start=1
+            )
+        ],
+    )
+    for t in trials:
+        doc = policy_document(list(t.vector), t.bias, t.solved_on_reset_seed)
+        ctx.run_dir.write_json(t.policy_file, doc)
+    if ctx.options.plots:
+        from orlcli.output import figures_neuroevo as figures
+
+        for name, make in (
+            ("curves.png", figures.curves_figure),
+            ("distributions.png", figures.distributions_figure),
+        ):
+            fig = make(result)
+            ctx.run_dir.save_figure(name, fig)
+            figures.close(fig)
+
+
+def _train_rows(trials):
+    for t in trials:
+        generation, previous = 0, 0
+        bounds = [h[1] for h in t.history]
+        for i, (seed, steps) in enumerate(t.train_episodes, start=1):
+            while i > bounds[generation]:
+                previous = bounds[generation]
+                generation += 1
+            yield [t.architecture, t.trial, i, generation + 1, i - previous, seed, steps]
+
+
+def _render(console, result) -> None:
+    from orlcli.output.console import fmt, table
+
+    rows = [
+        [
+            t.architecture,
+            t.trial,
+            fmt(t.solved),
+            t.evaluations,
+            t.generations,
+            t.stop_reason,
+            fmt(t.test.mean),
+            fmt(t.test.frac_500, 3),
+        ]
+        for t in result.trials
+    ]
+    console.print(
+        table(
+            "Trials",
+            ["arch", "trial", "solved", "evals", "gens", "stop", "test mean", "test 500s"],
+            rows,
+        )
+    )
+
+    def ci(iv) -> str:
+        if iv.estimate is None:
+            return "n/a"
+        if iv.low is None:
+            return fmt(iv.estimate)
+        return f"{fmt(iv.estimate)} [{fmt(iv.low)}, {fmt(iv.high)}]"
+
+    arch_rows = [
+        [
+            s.architecture,
+            s.parameters,
+            f"{s.solved}/{s.trials}",
+            ci(s.evaluations_mean),
+            ci(s.evaluations_median),
+            ci(s.test_mean_steps),
+            "n/a" if s.test_frac_500 is None else fmt(s.test_frac_500, 3),
+            "n/a" if s.mirror_agreement is None else fmt(s.mirror_agreement, 3),
+        ]
+        for s in result.by_architecture
+    ]
+    console.print(
+        table(
+            "By architecture (95% CI; evaluations and tests over solved trials)",
+            [
+                "arch",
+                "weights",
+                "solved",
+                "evals mean",
+                "evals median",
+                "test mean steps",
+                "test 500s",
+                "mirror same",
+            ],
+            arch_rows,
+        )
+    )
+    if result.comparison is not None:
+        console.print(result.comparison.reading, highlight=False)
+
+
+# ----------------------------------------------------------------------------- --evaluate
+
+
+def _load_policy(path: Path):
+    from orlcli.policies.mlp import parse_policy_document
+
+    def refuse(reason: str) -> ConfigError:
+        return ConfigError(
+            "evaluate", f"a policy JSON file written by orl neuroevo ({reason})", str(path)
+        )
+
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise refuse(f"cannot read it: {type(error).__name__}") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise refuse(f"not JSON: {error.msg} at line {error.lineno}") from None
+    try:
+        return parse_policy_document(doc)
+    except ValueError as error:
+        raise refuse(str(error)) from None
+
+
+def _evaluate(path: Path, episodes: int, options: CommonOptions) -> int:
+    from orlcli.experiments.neuroevo import EvaluateConfig
+
+    vector, bias, solved_seed = _load_policy(path)
+    run_seed = seed_of(options)
+    config = EvaluateConfig(file=str(path), test_episodes=episodes, seed=run_seed)
+
+    def compute(_ctx: RunContext):
+        from orlcli.experiments.neuroevo import evaluate_policy
+
+        return evaluate_policy(str(path), vector, bias, solved_seed, episodes, run_seed)
+
+    def write(ctx: RunContext, result) -> None:
+        ctx.run_dir.write_csv(
+            "test_episodes.csv",
+            ["episode", "reset_seed", "steps"],
+            [[i, s, n] for i, (s, n) in enumerate(result.test_episodes, start=1)],
+        )
+
+    def render(console, result) -> None:
+        from orlcli.output.console import fmt, table
+
+        s = result.stats
+        replay = "n/a" if result.replay_steps is None else str(result.replay_steps)
+        console.print(
+            table(
+                f"Policy {path}",
+                [
+                    "bias",
+                    "episodes",
+                    "mean",
+                    "std",
+                    "median",
+                    "min",
+                    "max",
+                    "500s",
+                    "replay of solved seed",
+                ],
+                [
+                    [
+                        fmt(bias),
+                        s.episodes,
+                        fmt(s.mean),
+                        fmt(s.std),
+                        fmt(s.median),
+                        s.min,
+                        s.max,
+                        fmt(s.frac_500, 3),
+                        replay,
+                    ]
+                ],
+            )
+        )
+
+    def results(result) -> dict:
+        from orlcli.output.summary import jsonable
+
+        return {
+            "file": result.file,
+            "bias": result.bias,
+            "solved_on_reset_seed": result.solved_on_reset_seed,
+            "replay_steps": result.replay_steps,
+            "test": jsonable(result.stats),
+        }
+
+    return execute(
+        COMMAND,
+        options,
+        config,
+        compute=compute,
+        results_of=results,
+        write=write,
+        render=render,
+        seed=run_seed,
+    )
+
+
+def register(app: typer.Typer) -> None:
+    app.command(COMMAND)(neuroevo)

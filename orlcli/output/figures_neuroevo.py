@@ -1,0 +1,103 @@
+"""Figures of ``orl neuroevo``: learning curves per trial, and the two distributions compared."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from orlcli.experiments.neuroevo import NeuroevoResult, architecture_name
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _label(bias: bool, n_params: int) -> str:
+    return f"{'with' if bias else 'without'} bias ({n_params} weights)"
+
+
+def curves_figure(result: NeuroevoResult) -> Any:
+    """Best episode length so far vs evaluations: a line per trial, a panel per architecture."""
+    plt = _pyplot()
+    archs = result.by_architecture
+    fig, axes = plt.subplots(1, len(archs), figsize=(6 * len(archs), 4), squeeze=False, sharey=True)
+    for ax, summary in zip(axes[0], archs, strict=True):
+        for t in (t for t in result.trials if t.bias == summary.bias):
+            evals = [h[1] for h in t.history]
+            best = [h[3] for h in t.history]
+            (line,) = ax.step(
+                evals, best, where="post", lw=1.2, label=f"trial {t.trial}", alpha=0.85
+            )
+            # the end of each trial: a dot for a solution, a cross for a trial that gave up
+            ax.plot(
+                evals[-1],
+                best[-1],
+                "o" if t.solved else "x",
+                ms=4,
+                color=line.get_color() if t.solved else "k",
+            )
+        ax.axhline(500, color="grey", ls=":", lw=1)
+        ax.set_xscale("log")
+        ax.set_xlabel("evaluations (episodes)")
+        solved = f"{summary.solved}/{summary.trials} solved"
+        ax.set_title(f"{_label(summary.bias, summary.parameters)}: {solved}")
+        if len(result.trials) <= 20:
+            # below the panel, so no trial's end mark is hidden
+            ax.legend(fontsize=7, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.2))
+    axes[0][0].set_ylabel("best episode length so far (steps)")
+    fig.suptitle("CMA-ES on CartPole-v1 (dot: solved; x: stopped without a solution)")
+    fig.tight_layout()
+    return fig
+
+
+def _strip(ax: Any, groups: list[np.ndarray], labels: list[str], log: bool) -> None:
+    data = [g if g.size else np.array([np.nan]) for g in groups]
+    ax.boxplot(data, widths=0.5, showfliers=False)
+    jitter = np.random.default_rng(0)  # fixed jitter: figures are reproducible too
+    for i, g in enumerate(groups, start=1):
+        ax.plot(i + jitter.uniform(-0.12, 0.12, g.size), g, "o", alpha=0.7, ms=5)
+    ax.set_xticks(range(1, len(labels) + 1), labels)
+    if log:
+        ax.set_yscale("log")
+
+
+def distributions_figure(result: NeuroevoResult) -> Any:
+    """Evaluations to solve and mean test length, the architectures side by side."""
+    plt = _pyplot()
+    archs = result.by_architecture
+    labels = [_label(s.bias, s.parameters) for s in archs]
+    evals = [
+        np.array([t.evaluations for t in result.trials if t.bias == s.bias and t.solved])
+        for s in archs
+    ]
+    tests = [
+        np.array([t.test.mean for t in result.trials if t.bias == s.bias and t.solved])
+        for s in archs
+    ]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    _strip(left, evals, labels, log=True)
+    left.set_ylabel("evaluations to solve")
+    left.set_title("Evaluations to the first 500-step episode (solved trials)")
+    _strip(right, tests, labels, log=False)
+    right.axhline(500, color="grey", ls=":", lw=1)
+    right.set_ylabel("mean steps balanced from random starts")
+    right.set_title("Solutions tested from random starts")
+    for ax, groups in ((left, evals), (right, tests)):
+        ax.set_xlabel(
+            ", ".join(
+                f"{architecture_name(s.bias)}: n={g.size}"
+                for s, g in zip(archs, groups, strict=True)
+            )
+        )
+    fig.tight_layout()
+    return fig
+
+
+def close(fig: Any) -> None:
+    _pyplot().close(fig)

@@ -1,0 +1,128 @@
+"""The ask/tell trial loop: stop rules, evaluation counting, and the pycma wrapper."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orlcli.algos.cmaes_loop import CMAES, Evaluation, default_popsize, run_search
+
+
+class ScriptedOptimizer:
+    """Hands out fixed populations; records what it was told."""
+
+    name = "scripted"
+
+    def __init__(self, populations, stop_after=None):
+        self.populations = [np.asarray(p, dtype=float) for p in populations]
+        self.told = []
+        self.stop_after = stop_after
+
+    @property
+    def step_size(self) -> float:
+        return 1.0
+
+    def ask(self):
+        return self.populations[len(self.told)]
+
+    def tell(self, candidates, fitness):
+        self.told.append(list(fitness))
+
+    def stop(self):
+        if self.stop_after is not None and len(self.told) >= self.stop_after:
+            return {"tolfun": 1e-11}
+        return {}
+
+
+class SumEvaluator:
+    """Fitness = -sum(x); solved when sum(x) >= 10; records (first_evaluation, index)."""
+
+    def __init__(self):
+        self.calls = []
+
+    def evaluate(self, candidates, first_evaluation):
+        self.calls.append((first_evaluation, len(candidates)))
+        s = candidates.sum(axis=1)
+        return Evaluation(-s, s >= 10, [(first_evaluation, i) for i in range(len(candidates))])
+
+
+def test_stops_at_first_solution_in_candidate_order() -> None:
+    pops = [[[1], [2], [3]], [[4], [11], [12]]]
+    opt, ev = ScriptedOptimizer(pops), SumEvaluator()
+    r = run_search(opt, ev, budget=100)
+    assert r.solved and r.stop_reason == "solved"
+    assert r.evaluations == 3 + 2  # the 2nd candidate of generation 2
+    assert r.generations == 2
+    assert r.x_best.tolist() == [11.0]  # not the fitter 12, which comes later
+    assert r.record_best == (3, 1)
+    assert [g.evaluations for g in r.history] == [3, 5]
+    assert [g.best_fitness for g in r.history] == [-3.0, -11.0]
+    assert len(r.records) == 5
+    assert len(opt.told) == 1  # the solving generation is not told
+    assert ev.calls == [(0, 3), (3, 3)]
+
+
+def test_budget_cuts_the_last_generation() -> None:
+    pops = [[[1], [2], [3]]] * 5
+    opt, ev = ScriptedOptimizer(pops), SumEvaluator()
+    r = run_search(opt, ev, budget=7)
+    assert not r.solved and r.stop_reason == "budget"
+    assert r.evaluations == 7 and r.generations == 3
+    assert ev.calls == [(0, 3), (3, 3), (6, 1)]
+    assert len(opt.told) == 2
+    assert r.x_best.tolist() == [3.0] and r.f_best == -3.0 and r.record_best == (0, 2)
+
+
+def test_budget_exactly_filled_stops_without_another_ask() -> None:
+    opt, ev = ScriptedOptimizer([[[1], [2]]] * 3), SumEvaluator()
+    r = run_search(opt, ev, budget=4)
+    assert r.evaluations == 4 and r.stop_reason == "budget" and r.generations == 2
+
+
+def test_optimizer_stop_is_reported() -> None:
+    opt, ev = ScriptedOptimizer([[[1], [2]]] * 9, stop_after=2), SumEvaluator()
+    r = run_search(opt, ev, budget=1000)
+    assert not r.solved and r.stop_reason == "scripted:tolfun" and r.evaluations == 4
+
+
+def test_budget_must_be_positive() -> None:
+    with pytest.raises(ValueError):
+        run_search(ScriptedOptimizer([[[1]]]), SumEvaluator(), budget=0)
+
+
+def test_default_popsize_is_pycmas() -> None:
+    assert default_popsize(31) == 14 and default_popsize(25) == 13
+    for n in (2, 6, 25, 31, 100):
+        # CMAES without a popsize leaves pycma's own default in place
+        assert default_popsize(n) == CMAES(np.zeros(n), 1.0, seed=1).popsize
+
+
+def test_cmaes_is_seeded_and_writes_no_files(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+
+    def asks(seed):
+        es = CMAES(np.zeros(5), 0.5, seed=seed)
+        out = []
+        for _ in range(3):
+            x = es.ask()
+            out.append(x)
+            es.tell(x, (x**2).sum(axis=1))
+        return np.array(out)
+
+    assert np.array_equal(asks(11), asks(11))
+    assert not np.array_equal(asks(11), asks(12))
+    assert os.listdir(tmp_path) == []  # no outcmaes/ or other pycma files
+    assert CMAES(np.zeros(25), 0.01, seed=1).popsize == 13
+
+
+def test_cmaes_solves_a_sphere_through_the_loop() -> None:
+    class Sphere:
+        def evaluate(self, candidates, first_evaluation):
+            f = (candidates**2).sum(axis=1)
+            return Evaluation(f, f < 1e-6, [None] * len(candidates))
+
+    r = run_search(CMAES(np.ones(4), 0.5, seed=3), Sphere(), budget=20000)
+    assert r.solved and r.f_best < 1e-6 and r.evaluations < 20000

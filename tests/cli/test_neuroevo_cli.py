@@ -1,0 +1,428 @@
+"""``orl neuroevo`` end to end: files, policies replayed in gymnasium, workers, resume, errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from orltest import load_summary, run_orl
+
+from orlcli.cli.app import app
+from orlcli.policies.mlp import MLPPolicy, parse_policy_document
+
+CSVS = ("trials.csv", "generations.csv", "train_episodes.csv", "test_episodes.csv")
+POLICY_KEYS = {
+    "architecture",
+    "hidden_weight",
+    "hidden_bias",
+    "output_weight",
+    "output_bias",
+    "solved_on_reset_seed",
+}
+TRIAL_KEYS = {
+    "bias",
+    "trial",
+    "seed",
+    "solved",
+    "evaluations",
+    "generations",
+    "wall_s",
+    "test_mean_steps",
+    "policy_file",
+    "stop_reason",
+}
+
+
+def gym_steps(doc: dict, seed: int) -> int:
+    vector, bias, _ = parse_policy_document(doc)
+    policy = MLPPolicy.from_vector(vector, bias)
+    env = gym.make("CartPole-v1")
+    obs, _ = env.reset(seed=seed)
+    steps = 0
+    while True:
+        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+        steps += 1
+        if terminated or truncated:
+            return steps
+
+
+def rows(path: Path) -> list[dict]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def without_timing(summary: dict) -> dict:
+    results = json.loads(json.dumps(summary["results"]))
+    for t in results["trials"]:
+        t.pop("wall_s")
+    return results
+
+
+@pytest.fixture(scope="module")
+def compare_run(tmp_path_factory):
+    from typer.testing import CliRunner
+
+    out = tmp_path_factory.mktemp("ne") / "run"
+    result = CliRunner().invoke(
+        app,
+        [
+            "neuroevo",
+            "--compare",
+            "--trials",
+            "2",
+            "--budget",
+            "300",
+            "--test-episodes",
+            "10",
+            "--workers",
+            "1",
+            "--seed",
+            "1",
+            "--json",
+            "--out",
+            str(out),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    return out, json.loads(result.stdout)
+
+
+def test_compare_writes_results_files_and_policies(compare_run) -> None:
+    out, summary = compare_run
+    assert summary == load_summary(out)
+    assert summary["command"] == "neuroevo" and summary["seed"] == 1
+    expected = {
+        *CSVS,
+        "trials.jsonl",
+        "curves.png",
+        "distributions.png",
+        "summary.json",
+        *(f"policies/{a}-{t}.json" for a in ("bias", "nobias") for t in (1, 2)),
+    }
+    assert set(summary["files"]) == expected
+    for name in expected:
+        assert (out / name).is_file(), name
+    trials = summary["results"]["trials"]
+    assert [(t["bias"], t["trial"]) for t in trials] == [
+        (True, 1),
+        (True, 2),
+        (False, 1),
+        (False, 2),
+    ]
+    assert all(set(t) == TRIAL_KEYS for t in trials)
+    assert set(summary["results"]["by_architecture"]) == {"bias", "nobias"}
+    by = summary["results"]["by_architecture"]
+    assert by["bias"]["parameters"] == 31 and by["nobias"]["parameters"] == 25
+    for arch, t in (("bias", trials[:2]), ("nobias", trials[2:])):
+        assert by[arch]["solved"] == sum(x["solved"] for x in t)
+    comparison = summary["results"]["comparison"]
+    assert comparison["evaluations"]["quantity"] == "evaluations to solve"
+    assert "Mann-Whitney" in comparison["reading"]
+    # CSVs agree with the summary
+    table = rows(out / "trials.csv")
+    assert [int(r["evaluations"]) for r in table] == [t["evaluations"] for t in trials]
+    assert [float(r["test_mean_steps"]) for r in table] == [t["test_mean_steps"] for t in trials]
+    for t in trials:
+        n_train = [
+            r
+            for r in rows(out / "train_episodes.csv")
+            if r["architecture"] == ("bias" if t["bias"] else "nobias")
+            and int(r["trial"]) == t["trial"]
+        ]
+        assert len(n_train) == t["evaluations"]
+        if not t["solved"]:
+            assert t["stop_reason"] in ("budget",) or t["stop_reason"].startswith("pycma:")
+            assert t["stop_reason"] != "budget" or t["evaluations"] == 300
+
+
+def test_policy_files_have_the_schema_and_replay_in_gymnasium(compare_run) -> None:
+    out, summary = compare_run
+    solved = 0
+    for t in summary["results"]["trials"]:
+        doc = json.loads((out / t["policy_file"]).read_text())
+        assert set(doc) == POLICY_KEYS
+        assert doc["architecture"] == {
+            "inputs": 4,
+            "hidden": 5,
+            "activation": "tanh",
+            "bias": t["bias"],
+        }
+        assert np.shape(doc["hidden_weight"]) == (5, 4)
+        assert np.shape(doc["output_weight"]) == (1, 5)
+        if t["bias"]:
+            assert len(doc["hidden_bias"]) == 5 and len(doc["output_bias"]) == 1
+        else:
+            assert doc["hidden_bias"] is None and doc["output_bias"] is None
+        if t["solved"]:
+            solved += 1
+            assert gym_steps(doc, doc["solved_on_reset_seed"]) == 500
+        else:
+            assert doc["solved_on_reset_seed"] is None
+        # the recorded test episodes are gymnasium's
+        tests = [
+            r
+            for r in rows(out / "test_episodes.csv")
+            if r["architecture"] == ("bias" if t["bias"] else "nobias")
+            and int(r["trial"]) == t["trial"]
+        ]
+        assert len(tests) == 10
+        if not t["bias"]:
+            assert all(r["mirror_steps"] == r["steps"] for r in tests)
+        for r in tests[:3]:
+            assert gym_steps(doc, int(r["reset_seed"])) == int(r["steps"])
+    assert solved >= 2  # both bias-free trials solve within a few dozen evaluations
+
+
+def test_evaluate_a_saved_policy(compare_run, runner, tmp_path: Path) -> None:
+    out, summary = compare_run
+    trial = next(t for t in summary["results"]["trials"] if t["solved"])
+    policy = out / trial["policy_file"]
+    ev = tmp_path / "ev"
+    result = runner.invoke(
+        app,
+        [
+            "neuroevo",
+            "--evaluate",
+            str(policy),
+            "--test-episodes",
+            "15",
+            "--seed",
+            "2",
+            "--json",
+            "--out",
+            str(ev),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    res = json.loads(result.stdout)["results"]
+    assert res["replay_steps"] == 500 and res["test"]["episodes"] == 15
+    episodes = rows(ev / "test_episodes.csv")
+    assert len(episodes) == 15
+    assert res["test"]["mean"] == pytest.approx(np.mean([int(r["steps"]) for r in episodes]))
+    doc = json.loads(policy.read_text())
+    assert gym_steps(doc, int(episodes[0]["reset_seed"])) == int(episodes[0]["steps"])
+
+
+def test_workers_do_not_change_results(runner, tmp_path: Path) -> None:
+    args = [
+        "neuroevo",
+        "--no-bias",
+        "--trials",
+        "4",
+        "--seed",
+        "21",
+        "--test-episodes",
+        "20",
+        "--no-plots",
+        "--quiet",
+    ]
+    one, two = tmp_path / "w1", tmp_path / "w2"
+    result = runner.invoke(app, [*args, "--workers", "1", "--out", str(one)])
+    assert result.exit_code == 0, result.output
+    done = run_orl(*args, "--workers", "2", "--out", str(two))  # a real process, a real pool
+    assert done.returncode == 0, done.stderr
+    assert "Trials" in done.stdout and done.stderr == ""
+    for name in (*CSVS, *(f"policies/nobias-{t}.json" for t in range(1, 5))):
+        assert (one / name).read_bytes() == (two / name).read_bytes(), name
+    assert without_timing(load_summary(one)) == without_timing(load_summary(two))
+
+
+def test_resume_after_interruption(runner, tmp_path: Path) -> None:
+    args = [
+        "neuroevo",
+        "--no-bias",
+        "--trials",
+        "4",
+        "--test-episodes",
+        "10",
+        "--no-plots",
+        "--workers",
+        "1",
+        "--quiet",
+    ]
+    full = tmp_path / "full"
+    assert runner.invoke(app, [*args, "--seed", "7", "--out", str(full)]).exit_code == 0
+    # simulate an interruption: the log holds the header, two trials and a torn third line
+    lines = (full / "trials.jsonl").read_text().splitlines()
+    assert len(lines) == 5
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    (cut / "trials.jsonl").write_text("\n".join(lines[:3]) + "\n" + lines[3][:200])
+    result = runner.invoke(app, [*args, "--resume", str(cut)])  # seed comes from the log
+    assert result.exit_code == 0, result.output
+    for name in CSVS:
+        assert (full / name).read_bytes() == (cut / name).read_bytes(), name
+    assert without_timing(load_summary(full)) == without_timing(load_summary(cut))
+    log = (cut / "trials.jsonl").read_text().splitlines()
+    assert log[:3] == lines[:3]  # finished trials were kept, not redone
+    keys = [json.loads(x)["key"] for x in log[4:]]
+    assert sorted(keys) == ["nobias-3", "nobias-4"]
+
+
+def test_resume_refuses_a_different_run(runner, tmp_path: Path) -> None:
+    run = tmp_path / "r"
+    base = [
+        "neuroevo",
+        "--no-bias",
+        "--trials",
+        "1",
+        "--test-episodes",
+        "2",
+        "--no-plots",
+        "--workers",
+        "1",
+        "--quiet",
+    ]
+    assert runner.invoke(app, [*base, "--seed", "3", "--out", str(run)]).exit_code == 0
+    cases = [
+        ([*base[:2], "--trials", "2", *base[4:], "--resume", str(run)], "--resume"),
+        ([*base, "--seed", "4", "--resume", str(run)], "--resume"),
+        ([*base, "--resume", str(tmp_path / "missing")], "--resume"),
+        ([*base, "--resume", str(tmp_path)], "--resume"),
+        ([*base, "--resume", str(run), "--out", str(tmp_path / "o")], "--out"),
+    ]
+    for argv, option in cases:
+        result = runner.invoke(app, argv)
+        assert result.exit_code == 2, (argv, result.output)
+        assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["--budget", "0"], "--budget"),
+        (["--trials", "0"], "--trials"),
+        (["--trials", "1.5"], "--trials"),
+        (["--start", "sideways"], "--start"),
+        (["--popsize", "1"], "--popsize"),
+        (["--sigma0", "0"], "--sigma0"),
+        (["--workers", "0"], "--workers"),
+        (["--test-episodes", "0"], "--test-episodes"),
+    ],
+)
+def test_bad_options_exit_2_and_leave_nothing(runner, tmp_path: Path, argv, option) -> None:
+    out = tmp_path / "never"
+    result = runner.invoke(app, ["neuroevo", *argv, "--out", str(out)])
+    assert result.exit_code == 2
+    assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def _policy_text(kind: str) -> str | None:
+    good = {
+        "architecture": {"inputs": 4, "hidden": 5, "activation": "tanh", "bias": False},
+        "hidden_weight": [[0.1] * 4] * 5,
+        "hidden_bias": None,
+        "output_weight": [[0.1] * 5],
+        "output_bias": None,
+        "solved_on_reset_seed": None,
+    }
+    if kind == "not json":
+        return "{not json"
+    if kind == "wrong shape":
+        return json.dumps({**good, "hidden_weight": [[0.1] * 4] * 4})
+    if kind == "missing key":
+        return json.dumps({k: v for k, v in good.items() if k != "output_weight"})
+    if kind == "binary":
+        return None
+    return json.dumps(good)
+
+
+@pytest.mark.parametrize(
+    "kind", ["not json", "wrong shape", "missing key", "binary", "missing", "directory"]
+)
+def test_bad_policy_files_exit_2(runner, tmp_path: Path, kind: str) -> None:
+    path = tmp_path / "policy.json"
+    if kind == "binary":
+        path.write_bytes(b"\xff\xfe\x00\x81")
+    elif kind == "directory":
+        path.mkdir()
+    elif kind != "missing":
+        path.write_text(_policy_text(kind))
+    out = tmp_path / "never"
+    result = runner.invoke(app, ["neuroevo", "--evaluate", str(path), "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    assert "--evaluate" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_good_hand_written_policy_is_accepted(runner, tmp_path: Path) -> None:
+    path = tmp_path / "policy.json"
+    path.write_text(_policy_text("good"))
+    out = tmp_path / "ev"
+    result = runner.invoke(
+        app,
+        [
+            "neuroevo",
+            "--evaluate",
+            str(path),
+            "--test-episodes",
+            "3",
+            "--seed",
+            "1",
+            "--json",
+            "--out",
+            str(out),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["results"]["replay_steps"] is None
+
+
+def test_help_names_every_option(runner) -> None:
+    result = runner.invoke(app, ["neuroevo", "--help"])
+    assert result.exit_code == 0
+    for option in (
+        "--bias",
+        "--no-bias",
+        "--compare",
+        "--start",
+        "--sigma0",
+        "--popsize",
+        "--budget",
+        "--trials",
+        "--test-episodes",
+        "--workers",
+        "--resume",
+        "--evaluate",
+        "--seed",
+        "--out",
+        "--json",
+        "--plots",
+    ):
+        assert option in result.stdout, option
+
+
+def test_copying_a_finished_run_and_resuming_changes_nothing(
+    compare_run, runner, tmp_path: Path
+) -> None:
+    out, summary = compare_run
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    result = runner.invoke(
+        app,
+        [
+            "neuroevo",
+            "--compare",
+            "--trials",
+            "2",
+            "--budget",
+            "300",
+            "--test-episodes",
+            "10",
+            "--workers",
+            "1",
+            "--json",
+            "--resume",
+            str(copy),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert without_timing(json.loads(result.stdout)) == without_timing(summary)
+    for name in CSVS:
+        assert (out / name).read_bytes() == (copy / name).read_bytes()

@@ -1,0 +1,185 @@
+"""The neuroevolution engine: config checks, seeds, the trial protocol, statistics, replays."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from scipy import stats
+
+from orlcli.envs import cartpole
+from orlcli.errors import ConfigError
+from orlcli.experiments import neuroevo as ne
+from orlcli.policies.mlp import MLPPolicy
+
+
+def replay_in_gymnasium(vector, bias: bool, seed: int) -> int:
+    """Steps balanced in a plain gymnasium CartPole-v1 loop with the torch policy."""
+    policy = MLPPolicy.from_vector(np.asarray(vector), bias)
+    env = gym.make("CartPole-v1")
+    obs, _ = env.reset(seed=seed)
+    steps = 0
+    while True:
+        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+        steps += 1
+        if terminated or truncated:
+            return steps
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"budget": 0}, "budget"),
+        ({"trials": 0}, "trials"),
+        ({"test_episodes": 0}, "test_episodes"),
+        ({"start": "sideways"}, "start"),
+        ({"sigma0": 0.0}, "sigma0"),
+        ({"sigma0": math.inf}, "sigma0"),
+        ({"popsize": 1}, "popsize"),
+    ],
+)
+def test_config_rejects(kwargs, field) -> None:
+    with pytest.raises(ConfigError) as info:
+        ne.NeuroevoConfig(**kwargs)
+    assert info.value.field == field
+
+
+def test_config_defaults_follow_the_notebook() -> None:
+    c = ne.NeuroevoConfig(start="fixed")
+    assert c.start is ne.StartMode.FIXED
+    d = ne.NeuroevoConfig()
+    assert (d.sigma0, d.init_std, d.budget, d.trials, d.test_episodes) == (
+        0.01,
+        0.01,
+        20000,
+        10,
+        100,
+    )
+    assert d.popsize is None and d.start is ne.StartMode.RANDOM
+    assert d.architectures == (True,)
+    assert ne.NeuroevoConfig(compare=True).architectures == (True, False)
+
+
+def test_fitness_is_minus_length_and_minus_1000_at_500() -> None:
+    f = ne.fitness_of_steps(np.array([1, 9, 499, 500]))
+    assert f.tolist() == [-1.0, -9.0, -499.0, -1000.0]
+    assert all(v > ne.FTARGET for v in f[:3]) and f[3] <= ne.FTARGET
+    assert [ne.steps_of_fitness(v) for v in f] == [1, 9, 499, 500]
+
+
+def test_trial_seeds_do_not_depend_on_compare() -> None:
+    one = ne.trial_specs(ne.NeuroevoConfig(trials=3, seed=9))
+    both = ne.trial_specs(ne.NeuroevoConfig(trials=3, seed=9, compare=True))
+    assert [s.seed for s in one] == [s.seed for s in both if s.bias]
+    assert len({s.seed for s in both}) == 6
+
+
+@pytest.fixture(scope="module")
+def nobias_trials():
+    config = ne.NeuroevoConfig(bias=False, trials=3, seed=11, test_episodes=30)
+    return [ne.run_trial(s) for s in ne.trial_specs(config)]
+
+
+def test_trial_is_deterministic(nobias_trials) -> None:
+    spec = ne.trial_specs(ne.NeuroevoConfig(bias=False, trials=3, seed=11, test_episodes=30))[0]
+    again = ne.run_trial(spec)
+    a, b = again.to_json(), nobias_trials[0].to_json()
+    a.pop("wall_s"), b.pop("wall_s")
+    assert a == b
+    assert ne.TrialResult.from_json(nobias_trials[0].to_json()) == nobias_trials[0]
+
+
+def test_trial_records_are_consistent(nobias_trials) -> None:
+    for t in nobias_trials:
+        assert t.solved and t.stop_reason == "solved" and t.best_steps == 500
+        assert len(t.train_episodes) == t.evaluations == t.history[-1][1]
+        assert t.generations == len(t.history)
+        # only the last episode reached 500 steps: the trial stops at the first one
+        assert [s for _, s in t.train_episodes].count(500) == 1
+        assert t.train_episodes[-1] == (t.solved_on_reset_seed, 500)
+        train = {s for s, _ in t.train_episodes}
+        test = {s for s, _ in t.test_episodes}
+        assert not train & test
+        assert all(s % 2 == 0 for s in train) and all(s % 2 == 1 for s in test)
+        assert len(t.test_episodes) == 30
+        # a bias-free network is odd: from the mirrored start -s it lasts exactly as long
+        assert t.mirror_agreement == 1.0
+        assert list(t.test_mirror_steps) == [s for _, s in t.test_episodes]
+        assert t.test.mean == pytest.approx(np.mean([s for _, s in t.test_episodes]))
+        # history: best so far is monotone and ends at 500
+        so_far = [h[3] for h in t.history]
+        assert so_far == sorted(so_far) and so_far[-1] == 500
+
+
+def test_solution_replays_in_plain_gymnasium(nobias_trials) -> None:
+    for t in nobias_trials:
+        assert replay_in_gymnasium(t.vector, t.bias, t.solved_on_reset_seed) == 500
+        # and the recorded test lengths are gymnasium's too
+        for seed, steps in t.test_episodes[:5]:
+            assert replay_in_gymnasium(t.vector, t.bias, seed) == steps
+
+
+def test_budget_and_pycma_stops_are_not_solved() -> None:
+    spec = ne.trial_specs(ne.NeuroevoConfig(trials=1, seed=3, budget=20, test_episodes=2))[0]
+    r = ne.run_trial(spec)
+    assert not r.solved and r.stop_reason == "budget" and r.evaluations == 20
+    assert r.solved_on_reset_seed is None and len(r.train_episodes) == 20
+    # a tiny step size in fixed-start mode: every candidate balances equally long -> pycma stops
+    flat = ne.NeuroevoConfig(
+        trials=1, seed=3, sigma0=1e-9, popsize=4, start="fixed", test_episodes=2
+    )
+    r = ne.run_trial(ne.trial_specs(flat)[0])
+    assert not r.solved and r.stop_reason.startswith("pycma:") and "tolfun" in r.stop_reason
+    assert len({s for s, _ in r.train_episodes}) == 1  # one reset seed for every evaluation
+
+
+def test_fixed_start_uses_one_seed() -> None:
+    spec = ne.trial_specs(ne.NeuroevoConfig(bias=False, trials=1, seed=4, start="fixed"))[0]
+    r = ne.run_trial(spec)
+    assert len({s for s, _ in r.train_episodes}) == 1
+
+
+def test_median_ci_is_the_order_statistic_interval() -> None:
+    x = [5, 1, 9, 3, 7, 2, 8, 4, 6, 10]
+    iv = ne.median_ci(x)
+    # n = 10: P(Bin(10, 1/2) <= 1) = 0.0107 <= 0.025 < P(<= 2): ranks 2 and 9
+    assert (iv.estimate, iv.low, iv.high) == (5.5, 2.0, 9.0)
+    assert ne.median_ci([1, 2, 3]).low is None  # too few values for 95%
+
+
+def test_mean_ci_is_student_t() -> None:
+    x = np.array([3.0, 5.0, 4.0, 8.0])
+    iv = ne.mean_ci(x)
+    lo, hi = stats.t.interval(0.95, 3, loc=x.mean(), scale=stats.sem(x))
+    assert iv.estimate == 5.0
+    assert iv.low == pytest.approx(lo) and iv.high == pytest.approx(hi)
+
+
+def test_summary_and_comparison(nobias_trials) -> None:
+    spec = ne.trial_specs(ne.NeuroevoConfig(trials=1, seed=3, budget=20, test_episodes=2))[0]
+    unsolved = ne.run_trial(spec)
+    s = ne.summarise_architecture(False, nobias_trials)
+    assert s.parameters == 25 and s.solved == 3 and s.stop_reasons == {"solved": 3}
+    assert s.evaluations_median.estimate == float(np.median([t.evaluations for t in nobias_trials]))
+    c = ne.compare([unsolved], nobias_trials)
+    expected = stats.mannwhitneyu([math.inf], [t.evaluations for t in nobias_trials])
+    assert c.evaluations.u_bias == expected.statistic
+    assert c.evaluations.p_value == pytest.approx(expected.pvalue)
+    assert c.test_steps.p_value is None  # no solution with bias to test
+    assert "Evaluations to solve" in c.reading and "not testable" in c.reading
+
+
+def test_evaluate_policy(nobias_trials) -> None:
+    t = nobias_trials[0]
+    e = ne.evaluate_policy("x.json", np.array(t.vector), False, t.solved_on_reset_seed, 20, seed=5)
+    assert e.replay_steps == 500
+    assert len(e.test_episodes) == 20 and all(s % 2 == 1 for s, _ in e.test_episodes)
+    lengths = cartpole.rollout_mlp(
+        np.repeat(np.array([t.vector]), 20, axis=0),
+        False,
+        cartpole.reset_states([s for s, _ in e.test_episodes]),
+    )
+    assert lengths.tolist() == [n for _, n in e.test_episodes]
+    assert e.stats.frac_500 == pytest.approx(np.mean(lengths == 500))
