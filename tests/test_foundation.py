@@ -138,14 +138,13 @@ def test_ctrl_c_exits_130_and_keeps_finished_files(tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     code = (
         "import time, orlcli.experiments.gauss as g\n"
-        "real = g.run_gauss\n"
         "def slow(config):\n"
-        "    open(%r, 'w').close()\n"
+        "    open({!r}, 'w').close()\n"
         "    time.sleep(60)\n"
         "g.run_gauss = slow\n"
         "from orlcli.cli.app import main\n"
         "main()\n"
-    ) % str(tmp_path / "started")
+    ).format(str(tmp_path / "started"))
     process = subprocess.Popen(
         [sys.executable, "-c", code, "gauss", "--out", str(out)],
         stdout=subprocess.PIPE,

@@ -98,14 +98,9 @@ def root(
 
 def _register() -> None:
     # One line per command module; each exposes ``register(app)``.
-    from orlcli.cli import gauss, neuroevo, riverswim, shape
+    from orlcli.cli import assignment, gauss, neuroevo, riverswim, shape
 
-    for module in (
-        gauss,
-        riverswim,
-        shape,
-        neuroevo,
-    ):
+    for module in (assignment, gauss, neuroevo, riverswim, shape):
         module.register(app)
 
 
