@@ -23,7 +23,9 @@ from orlcli.cli.options import (
     PlotsOption,
     QuietOption,
     SeedOption,
+    WorkersOption,
     parse_count,
+    resolve_workers,
 )
 from orlcli.errors import ConfigError
 
@@ -75,14 +77,7 @@ def neuroevo(
             parser=parse_count, help="Random-start test episodes per solution (or --evaluate)."
         ),
     ] = 100,
-    workers: Annotated[
-        int | None,
-        typer.Option(
-            parser=parse_count,
-            help="Worker processes for trials (default: all cores); 1 runs serially.",
-            show_default=False,
-        ),
-    ] = None,
+    workers: WorkersOption = None,
     resume: Annotated[
         Path | None,
         typer.Option(
@@ -110,12 +105,9 @@ def neuroevo(
     policies/<architecture>-<trial>.json, trials.jsonl (the resume log) and figures.
     """
     from orlcli.experiments.neuroevo import NeuroevoConfig
-    from orlcli.parallel import default_workers
 
     options = CommonOptions(out, force, json_out, quiet, plots, seed)
-    if workers is not None and workers < 1:
-        raise ConfigError("workers", "an integer >= 1", workers)
-    n_workers = default_workers() if workers is None else workers
+    n_workers = resolve_workers(workers)
     if evaluate is not None:
         raise typer.Exit(_evaluate(evaluate, test_episodes, options))
     if resume is not None and out is not None:

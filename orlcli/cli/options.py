@@ -100,6 +100,29 @@ SeedOption = Annotated[
 ]
 
 
+WorkersOption = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        parser=parse_count,
+        help="Worker processes (default: all cores; 1 runs serially); results do not depend on it.",
+        show_default=False,
+    ),
+]
+
+
+def resolve_workers(workers: int | None) -> int:
+    """``--workers``: all cores when omitted; at least 1."""
+    from orlcli.errors import ConfigError
+    from orlcli.parallel import default_workers
+
+    if workers is None:
+        return default_workers()
+    if workers < 1:
+        raise ConfigError("workers", "an integer >= 1", workers)
+    return workers
+
+
 @dataclass(frozen=True)
 class CommonOptions:
     """The options every command shares."""

@@ -16,9 +16,10 @@ from orlcli.cli.options import (
     PlotsOption,
     QuietOption,
     SeedOption,
+    WorkersOption,
     parse_count,
+    resolve_workers,
 )
-from orlcli.parallel import default_workers
 
 
 class Variant(enum.StrEnum):
@@ -60,14 +61,7 @@ def riverswim(
             "recorded.",
         ),
     ] = "log:200",
-    workers: Annotated[
-        int | None,
-        typer.Option(
-            parser=parse_count,
-            help="Worker processes for the runs (default: all cores); results do not depend on it.",
-            show_default=False,
-        ),
-    ] = None,
+    workers: WorkersOption = None,
     seed: SeedOption = None,
     out: OutOption = None,
     force: ForceOption = False,
@@ -92,7 +86,7 @@ def riverswim(
         variants=tuple(v.value for v in variant) if variant else ("standard",),
         runs=runs,
         record=record,
-        workers=default_workers() if workers is None else workers,
+        workers=resolve_workers(workers),
     )
     run_seed = seed_of(options)
     code = execute(

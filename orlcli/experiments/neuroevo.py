@@ -35,6 +35,8 @@ from orlcli.algos.cmaes_loop import CMAES, Evaluation, SearchResult, default_pop
 from orlcli.envs import cartpole
 from orlcli.errors import ConfigError
 from orlcli.seeding import child_sequences, generator, int_seed
+from orlcli.stats import bootstrap_mean_interval, median_interval, t_interval
+from orlcli.stats import mann_whitney as mann_whitney_u
 
 #: Fitness pycma sees for a 500-step episode (the notebook's convention).
 SOLVED_FITNESS = -1000.0
@@ -355,37 +357,29 @@ class Interval:
 
 def mean_ci(values: Sequence[float], level: float = 0.95) -> Interval:
     """Mean with a Student-t interval over independent trials."""
-    from scipy import stats
-
     a = np.asarray(values, dtype=np.float64)
     if a.size == 0:
         return Interval(None, None, None, "t")
-    m = float(a.mean())
-    if a.size == 1:
-        return Interval(m, None, None, "t")
-    half = float(stats.t.ppf(0.5 + level / 2, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size))
-    return Interval(m, m - half, m + half, "t")
+    bounds = t_interval(a, level)
+    return Interval(float(a.mean()), *(bounds or (None, None)), "t")
+
+
+def skewed_mean_ci(values: Sequence[float], level: float = 0.95) -> Interval:
+    """Mean with a BCa bootstrap interval (evaluations-to-solve are skewed and positive)."""
+    a = np.asarray(values, dtype=np.float64)
+    if a.size == 0:
+        return Interval(None, None, None, "BCa bootstrap")
+    bounds = bootstrap_mean_interval(a, level)
+    return Interval(float(a.mean()), *(bounds or (None, None)), "BCa bootstrap")
 
 
 def median_ci(values: Sequence[float], level: float = 0.95) -> Interval:
-    """Median with the distribution-free order-statistic interval [x_(j), x_(n+1-j)].
-
-    ``j`` is the largest rank with P(Binomial(n, 1/2) < j) <= (1 - level)/2, so the
-    coverage is at least ``level``; with too few values there is none.
-    """
-    from scipy import stats
-
-    a = np.sort(np.asarray(values, dtype=np.float64))
-    n = a.size
-    if n == 0:
+    """Median with the distribution-free order-statistic interval (``orlcli.stats``)."""
+    a = np.asarray(values, dtype=np.float64)
+    if a.size == 0:
         return Interval(None, None, None, "order statistics")
-    med = float(np.median(a))
-    j = 0
-    while j + 1 <= n and stats.binom.cdf(j, n, 0.5) <= (1 - level) / 2:
-        j += 1
-    if j == 0:
-        return Interval(med, None, None, "order statistics")
-    return Interval(med, float(a[j - 1]), float(a[n - j]), "order statistics")
+    bounds = median_interval(a, level)
+    return Interval(float(np.median(a)), *(bounds or (None, None)), "order statistics")
 
 
 @dataclass(frozen=True)
@@ -423,7 +417,7 @@ def summarise_architecture(bias: bool, trials: Sequence[TrialResult]) -> Archite
         trials=len(trials),
         solved=len(solved),
         stop_reasons=dict(sorted(reasons.items())),
-        evaluations_mean=mean_ci(evals),
+        evaluations_mean=skewed_mean_ci(evals),
         evaluations_median=median_ci(evals),
         test_mean_steps=mean_ci(tests),
         test_median_steps=median_ci(tests),
@@ -447,8 +441,6 @@ class MannWhitney:
 
 
 def mann_whitney(quantity: str, bias: Sequence[float], nobias: Sequence[float], note: str):
-    from scipy import stats
-
     if len(bias) == 0 or len(nobias) == 0:
         return MannWhitney(
             quantity,
@@ -460,7 +452,7 @@ def mann_whitney(quantity: str, bias: Sequence[float], nobias: Sequence[float], 
             None,
             note + "; not tested: an architecture has no values",
         )
-    res = stats.mannwhitneyu(bias, nobias, alternative="two-sided")
+    u_statistic, p_value = mann_whitney_u(bias, nobias)
 
     def med(v: Sequence[float]) -> float:
         return float(np.median(np.asarray(v, dtype=np.float64)))
@@ -471,8 +463,8 @@ def mann_whitney(quantity: str, bias: Sequence[float], nobias: Sequence[float], 
         len(nobias),
         med(bias),
         med(nobias),
-        float(res.statistic),
-        float(res.pvalue),
+        u_statistic,
+        p_value,
         note,
     )
 

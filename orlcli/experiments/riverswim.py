@@ -22,6 +22,7 @@ import numpy as np
 
 from orlcli.envs.riverswim import ACTION_NAMES, VARIANTS, noisy_pair, riverswim_model
 from orlcli.errors import ConfigError
+from orlcli.stats import mann_whitney, t_interval, welch
 
 METRICS = ("q_error", "policy_diff", "return_loss")
 #: The most recorded times a run may keep (the grid's memory is the only part that grows).
@@ -208,45 +209,22 @@ def run_task(task: RunTask) -> dict[str, Any]:
 
 def mean_ci(values: np.ndarray, level: float = 0.95) -> dict[str, Any]:
     """Mean, sample standard deviation and a t-based confidence interval of the mean."""
-    from scipy import stats
-
     x = np.asarray(values, dtype=float)
     n = x.size
     mean = float(x.mean()) if n else math.nan
     if n < 2:
         return {"n": n, "mean": mean, "sd": None, "ci95": None}
-    sd = float(x.std(ddof=1))
-    half = float(stats.t.ppf(0.5 + level / 2, n - 1)) * sd / math.sqrt(n)
-    return {"n": n, "mean": mean, "sd": sd, "ci95": [mean - half, mean + half]}
+    return {"n": n, "mean": mean, "sd": float(x.std(ddof=1)), "ci95": list(t_interval(x, level))}
 
 
 def _welch(a: np.ndarray, b: np.ndarray) -> tuple[float | None, list[float] | None]:
     """Welch t-test p-value and the 95% CI of mean(b) - mean(a) (Welch-Satterthwaite df)."""
-    from scipy import stats
-
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if a.size < 2 or b.size < 2:
-        return None, None
-    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
-    diff = float(b.mean() - a.mean())
-    if va + vb == 0.0:
-        return (1.0 if diff == 0.0 else 0.0), [diff, diff]
-    se = math.sqrt(va + vb)
-    df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
-    p = float(2 * stats.t.sf(abs(diff) / se, df))
-    half = float(stats.t.ppf(0.975, df)) * se
-    return p, [diff - half, diff + half]
+    return welch(a, b)
 
 
 def _mann_whitney(a: np.ndarray, b: np.ndarray) -> float | None:
-    from scipy import stats
-
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if a.size < 1 or b.size < 1:
-        return None
-    if np.all(a == a[0]) and np.all(b == a[0]):
-        return 1.0
-    return float(stats.mannwhitneyu(a, b, alternative="two-sided").pvalue)
+    test = mann_whitney(a, b)
+    return None if test is None else test[1]
 
 
 def _fmt(x: float | None) -> str:

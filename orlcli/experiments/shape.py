@@ -240,14 +240,9 @@ def checkpoint_steps(steps: int, count: int = CHECKPOINTS) -> np.ndarray:
 
 def _band(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean over runs (axis 0) and its 95% Student-t confidence band."""
-    mean = values.mean(axis=0)
-    n = values.shape[0]
-    if n < 2:
-        return mean, mean.copy(), mean.copy()
-    from scipy.stats import t as student_t
+    from orlcli.stats import t_band
 
-    half = float(student_t.ppf(0.975, n - 1)) * values.std(axis=0, ddof=1) / math.sqrt(n)
-    return mean, mean - half, mean + half
+    return t_band(values)
 
 
 def learning_settings(

@@ -23,15 +23,9 @@ COLORS = {"standard": "tab:blue", "uniform-reward": "tab:orange"}
 
 def mean_band(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per column: the mean and the ends of its 95% t-interval (the mean itself for one run)."""
-    from scipy import stats
+    from orlcli.stats import t_band
 
-    values = np.asarray(values, dtype=float)
-    mean = values.mean(axis=0)
-    n = values.shape[0]
-    if n < 2:
-        return mean, mean, mean
-    half = stats.t.ppf(0.5 + level / 2, n - 1) * values.std(axis=0, ddof=1) / np.sqrt(n)
-    return mean, mean - half, mean + half
+    return t_band(values, level)
 
 
 def metric_figure(result, metric: str):

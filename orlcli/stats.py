@@ -1,0 +1,119 @@
+"""Confidence intervals and tests shared by every command's summaries and figures.
+
+One implementation each: Student-t intervals (scalar and per column, for bands
+over runs), the distribution-free median interval, a BCa bootstrap interval for
+skewed positive quantities, Welch's t-test and the Mann-Whitney U test. All are
+deterministic functions of the data (the bootstrap uses a fixed internal seed).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+#: The bootstrap's resampling stream is fixed, so an interval depends on the data alone.
+BOOTSTRAP_SEED = 20080913
+BOOTSTRAP_RESAMPLES = 9999
+
+
+def t_band(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over axis 0 and the ends of its Student-t interval, per column.
+
+    With fewer than two rows the band collapses onto the mean.
+    """
+    from scipy import stats
+
+    values = np.asarray(values, dtype=float)
+    mean = values.mean(axis=0)
+    n = values.shape[0]
+    if n < 2:
+        return mean, np.array(mean, copy=True), np.array(mean, copy=True)
+    half = stats.t.ppf(0.5 + level / 2, n - 1) * values.std(axis=0, ddof=1) / math.sqrt(n)
+    return mean, mean - half, mean + half
+
+
+def t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float] | None:
+    """Student-t interval of the mean; None with fewer than two values."""
+    values = np.asarray(values, dtype=float)
+    if values.size < 2:
+        return None
+    _, low, high = t_band(values, level)
+    return float(low), float(high)
+
+
+def median_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float] | None:
+    """Distribution-free interval [x_(j), x_(n+1-j)] for the median.
+
+    ``j`` is the largest rank with P(Binomial(n, 1/2) < j) <= (1 - level)/2, so
+    the coverage is at least ``level``; None when n is too small for any j.
+    """
+    from scipy import stats
+
+    ordered = np.sort(np.asarray(values, dtype=float))
+    n = ordered.size
+    j = 0
+    while j + 1 <= n and stats.binom.cdf(j, n, 0.5) <= (1 - level) / 2:
+        j += 1
+    if j == 0:
+        return None
+    return float(ordered[j - 1]), float(ordered[n - j])
+
+
+def bootstrap_mean_interval(
+    values: Sequence[float], level: float = 0.95
+) -> tuple[float, float] | None:
+    """BCa bootstrap interval of the mean: stays inside the data's range for skewed samples.
+
+    A t-interval of evaluations-to-solve can reach below zero when one trial is
+    slow; the bootstrap does not. None with fewer than three distinct values.
+    """
+    from scipy import stats
+
+    values = np.asarray(values, dtype=float)
+    if values.size < 2 or np.unique(values).size < 3:
+        return t_interval(values, level) if values.size >= 2 else None
+    result = stats.bootstrap(
+        (values,),
+        np.mean,
+        n_resamples=BOOTSTRAP_RESAMPLES,
+        confidence_level=level,
+        method="BCa",
+        rng=np.random.default_rng(BOOTSTRAP_SEED),
+    )
+    low, high = result.confidence_interval
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return t_interval(values, level)
+    return float(low), float(high)
+
+
+def welch(a: Sequence[float], b: Sequence[float], level: float = 0.95):
+    """Welch's t-test: (two-sided p, interval of mean(b) - mean(a)); (None, None) if undefined."""
+    from scipy import stats
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.size < 2 or b.size < 2:
+        return None, None
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    diff = float(b.mean() - a.mean())
+    if va + vb == 0.0:
+        return (1.0 if diff == 0.0 else 0.0), [diff, diff]
+    se = math.sqrt(va + vb)
+    df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    p = float(2 * stats.t.sf(abs(diff) / se, df))
+    half = float(stats.t.ppf(0.5 + level / 2, df)) * se
+    return p, [diff - half, diff + half]
+
+
+def mann_whitney(a: Sequence[float], b: Sequence[float]) -> tuple[float, float] | None:
+    """Two-sided Mann-Whitney U test: (U of a, p); p = 1 when every value is the same."""
+    from scipy import stats
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.size < 1 or b.size < 1:
+        return None
+    if np.all(a == a[0]) and np.all(b == a[0]):
+        return float(a.size * b.size / 2.0), 1.0
+    result = stats.mannwhitneyu(a, b, alternative="two-sided")
+    return float(result.statistic), float(result.pvalue)
