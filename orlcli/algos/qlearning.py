@@ -188,6 +188,21 @@ class QLearningRun:
     q_final: np.ndarray  # final Q in M's terms (Q' + Phi)
 
 
+def sampling_cdf(P: np.ndarray) -> np.ndarray:
+    """Cumulative rows of P for inverse-CDF sampling, pinned to exactly 1.
+
+    A valid row may sum to 1 - 1e-9; an unpinned cumulative would then send a uniform
+    above its total to the fall-back (last) state even when that state has probability
+    zero. Pinning from each row's last positive entry on means u < 1 always stops at
+    a state with positive probability.
+    """
+    cum = np.cumsum(P, axis=2)
+    S = P.shape[2]
+    last_positive = S - 1 - np.argmax(P[:, :, ::-1] > 0.0, axis=2)
+    cum[np.arange(S) >= last_positive[..., None]] = 1.0
+    return cum
+
+
 def q_learning(
     P: np.ndarray,
     R: np.ndarray,
@@ -216,7 +231,7 @@ def q_learning(
         np.any(np.diff(checkpoints) <= 0) or checkpoints[0] < 1 or checkpoints[-1] > steps
     ):
         raise ValueError("checkpoints must be strictly increasing step counts in 1..steps")
-    cum_P = np.cumsum(P, axis=2)
+    cum_P = sampling_cdf(P)
     vstar = qstar.max(axis=1)
     run = kernel(use_numba)
     states = []

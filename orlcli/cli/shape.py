@@ -53,7 +53,10 @@ def shape(
     ] = 1,
     tolerance: Annotated[
         float,
-        typer.Option(help="Relative tolerance of the checks (times max(1, max|V*|, max|Phi|))."),
+        typer.Option(
+            help="Relative tolerance of the checks (times max(1, max|Q*_M|); comparisons "
+            "with M' add 64 * eps * max|Phi| / (1 - gamma) for rounding)."
+        ),
     ] = 1e-8,
     learn: Annotated[
         bool, typer.Option("--learn", help="Also compare Q-learning with and without shaping.")
@@ -141,7 +144,8 @@ def _write(ctx: RunContext, result: Any) -> None:
     numbers = problem.state_numbers
     ctx.run_dir.write_csv(
         "rewards.csv",
-        ["state", "action", "reward", "shaped_reward", "phi"],
+        # the five required columns first, in this order; then the numbering of "state"
+        ["state", "action", "reward", "shaped_reward", "phi", "index_base"],
         [
             [
                 numbers[s],
@@ -149,6 +153,7 @@ def _write(ctx: RunContext, result: Any) -> None:
                 float(problem.R[s, a]),
                 float(result.shaped_reward[s, a]),
                 float(problem.phi[s]),
+                problem.index_base,
             ]
             for s in range(problem.n_states)
             for a in range(len(problem.action_names))
@@ -164,6 +169,7 @@ def _write(ctx: RunContext, result: Any) -> None:
             "v_star_minus_phi",
             "optimal_actions",
             "shaped_optimal_actions",
+            "index_base",
         ],
         [
             [
@@ -174,6 +180,7 @@ def _write(ctx: RunContext, result: Any) -> None:
                 float(check.v[s] - problem.phi[s]),
                 " ".join(problem.action_names[a] for a in sorted(check.optimal_actions[s])),
                 " ".join(problem.action_names[a] for a in sorted(check.shaped_optimal_actions[s])),
+                problem.index_base,
             ]
             for s in range(problem.n_states)
         ],
@@ -243,6 +250,7 @@ def _write(ctx: RunContext, result: Any) -> None:
 def _render(console: Any, result: Any) -> None:
     from rich.markup import escape
 
+    from orlcli.mdp.shaping import ROUNDING_FACTOR
     from orlcli.output.console import fmt, table
 
     problem, check, config = result.problem, result.check, result.config
@@ -260,7 +268,7 @@ def _render(console: Any, result: Any) -> None:
             + [fmt(float(result.shaped_reward[s, a]), 6) for a in range(len(actions))]
         )
     title = (
-        f"R and R' of {source}, gamma = {problem.gamma:g}, Phi = {config.phi.strip()}, "
+        f"R and R' of {source}, gamma = {problem.gamma:g}, Phi = {escape(config.phi.strip())}, "
         f"states numbered from {problem.index_base} (--index-base {problem.index_base})"
     )
     console.print(table(title, columns, rows))
@@ -295,6 +303,13 @@ def _render(console: Any, result: Any) -> None:
             ]
         )
     console.print(table("Verification", ["claim", "measured", "tolerance", "verdict"], claims))
+    console.print(
+        f"tolerances: optimal actions of M within {fmt(check.optimal_tolerance, 3)} "
+        f"(= {config.tolerance:g} * max(1, max|Q*_M|)); M against M' within {tol} "
+        f"(adds {fmt(check.rounding_allowance, 3)} = {ROUNDING_FACTOR:g} * eps * max|Phi| "
+        "/ (1 - gamma))",
+        highlight=False,
+    )
     console.print(f"pi*_M  = {policy}\npi*_M' = {shaped_policy}", highlight=False)
     learning = result.learning
     if learning is not None:
@@ -304,7 +319,7 @@ def _render(console: Any, result: Any) -> None:
             settled, first = st.median_settled_step, st.median_first_optimal_step
             rows.append(
                 [
-                    st.name,
+                    escape(st.name),  # contains the --phi text
                     f"{st.settled_runs}/{runs}",
                     "never" if settled is None else fmt(settled, 6),
                     "never" if first is None else fmt(first, 6),

@@ -30,7 +30,13 @@ import numpy as np
 
 from orlcli.errors import ConfigError
 from orlcli.mdp.potential import VSTAR, parse_potential
-from orlcli.mdp.shaping import DEFAULT_TOLERANCE, ShapingCheck, shaped_reward, verify_shaping
+from orlcli.mdp.shaping import (
+    DEFAULT_TOLERANCE,
+    ShapingCheck,
+    shaped_reward,
+    tolerance_rule,
+    verify_shaping,
+)
 
 #: RiverSwim size when neither --states nor --mdp is given (the assignment's 6 states).
 DEFAULT_STATES = 6
@@ -144,9 +150,9 @@ class LearningSetting:
     name: str  # "Phi = 0", "Phi = s/2", "Phi = V*"
     phi: np.ndarray
     policy_diff_mean: np.ndarray  # per checkpoint
-    policy_diff_band: tuple[np.ndarray, np.ndarray]  # 95% confidence band of the mean
+    policy_diff_band: tuple[np.ndarray, np.ndarray]  # 95% band of the mean, clipped to [0, S]
     v_error_mean: np.ndarray  # ||V* - V_t||_inf in M's terms, per checkpoint
-    v_error_band: tuple[np.ndarray, np.ndarray]
+    v_error_band: tuple[np.ndarray, np.ndarray]  # 95% band of the mean, clipped to >= 0
     q_error_mean: np.ndarray  # ||Q* - Q_t||_inf in M's terms, per checkpoint
     first_optimal_steps: list[int | None]  # per run: first t with an optimal greedy policy
     settled_steps: list[int | None]  # per run: t from which it stays optimal (None: not by the end)
@@ -290,10 +296,14 @@ def run_learning(
     on_result = None if progress is None else (lambda i, r: progress(1))
     per_run = run_tasks(_learn_run, payloads, config.workers, on_result)
     out = []
+    S = problem.n_states
     for k, (name, phi) in enumerate(settings):
         runs = [r[k] for r in per_run]
         pd_mean, pd_lo, pd_hi = _band(np.array([r.policy_diff for r in runs], dtype=float))
         ve_mean, ve_lo, ve_hi = _band(np.array([r.v_error for r in runs]))
+        # the t-band can leave the metric's range (few runs, skewed counts): clip it there
+        pd_lo, pd_hi = np.clip(pd_lo, 0.0, S), np.clip(pd_hi, 0.0, S)
+        ve_lo, ve_hi = np.maximum(ve_lo, 0.0), np.maximum(ve_hi, 0.0)
         out.append(
             LearningSetting(
                 name=name,
@@ -313,7 +323,8 @@ def run_learning(
         checkpoints=checkpoints,
         settings=out,
         step_size=f"alpha = 1 / N(s,a)^{config.step_exponent:g}, N(s,a) counting the current visit",
-        band="mean +- t_{0.975, runs-1} * sd / sqrt(runs) (95% confidence band of the mean)",
+        band="mean +- t_{0.975, runs-1} * sd / sqrt(runs) (95% confidence band of the mean), "
+        "clipped to [0, S] for PolicyDiff and to >= 0 for the value error",
     )
 
 
@@ -392,7 +403,9 @@ def results_dict(result: ShapeResult) -> dict[str, Any]:
         "shaped_value_max_abs": check.shaped_value_max_abs,
         "vstar_potential_zero_value": result.vstar_zero,
         "tolerance": check.tolerance,
-        "tolerance_rule": f"{result.config.tolerance:g} * max(1, max|V*_M|, max|Phi|)",
+        "optimal_actions_tolerance": check.optimal_tolerance,
+        "rounding_allowance": check.rounding_allowance,
+        "tolerance_rule": tolerance_rule(result.config.tolerance),
         "identities_hold": result.identities_hold,
     }
     if result.learning is not None:

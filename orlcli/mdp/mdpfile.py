@@ -13,9 +13,10 @@ File format (an object; only these keys)::
 Positions in the file are 0-based (``P[2][1]`` is the third state, second action).
 Rules: P and R are lists of numbers of the right nesting and lengths; every
 probability is in [0, 1]; every row P[s][a] sums to 1 within 1e-9; rewards are
-finite. Every violation is a ``ConfigError('mdp', ...)`` naming the state and the
-action (by position and, when given, by name). The discount comes from
-``--gamma``, not from the file.
+finite and at most ``MAX_REWARD`` (1e12) in absolute value, so V* cannot overflow;
+the JSON may nest at most about 1000 levels (Python's decoder). Every violation is a
+``ConfigError('mdp', ...)`` naming the state and the action (by position and, when
+given, by name). The discount comes from ``--gamma``, not from the file.
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ _KEYS = ("P", "R", "states", "actions", "description")
 #: Refuse absurd files before building arrays from them.
 MAX_STATES = 5000
 MAX_ACTIONS = 100
+#: Largest |R(s, a)| accepted: V* is up to max|R| / (1 - gamma), so a bigger reward can
+#: overflow (1e308 makes V* NaN) or leave no precision for the checks.
+MAX_REWARD = 1e12
 
 
 @dataclass(frozen=True)
@@ -106,6 +110,10 @@ def load_mdp(path: Path) -> MDPFile:
         data = json.loads(text)
     except json.JSONDecodeError as error:
         raise _fail(path, "valid JSON", f"{error.msg} at line {error.lineno}") from None
+    except RecursionError:  # the decoder recurses once per nesting level
+        raise _fail(
+            path, "JSON nested at most about 1000 levels deep", "nesting too deep"
+        ) from None
     return mdp_from_dict(data, path)
 
 
@@ -175,9 +183,11 @@ def mdp_from_dict(data: Any, path: Path = Path("<mdp>")) -> MDPFile:
             raise _fail(path, f"{A} rewards in every R[s]", f"R[{s}] ({names.state(s)}) has {got}")
         for a, raw in enumerate(per_state):
             r = _number(raw)
+            where = f"R[{s}][{a}] ({names.both(s, a)})"
             if r is None:
-                where = f"R[{s}][{a}] ({names.both(s, a)})"
                 raise _fail(path, "finite numbers in R", f"{where} is {raw!r}")
+            if abs(r) > MAX_REWARD:
+                raise _fail(path, "rewards with |R| <= 1e12", f"{where} is {raw!r}")
             R[s, a] = r
     action_names = tuple(actions) if actions else tuple(str(a) for a in range(A))
     return MDPFile(P, R, tuple(states) if states else None, action_names, description)

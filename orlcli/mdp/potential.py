@@ -15,20 +15,24 @@ Grammar (anything else is refused, naming the offending part and its column)::
 
 - ``s`` is the state number (1..S with index base 1, 0..S-1 with index base 0);
   ``n`` is the number of states S.
-- Numbers are decimal literals (``2``, ``0.5``, ``1e-3``); no strings, complex numbers
-  or booleans. ``log(x, b)`` is the base-b logarithm; ``min``/``max`` take 2 or more
-  arguments.
+- Numbers are decimal literals (``2``, ``0.5``, ``1e-3``), checked on their source text
+  (``0x10``, ``0b1``, ``1_000`` are refused); no strings, complex numbers or booleans.
+  ``log(x, b)`` is the base-b logarithm (b > 0, b != 1); ``min``/``max`` take 2 or more
+  arguments. No comments: ``#`` is refused (Python would drop the rest of the text).
 - Caps: at most ``MAX_LENGTH`` characters, nesting depth ``MAX_DEPTH``, ``MAX_NODES``
   nodes, and every exponent of ``**`` at most ``MAX_EXPONENT`` in absolute value
   (checked on its values, state by state).
-- A potential must be finite at every state: ``log(0)`` or ``1/(s-1)`` at s = 1 is an
-  error naming the state.
+- A potential, and every part of it, must be finite at every state: ``log(0)`` or
+  ``1/(s-1)`` at s = 1 is an error naming the state (and ``1/(1/(s-1))`` names its part).
 """
 
 from __future__ import annotations
 
 import ast
+import io
 import math
+import re
+import tokenize
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -149,23 +153,16 @@ class Potential:
     def values(self, n_states: int, index_base: int = 1) -> np.ndarray:
         """Phi at states numbered ``index_base .. index_base + n_states - 1``, as float64.
 
-        Raises ``ConfigError('phi', ...)`` naming the first state where Phi is not
-        finite, or where an exponent exceeds the cap.
+        Raises ``ConfigError('phi', ...)`` naming the first state where Phi or a part
+        of it is not finite, where a log base is <= 0 or 1, or where an exponent
+        exceeds the cap.
         """
         numbers = np.arange(n_states, dtype=float) + index_base
         env = {"s": numbers, "n": np.full(n_states, float(n_states))}
         with np.errstate(all="ignore"):
-            out = np.broadcast_to(_evaluate(self.tree.body, env, self.text, numbers), numbers.shape)
-        out = np.array(out, dtype=float)
-        bad = np.flatnonzero(~np.isfinite(out))
-        if bad.size:
-            i = int(bad[0])
-            raise ConfigError(
-                "phi",
-                f"a potential finite at every state: Phi = {float(out[i])!r} at state "
-                f"s = {int(numbers[i])} (index base {index_base})",
-                self.text,
-            )
+            out = _evaluate(self.tree.body, env, self.text, numbers, index_base)
+            out = np.array(np.broadcast_to(out, numbers.shape), dtype=float)
+        _require_finite(out, self.tree.body, self.text, numbers, index_base)  # constants, names
         return out
 
 
@@ -185,18 +182,73 @@ def parse_potential(text: str) -> Potential:
         raise _refuse(text, f"ASCII characters only ({typed[first]!r})", first + 1)
     if text.strip() == VSTAR:
         raise _refuse(text, "'vstar' is a keyword, not an expression (handled by the caller)")
+    typed = text.strip()
+    if "#" in typed:  # Python would drop the rest as a comment; it is not part of the grammar
+        raise _refuse(text, "comments ('#') are not allowed", typed.index("#") + 1)
     try:
-        tree = ast.parse(text.strip(), mode="eval")
+        tree = ast.parse(typed, mode="eval")
     except SyntaxError as error:
-        detail = (error.msg or "invalid syntax").split("(")[0].strip()
-        raise _refuse(text, f"syntax error: {detail}", error.offset) from None
+        detail = _DETECTED_AT.sub("", error.msg or "invalid syntax").strip() or "invalid syntax"
+        offset = error.offset
+        if not offset or offset > len(typed):  # Python reports "unexpected end" as 0
+            detail, offset = f"{detail} (the expression ends too early)", len(typed) + 1
+        raise _refuse(text, f"syntax error: {detail}", offset) from None
     except (ValueError, RecursionError, MemoryError) as error:
         raise _refuse(text, f"unparsable: {error}") from None
+    _check_tokens(typed, text)
     nodes = sum(1 for _ in ast.walk(tree))
     if nodes > MAX_NODES:
         raise _refuse(text, f"at most {MAX_NODES} syntax nodes ({nodes} given)")
     _check(tree.body, text, 1)
     return Potential(text, tree)
+
+
+#: Decimal literals only: digits with an optional fraction and exponent (no 0x/0o/0b, no _).
+_DECIMAL = re.compile(r"(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+#: Python appends "(detected at line 1)" to some messages; one line needs no line number.
+_DETECTED_AT = re.compile(r"\s*\(detected at line \d+\)")
+
+
+def _check_tokens(typed: str, text: str) -> None:
+    """Refuse what the AST no longer shows: non-decimal spellings of numbers, any token
+    that is not an operator, name or number (the tree check reports strings itself)."""
+    try:
+        tokens = list(tokenize.generate_tokens(io.StringIO(typed).readline))
+    except (tokenize.TokenError, SyntaxError):  # pragma: no cover - ast.parse failed first
+        raise _refuse(text, "syntax error: invalid syntax") from None
+    for token in tokens:
+        column = token.start[1] + 1
+        if token.type == tokenize.NUMBER:
+            if token.string[-1] in "jJ":
+                continue  # complex: the tree check names it "complex literal"
+            if not _DECIMAL.fullmatch(token.string):
+                raise _refuse(
+                    text,
+                    f"number {token.string!r} is not a decimal literal (like 16, 0.5, 1e-3)",
+                    column,
+                )
+        elif token.type == tokenize.COMMENT:  # pragma: no cover - '#' is refused earlier
+            raise _refuse(text, "comments ('#') are not allowed", column)
+        elif token.type not in _TOKEN_TYPES:
+            raise _refuse(text, f"unexpected text {token.string!r}", column)
+
+
+#: Token kinds a parsed expression may contain (strings and f-strings pass here and are
+#: refused by the tree check with a clearer message; f-string tokens exist from 3.12).
+_TOKEN_TYPES = {
+    tokenize.OP,
+    tokenize.NAME,
+    tokenize.NUMBER,
+    tokenize.STRING,
+    tokenize.NEWLINE,
+    tokenize.NL,
+    tokenize.ENDMARKER,
+    *(
+        getattr(tokenize, kind)
+        for kind in ("FSTRING_START", "FSTRING_MIDDLE", "FSTRING_END")
+        if hasattr(tokenize, kind)
+    ),
+}
 
 
 def _operator_column(node: ast.BinOp, text: str) -> int:
@@ -282,19 +334,32 @@ def _check(node: ast.AST, text: str, depth: int) -> None:
 
 
 def _evaluate(
-    node: ast.AST, env: dict[str, np.ndarray], text: str, numbers: np.ndarray
+    node: ast.AST,
+    env: dict[str, np.ndarray],
+    text: str,
+    numbers: np.ndarray,
+    index_base: int,
+    root: bool = True,
 ) -> np.ndarray:
-    """Interpret a checked node on float64 arrays (never reached for an unchecked tree)."""
+    """Interpret a checked node on float64 arrays (never reached for an unchecked tree).
+
+    Every intermediate value must be finite at every state: ``1/(1/(s-1))`` or
+    ``log(s, 0)`` must not pass because a later step happens to turn inf into 0.
+    """
     if isinstance(node, ast.Constant):
         return np.asarray(float(node.value))
     if isinstance(node, ast.Name):
         return env[node.id]
+
+    def sub(child: ast.AST) -> np.ndarray:
+        return _evaluate(child, env, text, numbers, index_base, root=False)
+
     if isinstance(node, ast.UnaryOp):
-        operand = _evaluate(node.operand, env, text, numbers)
-        return -operand if isinstance(node.op, ast.USub) else +operand
-    if isinstance(node, ast.BinOp):
-        left = _evaluate(node.left, env, text, numbers)
-        right = _evaluate(node.right, env, text, numbers)
+        operand = sub(node.operand)
+        out = -operand if isinstance(node.op, ast.USub) else +operand
+    elif isinstance(node, ast.BinOp):
+        left = sub(node.left)
+        right = sub(node.right)
         if isinstance(node.op, ast.Pow):
             exponent = np.broadcast_to(right, numbers.shape)
             too_big = np.flatnonzero(~(np.abs(exponent) <= MAX_EXPONENT))
@@ -306,11 +371,51 @@ def _evaluate(
                     f"({float(exponent[i])!r} at s = {numbers[i]:g})",
                     _column(node.right),
                 )
-        return _BINARY[type(node.op)](left, right)
-    if isinstance(node, ast.Call):
-        function = _FUNCTIONS[node.func.id][0]  # type: ignore[union-attr]
-        return function(*(_evaluate(arg, env, text, numbers) for arg in node.args))
-    raise _refuse(text, f"{type(node).__name__} is not allowed", _column(node))
+        out = _BINARY[type(node.op)](left, right)
+    elif isinstance(node, ast.Call):
+        name = node.func.id  # type: ignore[union-attr]
+        args = [sub(arg) for arg in node.args]
+        if name == "log" and len(args) == 2:
+            base = np.broadcast_to(args[1], numbers.shape)
+            bad = np.flatnonzero(~(base > 0.0) | (base == 1.0))
+            if bad.size:
+                i = int(bad[0])
+                raise ConfigError(
+                    "phi",
+                    f"log(x, b) with a base b > 0 and b != 1 at every state: b = "
+                    f"{float(base[i])!r} at state s = {int(numbers[i])} (index base {index_base})",
+                    text,
+                )
+        out = _FUNCTIONS[name][0](*args)
+    else:
+        raise _refuse(text, f"{type(node).__name__} is not allowed", _column(node))
+    _require_finite(out, node, text, numbers, index_base, root)
+    return out
+
+
+def _require_finite(
+    values: np.ndarray,
+    node: ast.AST,
+    text: str,
+    numbers: np.ndarray,
+    index_base: int,
+    root: bool = True,
+) -> None:
+    values = np.broadcast_to(values, numbers.shape)
+    bad = np.flatnonzero(~np.isfinite(values))
+    if not bad.size:
+        return
+    i = int(bad[0])
+    # the whole expression is "Phi"; a part of it is named as Python writes it (shortened)
+    label = "Phi" if root else ast.unparse(node)
+    if len(label) > 40:
+        label = label[:37] + "..."
+    raise ConfigError(
+        "phi",
+        f"a potential finite at every state: {label} = {float(values[i])!r} at state "
+        f"s = {int(numbers[i])} (index base {index_base})",
+        text,
+    )
 
 
 def potential_values(text: str, n_states: int, index_base: int = 1) -> np.ndarray:

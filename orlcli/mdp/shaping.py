@@ -16,8 +16,22 @@ which satisfies M''s Bellman optimality equation when Q*_M satisfies M's):
   cannot flip it, as comparing two argmax policies could;
 - V*_{M'}(s) = V*_M(s) - Phi(s) for every s, so with Phi = V*_M, V*_{M'} = 0.
 
-Q* of both MDPs comes from policy iteration (exact linear solves), so the errors
-measured are rounding, not solver tolerance.
+Q* of both MDPs comes from policy iteration (exact linear solves) followed by a few
+threshold-free improvement steps, so the errors measured are rounding, not solver
+tolerance.
+
+Tolerances (``tolerance`` is the relative tolerance, 1e-8 by default; eps is the float64
+machine epsilon):
+
+- M's optimal-action sets use ``tolerance * max(1, max|Q*_M|)``: they depend on M only,
+  so however large Phi is, an action that is worse in M by more than that is not optimal
+  (these sets are also the "optimal" mask of the learning comparison);
+- the comparison of M and M' (action gaps, the value identity, V*_{M'} = 0 for
+  Phi = V*_M) and M''s optimal-action sets add the rounding that a potential of size
+  max|Phi| brings into M''s numbers: ``ROUNDING_FACTOR * eps * max|Phi| / (1 - gamma)``.
+  Rounding is relative to the numbers, so this grows with Phi by machine precision, not
+  by ``tolerance``. When the allowance is larger than a real action gap of M, float64
+  cannot resolve that gap in M' and M''s set may list the worse action too.
 """
 
 from __future__ import annotations
@@ -26,10 +40,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orlcli.mdp.finite import greedy, optimal_action_sets, policy_iteration
+from orlcli.mdp.finite import greedy, optimal_action_sets, policy_evaluation, policy_iteration
 
-#: Default relative tolerance of the checks (times max(1, ||V*_M||, ||Phi||)).
+#: Default relative tolerance of the checks (times max(1, max|Q*_M|)).
 DEFAULT_TOLERANCE = 1e-8
+#: c in the rounding allowance c * eps * max|Phi| / (1 - gamma). Measured errors on random
+#: MDPs (S up to 200, gamma up to 0.999, |Phi| up to 1e13) stayed below 1.3 * eps * max|Phi|
+#: / (1 - gamma); 64 leaves a wide margin and is still far below any real gap.
+ROUNDING_FACTOR = 64.0
+#: Threshold-free improvement steps after policy iteration (it stops on a 1e-12 relative
+#: threshold, which for a huge Phi is far larger than the rounding of the linear solves).
+POLISH_STEPS = 20
 
 
 def shaping_term(P: np.ndarray, gamma: float, phi: np.ndarray) -> np.ndarray:
@@ -53,12 +74,14 @@ class ShapingCheck:
     v_shaped: np.ndarray  # V*_{M'}
     optimal_policy: np.ndarray  # greedy w.r.t. Q*_M (ties to the lowest action)
     shaped_optimal_policy: np.ndarray  # the same for M'
-    optimal_actions: list[frozenset[int]]  # per state, M's actions with gap <= tolerance
-    shaped_optimal_actions: list[frozenset[int]]  # the same for M'
+    optimal_actions: list[frozenset[int]]  # per state, M's actions with gap <= optimal_tolerance
+    shaped_optimal_actions: list[frozenset[int]]  # the actions of M' with gap <= tolerance
     action_gap_max_difference: float  # max_{s,a} |gap_M(s,a) - gap_{M'}(s,a)|
     value_identity_max_error: float  # max_s |V*_{M'}(s) - (V*_M(s) - Phi(s))|
     shaped_value_max_abs: float  # max_s |V*_{M'}(s)| (0 when Phi = V*_M)
-    tolerance: float  # the absolute tolerance every check used
+    tolerance: float  # absolute tolerance of the M-vs-M' checks: optimal_tolerance + rounding
+    optimal_tolerance: float  # absolute tolerance of M's optimal-action sets (Q*_M's scale only)
+    rounding_allowance: float  # ROUNDING_FACTOR * eps * max|Phi| / (1 - gamma)
 
     @property
     def policy_invariant(self) -> bool:
@@ -75,6 +98,41 @@ def action_gaps(Q: np.ndarray) -> np.ndarray:
     return Q.max(axis=1, keepdims=True) - Q
 
 
+def solve_q(P: np.ndarray, R: np.ndarray, gamma: float) -> np.ndarray:
+    """Q* by policy iteration, then up to ``POLISH_STEPS`` improvements without a threshold.
+
+    Policy iteration ignores improvements below ``1e-12 * (1 + max|Q|)``; with a large
+    potential that is far above the rounding of the solves, so the polish makes the
+    result exact up to rounding at any scale. A rounding-level tie may make the polish
+    alternate between equally good policies; it stops after ``POLISH_STEPS``.
+    """
+    q, policy, _ = policy_iteration(P, R, gamma)
+    states = np.arange(P.shape[0])
+    for _ in range(POLISH_STEPS):
+        best = greedy(q)
+        improves = q[states, best] > q[states, policy]
+        if not improves.any():
+            break
+        policy = np.where(improves, best, policy)
+        _, q = policy_evaluation(P, R, gamma, policy)
+    return q
+
+
+def rounding_allowance(gamma: float, phi: np.ndarray) -> float:
+    """ROUNDING_FACTOR * eps * max|Phi| / (1 - gamma): rounding that Phi brings into M'."""
+    size = float(np.max(np.abs(phi))) if np.size(phi) else 0.0
+    return ROUNDING_FACTOR * float(np.finfo(float).eps) * size / (1.0 - gamma)
+
+
+def tolerance_rule(tolerance: float) -> str:
+    """The tolerance rule in words (summary.json, docs)."""
+    return (
+        f"optimal actions of M: gap <= {tolerance:g} * max(1, max|Q*_M|); checks of M "
+        f"against M' and optimal actions of M': that + {ROUNDING_FACTOR:g} * eps * max|Phi| "
+        "/ (1 - gamma), eps = 2.2e-16"
+    )
+
+
 def verify_shaping(
     P: np.ndarray,
     R: np.ndarray,
@@ -84,17 +142,19 @@ def verify_shaping(
 ) -> ShapingCheck:
     """Solve M and M' exactly and measure both identities.
 
-    The absolute tolerance is ``tolerance * max(1, ||V*_M||_inf, ||Phi||_inf)``, so it
-    follows the size of the numbers compared (rounding is relative).
+    M's optimal sets use ``tolerance * max(1, max|Q*_M|)`` (M's own scale, never Phi's);
+    the comparisons with M' add ``rounding_allowance(gamma, phi)`` (see the module
+    docstring), so a large Phi cannot make a worse action "optimal" in M.
     """
     phi = np.asarray(phi, dtype=float)
     R_shaped = shaped_reward(P, R, gamma, phi)
-    q, _, _ = policy_iteration(P, R, gamma)
-    q_shaped, _, _ = policy_iteration(P, R_shaped, gamma)
+    q = solve_q(P, R, gamma)
+    q_shaped = solve_q(P, R_shaped, gamma)
     v = q.max(axis=1)
     v_shaped = q_shaped.max(axis=1)
-    scale = max(1.0, float(np.max(np.abs(v))), float(np.max(np.abs(phi))))
-    tol = tolerance * scale
+    tol_m = tolerance * max(1.0, float(np.max(np.abs(q))))
+    allowance = rounding_allowance(gamma, phi)
+    tol = tol_m + allowance
     return ShapingCheck(
         q=q,
         q_shaped=q_shaped,
@@ -102,16 +162,17 @@ def verify_shaping(
         v_shaped=v_shaped,
         optimal_policy=greedy(q),
         shaped_optimal_policy=greedy(q_shaped),
-        optimal_actions=optimal_action_sets(q, tol),
+        optimal_actions=optimal_action_sets(q, tol_m),
         shaped_optimal_actions=optimal_action_sets(q_shaped, tol),
         action_gap_max_difference=float(np.max(np.abs(action_gaps(q) - action_gaps(q_shaped)))),
         value_identity_max_error=float(np.max(np.abs(v_shaped - (v - phi)))),
         shaped_value_max_abs=float(np.max(np.abs(v_shaped))),
         tolerance=tol,
+        optimal_tolerance=tol_m,
+        rounding_allowance=allowance,
     )
 
 
 def optimal_value(P: np.ndarray, R: np.ndarray, gamma: float) -> np.ndarray:
     """V*_M by policy iteration (the hindsight potential Phi = V*_M)."""
-    q, _, _ = policy_iteration(P, R, gamma)
-    return q.max(axis=1)
+    return solve_q(P, R, gamma).max(axis=1)

@@ -1,7 +1,10 @@
 """Figures of ``orl shape``: R against R' per state and action, and the learning curves.
 
-Each function takes the engine's ``ShapeResult`` and returns a matplotlib figure;
-matplotlib is imported inside (Agg backend), so importing this module is cheap.
+Each function takes the engine's ``ShapeResult`` and returns a ``matplotlib.figure.Figure``
+built without pyplot, so nothing is registered globally and figures do not pile up
+(the caller saves it; it is garbage once dropped). Matplotlib is imported inside the
+functions, so importing this module is cheap. User text (the --phi expression, action
+names from an --mdp file) is escaped: a '$' would otherwise start mathtext.
 """
 
 from __future__ import annotations
@@ -9,24 +12,29 @@ from __future__ import annotations
 from typing import Any
 
 
-def _pyplot() -> Any:
+def _figure(**kwargs: Any) -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
-    return plt
+    return Figure(**kwargs)
+
+
+def plain(text: str) -> str:
+    """``text`` shown literally by matplotlib: every '$' escaped, so no mathtext is parsed."""
+    return str(text).replace("$", r"\$")
 
 
 def rewards_figure(result: Any) -> Any:
     """Grouped bars of R(s, a) and R'(s, a) by state, one panel per action."""
     import numpy as np
 
-    plt = _pyplot()
     problem = result.problem
     S, A = problem.R.shape
     numbers = np.array(problem.state_numbers)
-    fig, axes = plt.subplots(1, A, figsize=(min(4.5 * A, 18), 3.6), squeeze=False, sharey=True)
+    fig = _figure(figsize=(min(4.5 * A, 18), 3.6))
+    axes = fig.subplots(1, A, squeeze=False, sharey=True)
     width = 0.4
     for a, ax in enumerate(axes[0]):
         ax.bar(numbers - width / 2, problem.R[:, a], width, label="R (original)", color="#4c72b0")
@@ -38,36 +46,49 @@ def rewards_figure(result: Any) -> Any:
             color="#dd8452",
         )
         ax.axhline(0.0, color="black", linewidth=0.6)
-        ax.set_title(f"action {problem.action_names[a]}")
+        ax.set_title(f"action {plain(problem.action_names[a])}")
         ax.set_xlabel(f"state s (numbered from {problem.index_base})")
         if S <= 30:
             ax.set_xticks(numbers)
     axes[0][0].set_ylabel("reward")
     axes[0][0].legend(fontsize=8)
     fig.suptitle(
-        f"Potential-based shaping, Phi = {result.config.phi.strip()}, gamma = {problem.gamma:g}"
+        f"Potential-based shaping, Phi = {plain(result.config.phi.strip())}, "
+        f"gamma = {problem.gamma:g}"
     )
     fig.tight_layout()
     return fig
 
 
 def learning_figure(result: Any) -> Any:
-    """PolicyDiff(t) and ||V* - V_t||_inf (M's terms): mean over runs and 95% band, log t."""
-    plt = _pyplot()
+    """PolicyDiff(t) and ||V* - V_t||_inf (M's terms): mean over runs and 95% band, log t.
+
+    The bands come clipped from the engine (PolicyDiff to [0, S], the error to >= 0);
+    they are clipped here again so a figure never shows an impossible value.
+    """
+    import numpy as np
+
     learning = result.learning
+    S = result.problem.n_states
     t = learning.checkpoints
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    fig = _figure(figsize=(11, 4))
+    left, right = fig.subplots(1, 2)
     for setting in learning.settings:
-        line = left.plot(t, setting.policy_diff_mean, label=setting.name)[0]
-        left.fill_between(t, *setting.policy_diff_band, color=line.get_color(), alpha=0.2)
-        line = right.plot(t, setting.v_error_mean, label=setting.name)[0]
-        right.fill_between(t, *setting.v_error_band, color=line.get_color(), alpha=0.2)
+        label = plain(setting.name)
+        line = left.plot(t, setting.policy_diff_mean, label=label)[0]
+        low, high = (np.clip(b, 0.0, S) for b in setting.policy_diff_band)
+        left.fill_between(t, low, high, color=line.get_color(), alpha=0.2)
+        line = right.plot(t, setting.v_error_mean, label=label)[0]
+        low, high = (np.maximum(b, 0.0) for b in setting.v_error_band)
+        right.fill_between(t, low, high, color=line.get_color(), alpha=0.2)
     runs = len(learning.settings[0].settled_steps)
     for ax, label in ((left, "PolicyDiff(t)"), (right, "||V* - V_t||_inf (in M's terms)")):
         ax.set_xscale("log")
         ax.set_xlabel("step t")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+    left.set_ylim(bottom=0.0)
+    right.set_ylim(bottom=0.0)
     left.legend(fontsize=8)
     fig.suptitle(
         f"Q-learning with and without shaping: mean and 95% band over {runs} runs "

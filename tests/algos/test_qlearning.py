@@ -192,3 +192,45 @@ def test_falls_back_to_python_without_numba(monkeypatch) -> None:
     monkeypatch.setitem(sys.modules, "numba", None)  # import numba now raises ImportError
     monkeypatch.setattr(ql, "_KERNEL", None)
     assert ql.kernel() is ql._run_chunk
+
+
+class _HighUniforms:
+    """A stand-in Generator whose uniforms sit just below 1 (the top of every CDF)."""
+
+    def random(self, shape):
+        return np.full(shape, 1.0 - 1e-12)
+
+
+@pytest.mark.parametrize("use_numba", [True, False])
+def test_zero_probability_state_is_never_sampled_when_a_row_sums_below_one(use_numba) -> None:
+    # rows of states 0 and 1 sum to 1 - 1e-9 (valid within 1e-9) and never lead to state 2;
+    # a uniform above 1 - 1e-9 must still pick a positive-probability state, not state 2
+    P = np.zeros((3, 1, 3))
+    P[0, 0] = P[1, 0] = [0.5, 0.5 - 1e-9, 0.0]
+    P[2, 0] = [1.0, 0.0, 0.0]
+    R = np.array([[0.0], [0.0], [5.0]])
+    qstar, _, _ = policy_iteration(P, R, GAMMA)
+    runs = q_learning(
+        P,
+        R,
+        GAMMA,
+        [LearnerSpec(np.zeros(3))],
+        50,
+        np.array([50]),
+        _HighUniforms(),
+        qstar,
+        np.ones((3, 1), dtype=bool),
+        use_numba=use_numba,
+    )
+    assert runs[0].q_final[2, 0] == 0.0  # state 2 was never visited (its reward is 5)
+    assert runs[0].q_final[1, 0] == 0.0 and runs[0].q_final[0, 0] == 0.0
+
+
+def test_sampling_cdf_is_pinned_at_the_last_positive_entry() -> None:
+    from orlcli.algos.qlearning import sampling_cdf
+
+    P = np.array([[[0.3, 0.7 - 1e-9, 0.0], [1.0 - 1e-9, 0.0, 0.0], [0.2, 0.3, 0.5]]])
+    cum = sampling_cdf(P)
+    np.testing.assert_array_equal(cum[0, 0], [0.3, 1.0, 1.0])
+    np.testing.assert_array_equal(cum[0, 1], [1.0, 1.0, 1.0])
+    assert cum[0, 2, -1] == 1.0 and cum[0, 2, 0] == 0.2

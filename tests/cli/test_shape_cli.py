@@ -53,7 +53,10 @@ def test_json_through_runner(runner, tmp_path: Path) -> None:
     assert {"rewards.csv", "values.csv", "rewards.png", "summary.json"} <= set(summary["files"])
     with open(out / "rewards.csv", newline="") as handle:
         rows = list(csv.reader(handle))
-    assert rows[0] == ["state", "action", "reward", "shaped_reward", "phi"]
+    # the five required columns first and in this order, then the numbering of "state"
+    assert rows[0][:5] == ["state", "action", "reward", "shaped_reward", "phi"]
+    assert rows[0] == ["state", "action", "reward", "shaped_reward", "phi", "index_base"]
+    assert {row[5] for row in rows[1:]} == {"1"}
     assert len(rows) == 1 + 12
     assert rows[1][:2] == ["1", "left"] and float(rows[1][3]) == pytest.approx(0.04)
     assert rows[12][:2] == ["6", "right"] and float(rows[12][3]) == pytest.approx(0.744)
@@ -117,6 +120,11 @@ def test_vstar_potential(runner, tmp_path: Path) -> None:
         ("s + y", "name 'y' is not allowed"),
         ("log(s - 1)", "Phi = -inf at state s = 1"),
         ("s ** 500", "exponents of ** at most 100"),
+        ("s/2 # [/bad]", "comments ('#') are not allowed at column 5"),
+        ("s/2 # $\\nope$", "comments ('#') are not allowed at column 5"),
+        ("log(s, 0)", "base b > 0 and b != 1"),
+        ("0x10 * s", "number '0x10' is not a decimal literal"),
+        ("(", "syntax error: '(' was never closed at column 1"),
     ],
 )
 def test_bad_phi_exit_2_one_line_nothing_run(
@@ -192,6 +200,11 @@ def test_mdp_file(runner, tmp_path: Path) -> None:
         ),
         ([[[1.0, 0.0]], [[-0.5, 1.5]]], [[0.0], [1.0]], ["P[1][0][0]", "state 1", "action 0"]),
         ([[[1.0, 0.0]], [[0.0, 1.0]]], [[0.0], [1.0, 2.0]], ["R[1]", "state 1", "1 rewards"]),
+        (
+            [[[1.0, 0.0]], [[0.0, 1.0]]],
+            [[0.0], [1e308]],
+            ["R[1][0]", "state 1", "action 0", "|R| <= 1e12"],
+        ),
     ],
 )
 def test_mdp_validation_exit_2(runner, tmp_path: Path, P, R, fragments) -> None:
@@ -290,3 +303,80 @@ def test_learn_table(runner, tmp_path: Path) -> None:
     assert "Q-learning: 2 runs x 1000 steps" in result.stdout
     assert "Phi = V*" in result.stdout and "settled" in result.stdout
     assert "Phi = 0   │ 0/2" in result.stdout  # the unshaped learner has not settled
+
+
+def test_values_csv_states_its_numbering(runner, tmp_path: Path) -> None:
+    for base in ("0", "1"):
+        out = tmp_path / base
+        args = ["shape", "--index-base", base, "--no-plots", "--quiet", "--out", str(out)]
+        result = runner.invoke(app, args)
+        assert result.exit_code == 0, result.output
+        with open(out / "values.csv", newline="") as handle:
+            rows = list(csv.DictReader(handle))
+        assert [row["state"] for row in rows] == [str(int(base) + s) for s in range(6)]
+        assert {row["index_base"] for row in rows} == {base}
+        with open(out / "rewards.csv", newline="") as handle:
+            assert {row["index_base"] for row in csv.DictReader(handle)} == {base}
+
+
+def test_large_potential_does_not_make_a_worse_action_optimal(runner, tmp_path: Path) -> None:
+    # Phi = 1e7 s: the old tolerance 1e-8 * max|Phi| = 0.6 exceeded the gap of left at
+    # state 1 (0.36 below right), so left counted as optimal and invariance held trivially
+    result = runner.invoke(
+        app, ["shape", "--phi", "1e7*s", "--json", "--no-plots", "--out", str(tmp_path / "b")]
+    )
+    assert result.exit_code == 0, result.output
+    results = json.loads(result.stdout)["results"]
+    assert results["optimal_actions"] == [["right"]] * 6
+    assert results["shaped_optimal_actions"] == [["right"]] * 6
+    assert results["policy_invariant"] is True
+    assert results["tolerance"] < 1e-3
+    assert "max|Q*_M|" in results["tolerance_rule"] and "eps" in results["tolerance_rule"]
+
+
+def test_user_text_is_not_markup_or_mathtext(runner, tmp_path: Path) -> None:
+    # names from the file reach rich tables and matplotlib titles, legends and tick labels
+    path = _write_mdp(
+        tmp_path,
+        [[[0.5, 0.5], [1.0, 0.0]], [[0.0, 1.0], [0.2, 0.8]]],
+        [[0.0, 1.0], [2.0, 0.5]],
+        states=["[/bad]", "$\\nope$"],
+        actions=["$\\nope$", "[/x]"],
+    )
+    out = tmp_path / "evil"
+    args = ["shape", "--mdp", str(path), "--learn", "--runs", "2", "--steps", "300"]
+    result = runner.invoke(app, [*args, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "R(s,$\\nope$)" in result.stdout and "R'(s,[/x])" in result.stdout
+    assert "[/bad]" in result.stdout
+    assert (out / "rewards.png").stat().st_size > 0 and (out / "learning.png").stat().st_size > 0
+
+
+def test_figures_do_not_accumulate_in_pyplot(tmp_path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from orlcli.experiments.shape import ShapeConfig, load_problem, run_shape
+    from orlcli.output.figures_shape import learning_figure, rewards_figure
+
+    config = ShapeConfig(learn=True, runs=2, steps=200)
+    result = run_shape(config, load_problem(config))
+    before = len(plt.get_fignums())
+    for _ in range(3):
+        rewards_figure(result)
+        learning_figure(result)
+    assert len(plt.get_fignums()) == before
+
+
+def test_deeply_nested_mdp_file_exits_2_without_a_run_dir(runner, tmp_path: Path) -> None:
+    path = tmp_path / "deep.json"
+    path.write_text("[" * 100_000 + "]" * 100_000)
+    out = tmp_path / "never"
+    result = runner.invoke(app, ["shape", "--mdp", str(path), "--out", str(out)])
+    assert result.exit_code == 2
+    line = result.stderr.strip()
+    assert "\n" not in line and line.startswith("orl shape: error: --mdp accepts")
+    assert "nesting too deep" in line
+    assert not out.exists()

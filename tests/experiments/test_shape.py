@@ -143,3 +143,41 @@ def test_learning_block_and_shaping_helps_on_riverswim() -> None:
 @pytest.mark.slow
 def test_workers_do_not_change_results() -> None:
     assert _learn(seed=5, workers=2) == _learn(seed=5, workers=1)
+
+
+def test_learning_mask_uses_the_optimal_sets_of_m_at_any_potential() -> None:
+    # Phi = 1e7 s once widened M's optimal sets (left "optimal" at state 1), so Q-learning's
+    # PolicyDiff did not count left there. Q starts at 0 (greedy = left everywhere) and one
+    # step cannot make right greedy at 5 of the states: PolicyDiff(1) is at least 5 of 6
+    # wrong, and all 6 with the mask of M alone (state 1 is the only one updated)
+    config = ShapeConfig(phi="1e7*s", learn=True, runs=1, steps=1)
+    result = run_shape(config, load_problem(config))
+    assert result.check.optimal_actions == [frozenset({1})] * 6
+    for setting in result.learning.settings:
+        assert setting.policy_diff_mean[0] >= 5
+    zero = result.learning.settings[0]
+    assert zero.name == "Phi = 0" and zero.policy_diff_mean.tolist() == [6.0]
+
+
+def test_results_state_the_tolerance_rule() -> None:
+    config = ShapeConfig(phi="1e7*s")
+    block = results_dict(run_shape(config, load_problem(config)))
+    assert block["optimal_actions"] == [["right"]] * 6
+    assert block["optimal_actions_tolerance"] < 1e-5
+    assert block["tolerance"] == pytest.approx(
+        block["optimal_actions_tolerance"] + block["rounding_allowance"]
+    )
+    assert "max(1, max|Q*_M|)" in block["tolerance_rule"]
+
+
+def test_learning_bands_stay_in_the_range_of_the_metric() -> None:
+    # two runs give a wide t-band (t_{0.975,1} = 12.7): unclipped it leaves [0, S]
+    config = ShapeConfig(states=4, learn=True, runs=2, steps=400, seed=5)
+    learning = run_shape(config, load_problem(config)).learning
+    for setting in learning.settings:
+        low, high = setting.policy_diff_band
+        assert np.all(low >= 0.0) and np.all(high <= 4.0)
+        assert np.all(low <= setting.policy_diff_mean + 1e-12)
+        assert np.all(high >= setting.policy_diff_mean - 1e-12)
+        assert np.all(setting.v_error_band[0] >= 0.0)
+    assert "clipped" in learning.band

@@ -140,3 +140,32 @@ def test_malformed_files(tmp_path: Path, content: str, fragment: str) -> None:
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="a readable JSON file"):
         load_mdp(tmp_path / "absent.json")
+
+
+@pytest.mark.parametrize("depth", [2_000, 100_000])
+def test_deeply_nested_json_is_a_config_error(tmp_path: Path, depth: int) -> None:
+    # the JSON decoder recurses per level; a RecursionError used to escape (exit 1)
+    path = write(tmp_path, '{"P": ' + "[" * depth + "]" * depth + ', "R": []}')
+    with pytest.raises(ConfigError) as info:
+        load_mdp(path)
+    message = info.value.message()
+    assert message.startswith("--mdp accepts ") and "nesting too deep" in message
+
+
+@pytest.mark.parametrize("reward", [1e308, -1e13, 10**400])
+def test_huge_rewards_are_refused_naming_state_and_action(tmp_path: Path, reward) -> None:
+    # R = 1e308 overflowed V* to NaN; |R| is capped at 1e12 (10**400 is not even a float)
+    doc = json.dumps(valid_doc()).replace("-0.5", str(reward))
+    with pytest.raises(ConfigError) as info:
+        load_mdp(write(tmp_path, doc))
+    message = info.value.message()
+    assert "R[1][1] (state 1 'away', action 1 'go')" in message, message
+
+
+def test_reward_at_the_cap_is_accepted(tmp_path: Path) -> None:
+    doc = valid_doc()
+    doc["R"][0][0] = -1e12
+    assert load_mdp(write(tmp_path, doc)).R[0, 0] == -1e12
+    doc["R"][0][0] = 1.0000001e12
+    with pytest.raises(ConfigError, match=r"rewards with \|R\| <= 1e12"):
+        load_mdp(write(tmp_path, doc))

@@ -40,6 +40,8 @@ LEGAL = [
     ("((((s))))", lambda s, n: s),
     ("s ** 0.5 ** 2", lambda s, n: s ** (0.5**2)),
     ("-(s - n) ** 2 / 10", lambda s, n: -((s - n) ** 2) / 10),
+    (".5*s + 5. + 1E2", lambda s, n: 0.5 * s + 105.0),
+    ("log(s + 1, 0.5)", lambda s, n: math.log(s + 1, 0.5)),
 ]
 
 
@@ -114,6 +116,29 @@ HOSTILE = [
     ("sqrt(-s)", "finite at every state: Phi = nan at state s = 1"),
     ("exp(1000)", "finite at every state"),
     ("1e400", "a finite number"),
+    # comments would hide text from the tree (and reach titles as markup/mathtext)
+    ("s/2 # [/bad]", "comments ('#') are not allowed at column 5"),
+    ("s/2 # $\\nope$", "comments ('#') are not allowed at column 5"),
+    ("#", "comments ('#') are not allowed at column 1"),
+    # the whole message, not the part before the first "("
+    ("(", "syntax error: '(' was never closed at column 1"),
+    ("sqrt(s", "syntax error: '(' was never closed at column 5"),
+    ("'abc", "syntax error: unterminated string literal at column 1 "),
+    ("s +", "syntax error: invalid syntax (the expression ends too early) at column 4"),
+    # decimal literals only
+    ("0x10", "number '0x10' is not a decimal literal"),
+    ("s * 0b1", "number '0b1' is not a decimal literal (like 16, 0.5, 1e-3) at column 5"),
+    ("0o17", "number '0o17' is not a decimal literal"),
+    ("1_000 * s", "number '1_000' is not a decimal literal"),
+    # function domains
+    ("log(s, 0)", "log(x, b) with a base b > 0 and b != 1 at every state: b = 0.0 at state s = 1"),
+    ("log(s, 1)", "b = 1.0 at state s = 1"),
+    ("log(s, 3 - s)", "b = 1.0 at state s = 2"),
+    ("log(s, -2)", "b = -2.0 at state s = 1"),
+    ("log(s, s)", "b = 1.0 at state s = 1"),
+    ("1 / (1 / (s - 1))", "a potential finite at every state: 1 / (s - 1) = inf at state s = 1"),
+    ("sqrt(s - 3) * 0", "sqrt(s - 3) = nan at state s = 1"),
+    ("tanh(exp(1000))", "exp(1000) = inf at state s = 1"),
     ("vstar", "'vstar' is a keyword"),
 ]
 

@@ -131,3 +131,60 @@ def test_property_hindsight_potential_zeroes_the_value(case) -> None:
     P, R, _, gamma = case
     vstar = optimal_value(P, R, gamma)
     assert verify_shaping(P, R, gamma, vstar).shaped_value_max_abs <= 1e-8
+
+
+def test_large_potential_does_not_widen_the_optimal_sets_of_m() -> None:
+    # Phi = 1e7 s on 6-state RiverSwim: right beats left at state 1 by about 0.36, but the
+    # old tolerance 1e-8 * max|Phi| = 0.6 made both actions "optimal" there
+    P, R = riverswim_model(6)
+    gamma = 0.98
+    phi = 1e7 * np.arange(1, 7)
+    check = verify_shaping(P, R, gamma, phi)
+    gaps = action_gaps(check.q)
+    assert 0.3 < gaps[0, 0] < 0.4  # left at state 1 is worse by about 0.36
+    assert check.optimal_actions == [frozenset({1})] * 6
+    assert check.shaped_optimal_actions == [frozenset({1})] * 6
+    assert check.optimal_tolerance == pytest.approx(1e-8 * np.max(np.abs(check.q)))
+    eps = np.finfo(float).eps
+    assert check.rounding_allowance == pytest.approx(64 * eps * 6e7 / (1 - gamma))
+    assert check.tolerance == pytest.approx(check.optimal_tolerance + check.rounding_allowance)
+    assert check.tolerance < 1e-4 < gaps[0, 0]
+    assert check.policy_invariant and check.value_identity_holds
+
+
+def test_optimal_sets_of_m_do_not_depend_on_phi() -> None:
+    P, R = riverswim_model(6)
+    small = verify_shaping(P, R, 0.98, np.zeros(6))
+    for scale in (1.0, 1e4, 1e8, 1e11):
+        check = verify_shaping(P, R, 0.98, scale * np.arange(1, 7))
+        assert check.optimal_actions == small.optimal_actions
+        assert check.optimal_tolerance == small.optimal_tolerance
+        assert check.policy_invariant and check.value_identity_holds
+
+
+def test_tolerance_rule_names_both_parts() -> None:
+    from orlcli.mdp.shaping import tolerance_rule
+
+    rule = tolerance_rule(1e-8)
+    assert "1e-08 * max(1, max|Q*_M|)" in rule
+    assert "64 * eps * max|Phi| / (1 - gamma)" in rule
+
+
+@st.composite
+def mdps_large_phi(draw):
+    P, R, phi, gamma = draw(mdps())
+    exponent = draw(st.integers(3, 12))
+    return P, R, phi * 10.0**exponent, min(gamma, 0.95)
+
+
+@settings(max_examples=80, deadline=None)
+@given(mdps_large_phi())
+def test_property_large_potentials_verify_with_the_rounding_allowance(case) -> None:
+    # rounding grows with |Phi|; the allowance c * eps * max|Phi| / (1 - gamma) must cover
+    # it, while M's own optimal sets keep M's tolerance
+    P, R, phi, gamma = case
+    check = verify_shaping(P, R, gamma, phi)
+    assert check.policy_invariant
+    assert check.value_identity_holds
+    reference = verify_shaping(P, R, gamma, np.zeros_like(phi))
+    assert check.optimal_actions == reference.optimal_actions
