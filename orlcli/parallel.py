@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import sys
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 T = TypeVar("T")
@@ -28,15 +28,37 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _limit_threads() -> None:
-    # Each worker is one core's worth of work; nested BLAS/torch threads would oversubscribe.
-    # Set before numpy or torch load in the fresh (spawned) worker, so both honour it, and
-    # without importing torch here: a worker that never needs torch must not pay for it.
-    for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+#: Each worker is one core's worth of work; nested BLAS/OpenMP threads would oversubscribe.
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+@contextmanager
+def _single_threaded_children() -> Iterator[None]:
+    """Set the thread variables while workers are spawned, so they hold before numpy loads.
+
+    A spawned worker re-imports the parent's main module (and numpy with it) before any
+    initializer runs, so the variables must already be in the environment it inherits.
+    """
+    saved = {name: os.environ.get(name) for name in _THREAD_VARIABLES}
+    for name in _THREAD_VARIABLES:
         os.environ.setdefault(name, "1")
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    # On Ctrl-C or an error, do not wait for running tasks: their results would be dropped.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
 
 
 def run_tasks(
@@ -49,7 +71,8 @@ def run_tasks(
 
     ``workers == 1`` runs in this process. More workers use a process pool
     (``spawn`` start method, so no state leaks from the parent); at most
-    ``len(payloads)`` processes are started.
+    ``len(payloads)`` processes are started. ``on_result`` sees every result that
+    finished, also those that finished just before an interruption.
     """
     results: list[Any] = [None] * len(payloads)
     if workers <= 1 or len(payloads) <= 1:
@@ -60,20 +83,28 @@ def run_tasks(
         return results
     context = multiprocessing.get_context("spawn")
     n_proc = min(workers, len(payloads))
-    with ProcessPoolExecutor(n_proc, mp_context=context, initializer=_limit_threads) as pool:
+    with _single_threaded_children():
+        pool = ProcessPoolExecutor(n_proc, mp_context=context)
         pending: dict[Future, int] = {pool.submit(fn, p): i for i, p in enumerate(payloads)}
-        try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    i = pending.pop(future)
-                    results[i] = future.result()
-                    if on_result is not None:
-                        on_result(i, results[i])
-        except BaseException:
-            for future in pending:
-                future.cancel()
-            raise
+
+    def collect(future: Future) -> None:
+        i = pending.pop(future)
+        results[i] = future.result()
+        if on_result is not None:
+            on_result(i, results[i])
+
+    try:
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                collect(future)
+    except BaseException:
+        for future in [f for f in pending if f.done() and not f.cancelled()]:
+            if future.exception() is None:
+                collect(future)
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
     return results
 
 

@@ -67,13 +67,14 @@ def bootstrap_mean_interval(
     """BCa bootstrap interval of the mean: stays inside the data's range for skewed samples.
 
     A t-interval of evaluations-to-solve can reach below zero when one trial is
-    slow; the bootstrap does not. None with fewer than three distinct values.
+    slow; the bootstrap does not. None with fewer than three distinct values, where
+    resampling cannot say anything useful.
     """
     from scipy import stats
 
     values = np.asarray(values, dtype=float)
-    if values.size < 2 or np.unique(values).size < 3:
-        return t_interval(values, level) if values.size >= 2 else None
+    if np.unique(values).size < 3:
+        return None
     result = stats.bootstrap(
         (values,),
         np.mean,
@@ -84,7 +85,7 @@ def bootstrap_mean_interval(
     )
     low, high = result.confidence_interval
     if not (math.isfinite(low) and math.isfinite(high)):
-        return t_interval(values, level)
+        return None
     return float(low), float(high)
 
 

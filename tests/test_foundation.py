@@ -167,3 +167,15 @@ def test_written_files_have_normal_permissions(tmp_path: Path) -> None:
     os.umask(umask)
     path = atomic.write_text(tmp_path / "x.txt", "x")
     assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # as open() would, not mkstemp's 0600
+
+
+def test_executor_stops_promptly_and_keeps_finished_results() -> None:
+    import time
+
+    seen: list[int] = []
+    started = time.monotonic()
+    with pytest.raises(TypeError):
+        # time.sleep("x") fails at once; the 60 s task must be stopped, not waited for.
+        run_tasks(time.sleep, [0, "x", 60], workers=2, on_result=lambda i, r: seen.append(i))
+    assert time.monotonic() - started < 30
+    assert 0 in seen

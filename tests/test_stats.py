@@ -44,6 +44,8 @@ def test_bootstrap_interval_stays_inside_skewed_positive_data() -> None:
     assert stats.t_interval(evaluations)[0] < 0
     assert min(evaluations) <= low < np.mean(evaluations) < high <= max(evaluations)
     assert stats.bootstrap_mean_interval(evaluations) == (low, high)  # deterministic
+    assert stats.bootstrap_mean_interval([17.0, 18.0]) is None  # too few distinct values
+    assert stats.bootstrap_mean_interval([5.0, 5.0, 5.0, 6.0]) is None
 
 
 def test_welch_and_mann_whitney_match_scipy() -> None:

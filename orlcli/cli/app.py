@@ -32,6 +32,10 @@ def _error_line(prefix: str, text: str) -> None:
     print(f"{prefix}: error: {' '.join(str(text).split())}", file=sys.stderr)
 
 
+def _interrupted(prefix: str) -> None:
+    print(f"{prefix}: interrupted; finished work was kept", file=sys.stderr)
+
+
 class OrlGroup(TyperGroup):
     """Runs the app in non-standalone mode so every error ends as one line and an exit code."""
 
@@ -43,6 +47,8 @@ class OrlGroup(TyperGroup):
         prefix = f"{program} {subcommand}" if subcommand in self.commands else program
         try:
             code = super().main(args=args, prog_name=program, standalone_mode=False, **extra)
+            if code == 130:  # Typer turns Ctrl-C into this exit code without a word
+                _interrupted(prefix)
         except UsageError as error:
             message = error.format_message()
             if not message:  # bare `orl`: the help was printed, which is not an error
@@ -60,7 +66,7 @@ class OrlGroup(TyperGroup):
             _error_line(prefix, str(error))
             code = 1
         except (KeyboardInterrupt, typer.Abort):
-            print(f"{prefix}: interrupted; finished work was kept", file=sys.stderr)
+            _interrupted(prefix)
             code = 130
         except Exception as error:  # a bug: say so in one line; ORL_DEBUG=1 shows the traceback
             if os.environ.get("ORL_DEBUG"):
