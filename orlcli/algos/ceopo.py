@@ -29,7 +29,9 @@ step (rounding of the solve included) and returns its maximum over the run.
 ``q_error = ||Q* - Q_t||_inf``; ``policy_diff = #{s : pi_t(s) not optimal}`` (pi_t is
 greedy w.r.t. Q_t; with a unique optimum this is #{s : pi_t(s) != pi*(s)});
 ``return_loss = Q*(1,right) - Q^{pi_t}(1,right)`` with Q^{pi_t} the TRUE Q of pi_t by
-exact policy evaluation on P, R (cached per policy: there are only 2^S of them).
+exact policy evaluation on P, R. For small S every policy's value is cached (there are
+only A^S policies, A = 2 actions); for larger S the last evaluated policy is kept and
+compared entry by entry, so a value is reused only for the very same policy.
 The kernel also checks at EVERY step whether pi_t is optimal, which gives the
 settle time: the first t after which pi_t stays optimal up to T.
 
@@ -53,7 +55,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from orlcli.mdp.finite import greedy, optimal_action_sets, policy_evaluation, policy_iteration
+from orlcli.mdp.finite import (
+    bellman_q,
+    greedy,
+    optimal_action_sets,
+    policy_evaluation,
+    policy_iteration,
+)
 from orlcli.seeding import generator
 
 #: Steps per chunk of pre-drawn uniforms (4 doubles per step: 2 MiB per chunk).
@@ -65,13 +73,14 @@ N_UNIFORMS = 4
 IMPROVE_REL = 1e-12
 #: Policy iteration rounds allowed per step before the kernel reports failure.
 MAX_PI_ROUNDS = 1000
-#: Policies are cached by bit mask (one float per policy) when S is at most this.
+#: Every policy's ReturnLoss value is cached (one float per policy, indexed by the policy read
+#: as a base-A number) when there are at most 2**CACHE_MAX_STATES policies (S <= 16 for A = 2).
 CACHE_MAX_STATES = 16
 #: A return loss in (-ROUNDING_REL * (1 + |Q*(1,right)|), 0) is rounding and reported as 0.
 ROUNDING_REL = 1e-10
 
 # Indices into the kernel's integer and float state vectors.
-_I_STATE, _I_REC, _I_SNAP, _I_LASTBAD, _I_EVALS, _I_NONGREEDY, _I_FAIL, _I_LASTKEY = range(8)
+_I_STATE, _I_REC, _I_SNAP, _I_LASTBAD, _I_EVALS, _I_NONGREEDY, _I_FAIL, _I_HAVELAST = range(8)
 _N_ISTATE = 8
 _F_MAXRES, _F_LASTVAL = 0, 1
 _N_FSTATE = 2
@@ -243,11 +252,22 @@ def bellman_residual(
     return worst
 
 
+def cache_size(n_states: int, n_actions: int) -> int:
+    """Entries of the per-policy value cache: A^S if at most 2**CACHE_MAX_STATES, else 0 (none)."""
+    size = n_actions**n_states
+    return size if size <= 1 << CACHE_MAX_STATES else 0
+
+
 @njit(cache=True)
-def _policy_key(Q: np.ndarray) -> int:
+def policy_key(policy: np.ndarray, n_actions: int) -> int:
+    """The policy read as a base-``n_actions`` number (state 1 the most significant digit).
+
+    Distinct policies get distinct keys below n_actions**S; only used while that is at
+    most 2**CACHE_MAX_STATES, so it never overflows (a bit shift by s >= 64 would wrap).
+    """
     key = 0
-    for s in range(Q.shape[0]):
-        key |= greedy_action(Q, s) << s
+    for s in range(policy.shape[0]):
+        key = key * n_actions + policy[s]
     return key
 
 
@@ -256,15 +276,12 @@ def _true_value_01(
     P: np.ndarray,
     R: np.ndarray,
     gamma: float,
-    Q: np.ndarray,
     pol: np.ndarray,
     A: np.ndarray,
     V: np.ndarray,
     Qpi: np.ndarray,
 ) -> float:
-    """Q^{pi}(state 1, right) on the true model, pi greedy w.r.t. Q."""
-    for s in range(Q.shape[0]):
-        pol[s] = greedy_action(Q, s)
+    """Q^{pol}(state 1, right) on the true model."""
     evaluate_policy(P, R, gamma, pol, A, V, Qpi)
     return Qpi[0, 1]
 
@@ -306,6 +323,7 @@ def _run_chunk(
     V,
     Qpi,
     pol,
+    last_pol,
 ):
     """Run steps t0+1 .. t0+n_steps; every per-step update and every record happens here."""
     S = N.shape[0]
@@ -373,20 +391,31 @@ def _run_chunk(
                     e = abs(Qstar[x, b] - Q[x, b])
                     if e > err:
                         err = e
-                if not opt_mask[x, greedy_action(Q, x)]:
+                pol[x] = greedy_action(Q, x)
+                if not opt_mask[x, pol[x]]:
                     diff += 1
-            key = _policy_key(Q)
             if use_cache:
+                key = policy_key(pol, Q.shape[1])
                 value = cache[key]
                 if np.isnan(value):
-                    value = _true_value_01(P_true, R_true, gamma, Q, pol, A, V, Qpi)
+                    value = _true_value_01(P_true, R_true, gamma, pol, A, V, Qpi)
                     cache[key] = value
-            elif key == istate[_I_LASTKEY]:
-                value = fstate[_F_LASTVAL]
             else:
-                value = _true_value_01(P_true, R_true, gamma, Q, pol, A, V, Qpi)
-                istate[_I_LASTKEY] = key
-                fstate[_F_LASTVAL] = value
+                # no cache: reuse the last value only for the very same policy, entry by entry
+                same = istate[_I_HAVELAST] == 1
+                if same:
+                    for x in range(S):
+                        if pol[x] != last_pol[x]:
+                            same = False
+                            break
+                if same:
+                    value = fstate[_F_LASTVAL]
+                else:
+                    value = _true_value_01(P_true, R_true, gamma, pol, A, V, Qpi)
+                    for x in range(S):
+                        last_pol[x] = pol[x]
+                    istate[_I_HAVELAST] = 1
+                    fstate[_F_LASTVAL] = value
             loss = q01_star - value
             if loss < 0.0 and loss > -ROUNDING_REL * (1.0 + abs(q01_star)):
                 loss = 0.0
@@ -435,8 +464,15 @@ def true_model(
     """
     P = np.ascontiguousarray(P, dtype=np.float64)
     R = np.ascontiguousarray(R, dtype=np.float64)
-    _, pi_star, _ = policy_iteration(P, R, gamma)
     S = P.shape[0]
+    # Policy iteration from all-left needs hundreds of rounds (one S x S solve each) on a
+    # long river: 20-60 s at S = 1000. 4S value-iteration sweeps first (matrix-vector
+    # products; the reward at the right bank needs ~3S sweeps to reach state 1) give a start
+    # policy a round or two from pi* (2.5 s at S = 1000); PI then ends exact.
+    q0 = np.zeros_like(R)
+    for _ in range(4 * S):
+        q0 = bellman_q(P, R, gamma, q0.max(axis=1))
+    _, pi_star, _ = policy_iteration(P, R, gamma, policy0=greedy(q0))
     Q = np.empty_like(R)
     evaluate_policy(
         P, R, gamma, np.asarray(pi_star, dtype=np.int64), np.empty((S, S)), np.empty(S), Q
@@ -537,15 +573,15 @@ def run(
     if solve_warm(Phat, Rhat, model.gamma, policy, A, V, Q) < 0:
         raise RuntimeError("policy iteration did not settle on the initial model")
 
-    cache = np.full(1 << S if S <= CACHE_MAX_STATES else 0, np.nan)
+    cache = np.full(cache_size(S, n_actions), np.nan)
+    last_pol = np.zeros(S, dtype=np.int64)
     n_rec = record_times.size
     out_q, out_pd, out_rl = np.empty(n_rec), np.empty(n_rec, np.int64), np.empty(n_rec)
     n_snap = snap.size
     snap_Q = np.empty((n_snap, S, n_actions))
     snap_N = np.empty((n_snap, S, n_actions, S))
     snap_R = np.empty((n_snap, S, n_actions))
-    istate = np.zeros(_N_ISTATE, dtype=np.int64)
-    istate[_I_LASTKEY] = -1
+    istate = np.zeros(_N_ISTATE, dtype=np.int64)  # _I_HAVELAST = 0: no policy evaluated yet
     fstate = np.zeros(_N_FSTATE)
     optimal0 = all(model.optimal_mask[s, greedy_action(Q, s)] for s in range(S))
     istate[_I_LASTBAD] = -1 if optimal0 else 0
@@ -593,6 +629,7 @@ def run(
             V,
             Qpi,
             pol,
+            last_pol,
         )
         if istate[_I_FAIL]:
             raise RuntimeError(f"policy iteration did not settle at step {istate[_I_FAIL]}")

@@ -32,15 +32,17 @@ METRICS_HEADER = ["variant", "run", "t", "q_error", "policy_diff", "return_loss"
 
 def riverswim(
     states: Annotated[
-        int, typer.Option(parser=parse_count, help="S, the number of states (>= 2).")
+        int, typer.Option(parser=parse_count, help="S, the number of states (2 to 1000).")
     ] = 4,
-    gamma: Annotated[float, typer.Option(help="Discount, strictly between 0 and 1.")] = 0.98,
+    gamma: Annotated[float, typer.Option(help="Discount, above 0 and at most 0.999999.")] = 0.98,
     epsilon: Annotated[
         float, typer.Option(help="Exploration rate of the epsilon-greedy behaviour, in [0, 1].")
     ] = 0.15,
-    alpha: Annotated[float, typer.Option(help="Smoothing parameter of P^ and R^ (>= 0).")] = 0.1,
+    alpha: Annotated[
+        float, typer.Option(help="Smoothing parameter of P^ and R^ (0 to 1e9).")
+    ] = 0.1,
     horizon: Annotated[
-        int, typer.Option(parser=parse_count, help="T, steps per run (>= 1; 1e6 is accepted).")
+        int, typer.Option(parser=parse_count, help="T, steps per run (1 to 1e9; 1e6 is accepted).")
     ] = 1_000_000,
     variant: Annotated[
         list[Variant] | None,
@@ -51,14 +53,14 @@ def riverswim(
         ),
     ] = None,
     runs: Annotated[
-        int, typer.Option(parser=parse_count, help="Independent runs per variant (>= 1).")
+        int, typer.Option(parser=parse_count, help="Independent runs per variant (1 to 10000).")
     ] = 10,
     record: Annotated[
         str,
         typer.Option(
             help="When metrics are recorded: 'log:N' (N log-spaced times in 1..T), 'every:K' "
             "(every K-th step) or both, comma-separated, e.g. log:200,every:10000; T is always "
-            "recorded.",
+            "recorded. At most 1e6 times per run and 1e7 over all runs.",
         ),
     ] = "log:200",
     workers: WorkersOption = None,

@@ -13,6 +13,7 @@ same whether it runs alone or beside the other, and whatever the number of worke
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,6 +28,24 @@ from orlcli.stats import mann_whitney, t_interval, welch
 METRICS = ("q_error", "policy_diff", "return_loss")
 #: The most recorded times a run may keep (the grid's memory is the only part that grows).
 MAX_RECORDED_TIMES = 1_000_000
+#: The most recorded times over all runs of all variants (= rows of metrics.csv, ~0.25 GB).
+MAX_TOTAL_RECORDS = 10_000_000
+# Upper bounds of the inputs. Each step solves an S x S linear system (Gaussian elimination,
+# S^3/3 flops) about 1.65 times: at S = 1000 that is ~0.4 s per step and ~100 MB per worker
+# (the true and the empirical model, S x 2 x S doubles each, plus scratch); S = 20000 would
+# need ~20 GB. Solving the true model once per worker takes ~3 s at S = 1000.
+MAX_STATES = 1000
+MAX_HORIZON = 1_000_000_000
+MAX_RUNS = 10_000
+MAX_WORKERS = 256
+#: The most runs x variants x states: summary.json keeps each run's visit counts (S x 2).
+MAX_RUN_STATES = 2_000_000
+#: gamma at most this: beyond it I - gamma P is too close to singular for an exact solve
+#: in double precision (its condition number grows like 1 / (1 - gamma)).
+MAX_GAMMA = 0.999999
+#: The largest smoothing pseudo-count: far above any count a run can reach (T <= 1e9),
+#: and alpha * S stays finite.
+MAX_ALPHA = 1e9
 #: Significance level of the part (iii) tests.
 ALPHA_TEST = 0.05
 
@@ -60,7 +79,7 @@ class RecordSpec:
         grid = [np.array([horizon], dtype=np.int64)]
         if self.log is not None:
             grid.append(np.round(np.geomspace(1, horizon, self.log)).astype(np.int64))
-        if self.every is not None:
+        if self.every is not None and self.every <= horizon:
             grid.append(np.arange(self.every, horizon + 1, self.every, dtype=np.int64))
         return np.unique(np.concatenate(grid))
 
@@ -69,7 +88,8 @@ class RecordSpec:
 
 
 RECORD_ACCEPTS = (
-    "'log:N' (N >= 2 log-spaced times), 'every:K' (K >= 1) or both, e.g. log:200,every:10000"
+    "'log:N' (N log-spaced times, 2 <= N <= 1e6), 'every:K' (every K-th step, 1 <= K <= 1e9) "
+    "or both, e.g. log:200,every:10000"
 )
 
 
@@ -98,50 +118,57 @@ def parse_record(text: str) -> RecordSpec:
             number = _parse_int(value)
         except ValueError:
             raise ConfigError("record", RECORD_ACCEPTS, text) from None
-        if (key == "log" and number < 2) or (key == "every" and number < 1):
+        low, high = (2, MAX_RECORDED_TIMES) if key == "log" else (1, MAX_HORIZON)
+        if not low <= number <= high:
             raise ConfigError("record", RECORD_ACCEPTS, text)
         found[key] = number
     return RecordSpec(log=found.get("log"), every=found.get("every"))
+
+
+def _num(n: int) -> str:
+    """1000 -> '1000', 1_000_000_000 -> '1e9': how the bounds read in messages."""
+    return str(n) if n < 100_000 else f"{n:.0e}".replace("e+0", "e").replace("e+", "e")
+
+
+def _check_int(field: str, value: object, low: int, high: int, example: str = "") -> None:
+    """An int (not a bool) in low..high, else ``ConfigError(field, ...)``."""
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ConfigError(field, f"an integer from {low} to {_num(high)}{example}", value)
 
 
 @dataclass(frozen=True)
 class RiverSwimConfig:
     """Everything `orl riverswim` computes from (besides the seed). Validated on construction.
 
-    Fields: ``states`` S >= 2; ``gamma`` in (0, 1); ``epsilon`` in [0, 1];
-    ``alpha`` >= 0 (smoothing); ``horizon`` T >= 1 steps per run; ``variants``, each of
-    ``standard`` / ``uniform-reward`` at most once; ``runs`` >= 1 per variant;
-    ``record`` the recording grid (see ``RecordSpec``); ``workers`` >= 1 processes (does
-    not change any result).
+    Fields: ``states`` S in 2..1000; ``gamma`` in (0, 0.999999]; ``epsilon`` in [0, 1];
+    ``alpha`` in [0, 1e9] (smoothing); ``horizon`` T in 1..1e9 steps per run; ``variants``,
+    each of ``standard`` / ``uniform-reward`` at most once; ``runs`` in 1..10000 per
+    variant; ``record`` the recording grid (see ``RecordSpec``); ``workers`` in 1..256
+    processes (does not change any result). Runs x variants x recorded times is at most
+    1e7 and runs x variants x states at most 2e6, so memory and output stay bounded.
     """
 
-    states: int = 4
-    gamma: float = 0.98
-    epsilon: float = 0.15
-    alpha: float = 0.1
-    horizon: int = 1_000_000
-    variants: tuple[str, ...] = ("standard",)
-    runs: int = 10
-    record: str = "log:200"
-    workers: int = 1
+    states: int = 4  # S, the number of states
+    gamma: float = 0.98  # discount
+    epsilon: float = 0.15  # exploration rate of the epsilon-greedy behaviour
+    alpha: float = 0.1  # smoothing pseudo-count of P^ and R^
+    horizon: int = 1_000_000  # T, steps per run
+    variants: tuple[str, ...] = ("standard",)  # which reward variants run
+    runs: int = 10  # independent runs per variant
+    record: str = "log:200"  # when metrics are recorded (RecordSpec syntax)
+    workers: int = 1  # worker processes (no effect on results)
 
     def __post_init__(self) -> None:
-        if isinstance(self.states, bool) or not isinstance(self.states, int) or self.states < 2:
-            raise ConfigError("states", "an integer >= 2", self.states)
-        if not (isinstance(self.gamma, (int, float)) and 0.0 < self.gamma < 1.0):
-            raise ConfigError("gamma", "a discount strictly between 0 and 1", self.gamma)
+        _check_int("states", self.states, 2, MAX_STATES)
+        if not (isinstance(self.gamma, (int, float)) and 0.0 < self.gamma <= MAX_GAMMA):
+            raise ConfigError("gamma", f"a discount above 0 and at most {MAX_GAMMA}", self.gamma)
         if not (isinstance(self.epsilon, (int, float)) and 0.0 <= self.epsilon <= 1.0):
             raise ConfigError("epsilon", "a probability in [0, 1]", self.epsilon)
-        if not (
-            isinstance(self.alpha, (int, float)) and math.isfinite(self.alpha) and self.alpha >= 0.0
-        ):
-            raise ConfigError("alpha", "a finite number >= 0", self.alpha)
-        if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
-            raise ConfigError("horizon", "an integer >= 1 (e.g. 1e6)", self.horizon)
-        if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
-            raise ConfigError("runs", "an integer >= 1", self.runs)
-        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
-            raise ConfigError("workers", "an integer >= 1", self.workers)
+        if not (isinstance(self.alpha, (int, float)) and 0.0 <= self.alpha <= MAX_ALPHA):
+            raise ConfigError("alpha", f"a number from 0 to {MAX_ALPHA:g}", self.alpha)
+        _check_int("horizon", self.horizon, 1, MAX_HORIZON, " (e.g. 1e6)")
+        _check_int("runs", self.runs, 1, MAX_RUNS)
+        _check_int("workers", self.workers, 1, MAX_WORKERS)
         variants = tuple(self.variants)
         if not variants:
             raise ConfigError("variant", f"one or more of {', '.join(VARIANTS)}", "none")
@@ -151,12 +178,33 @@ class RiverSwimConfig:
         if len(set(variants)) != len(variants):
             raise ConfigError("variant", "each variant at most once", ",".join(variants))
         object.__setattr__(self, "variants", variants)
-        spec = parse_record(self.record)
-        object.__setattr__(self, "record", spec.text)
-        if spec.size_bound(self.horizon) > MAX_RECORDED_TIMES:
+        n_runs = self.runs * len(variants)
+        if n_runs * self.states > MAX_RUN_STATES:
+            most = MAX_RUN_STATES // (len(variants) * self.states)
             raise ConfigError(
-                "record", f"at most {MAX_RECORDED_TIMES} recorded times per run", self.record
+                "runs",
+                f"runs x variants x states at most {_num(MAX_RUN_STATES)} (summary.json keeps "
+                f"every run's visit counts): at most {most} runs with {len(variants)} "
+                f"variant(s) and {self.states} states",
+                self.runs,
             )
+        spec = parse_record(self.record)
+        n_times = spec.size_bound(self.horizon)
+        if n_times > MAX_RECORDED_TIMES:
+            raise ConfigError(
+                "record",
+                f"at most {MAX_RECORDED_TIMES} recorded times per run "
+                f"(this asks for up to {n_times} at horizon {self.horizon})",
+                self.record,
+            )
+        if n_times * n_runs > MAX_TOTAL_RECORDS:
+            raise ConfigError(
+                "record",
+                f"at most {_num(MAX_TOTAL_RECORDS)} recorded times over all runs (this asks for "
+                f"up to {n_times} times x {n_runs} runs); record fewer times or run fewer runs",
+                self.record,
+            )
+        object.__setattr__(self, "record", spec.text)
 
     @property
     def record_spec(self) -> RecordSpec:
@@ -179,13 +227,22 @@ class RunTask:
     seq: np.random.SeedSequence
 
 
+@functools.lru_cache(maxsize=4)
+def true_riverswim(states: int, gamma: float, variant: str):
+    """The solved true model (``ceopo.TrueModel``), once per process and setting: at S = 1000
+    solving it takes seconds, so every run in a worker shares it (nothing writes to it)."""
+    from orlcli.algos import ceopo
+
+    P, R = riverswim_model(states)
+    return ceopo.true_model(P, R, gamma, noisy_pair(states, variant))
+
+
 def run_task(task: RunTask) -> dict[str, Any]:
     """One CE-OPO run; returns plain arrays and numbers (cheap to pickle)."""
     from orlcli.algos import ceopo
 
     cfg = task.config
-    P, R = riverswim_model(cfg.states)
-    model = ceopo.true_model(P, R, cfg.gamma, noisy_pair(cfg.states, task.variant))
+    model = true_riverswim(cfg.states, cfg.gamma, task.variant)
     result = ceopo.run(model, cfg.epsilon, cfg.alpha, cfg.horizon, cfg.record_times, task.seq)
     return {
         "variant": task.variant,
@@ -446,7 +503,6 @@ def run_riverswim(
     on_run: Callable[[int, dict[str, Any]], Any] | None = None,
 ) -> RiverSwimResult:
     """All runs of every variant, in parallel over ``config.workers`` processes."""
-    from orlcli.algos import ceopo
     from orlcli.parallel import run_tasks
     from orlcli.seeding import child_sequences
 
@@ -456,8 +512,7 @@ def run_riverswim(
         for i, seq in enumerate(child_sequences(seed, config.runs, VARIANTS.index(v)))
     ]
     outs = run_tasks(run_task, tasks, workers=config.workers, on_result=on_run)
-    P, R = riverswim_model(config.states)
-    model = ceopo.true_model(P, R, config.gamma)
+    model = true_riverswim(config.states, config.gamma, "standard")
     variants = {}
     for v in config.variants:
         mine = [o for o in outs if o["variant"] == v]

@@ -294,3 +294,65 @@ def test_uniform_reward_run_sees_varying_rewards_at_L_right_only() -> None:
         expected = np.zeros((4, 2))
         expected[0, 0] = 0.05 * result.visits[0, 0]
         np.testing.assert_allclose(other, expected, rtol=1e-12)
+
+
+# --- the ReturnLoss value cache -------------------------------------------------------------
+
+
+def folded_model(S: int = 70, seed: int = 5) -> tuple[ceopo.TrueModel, np.ndarray]:
+    """An S-state MDP whose reachable states are {0..5} and {64..69}: the states a bit mask
+    folded at 64 bits mixes up (1 << 66 wraps to 1 << 2). From a reachable state both actions
+    jump to random reachable states with random rewards; the other states are never visited,
+    so the greedy policy keeps its tie-break (left) there and changes only where keys fold."""
+    rng = np.random.default_rng(seed)
+    reach = np.r_[0:6, 64:S]
+    P = np.zeros((S, 2, S))
+    R = np.zeros((S, 2))
+    for s in range(S):
+        P[s, :, s] = 1.0  # unreachable: a self-loop paying 0 under both actions
+    for s in reach:
+        for a in range(2):
+            P[s, a] = 0.0
+            P[s, a, reach] = rng.dirichlet(np.ones(reach.size))
+            R[s, a] = rng.random()
+    return ceopo.true_model(P, R, 0.9), reach
+
+
+def test_return_loss_is_exact_above_the_cache_limit_where_bit_keys_would_alias() -> None:
+    """S = 70: ReturnLoss at every recorded step equals a direct evaluation of the greedy
+    policy on the true model, and the plain reference loop, although many consecutive
+    greedy policies differ only where a 64-bit mask would give them the same key."""
+    S, T = 70, 300
+    m, reach = folded_model(S)
+    assert ceopo.cache_size(S, 2) == 0  # the uncached path
+    every = np.arange(1, T + 1)
+    seq = np.random.SeedSequence(11)
+    r = ceopo.run(m, 0.3, 0.1, T, every, seq, snapshot_times=every)
+    policies = np.array([r.snapshots[t]["q"].argmax(axis=1) for t in every])
+    folded = [int(np.bitwise_or.reduce(pi << (np.arange(S) % 64))) for pi in policies]
+    aliased = sum(
+        folded[k] == folded[k - 1] and not np.array_equal(policies[k], policies[k - 1])
+        for k in range(1, T)
+    )
+    assert aliased >= 5  # the case the folded key got wrong does happen, often
+    expected = []
+    for pi in policies:
+        _, q_pi = policy_evaluation(m.P, m.R, m.gamma, pi)
+        expected.append(m.q_star[0, 1] - q_pi[0, 1])
+    expected = np.array(expected)
+    assert np.ptp(expected) > 0.1  # the policies' values do differ
+    np.testing.assert_allclose(r.return_loss, np.maximum(expected, 0.0), rtol=0, atol=1e-9)
+    slow = ceopo.reference_run(m, 0.3, 0.1, T, every, seq)
+    np.testing.assert_array_equal(slow["counts"], r.counts)
+    np.testing.assert_allclose(slow["return_loss"], r.return_loss, rtol=0, atol=1e-9)
+
+
+def test_policy_keys_are_distinct_and_the_cache_is_bounded() -> None:
+    for S, A in ((10, 2), (6, 3)):
+        grids = np.meshgrid(*[np.arange(A)] * S, indexing="ij")
+        policies = np.stack([g.ravel() for g in grids], axis=1).astype(np.int64)
+        keys = {ceopo.policy_key(pi, A) for pi in policies}
+        assert keys == set(range(A**S))  # one slot per policy, no two alike
+        assert ceopo.cache_size(S, A) == A**S
+    assert ceopo.cache_size(16, 2) == 1 << 16
+    assert ceopo.cache_size(17, 2) == ceopo.cache_size(65, 2) == ceopo.cache_size(11, 3) == 0

@@ -122,6 +122,43 @@ def test_real_subprocess_json_is_pipeable(tmp_path: Path) -> None:
         (["--record", "log:1"], "--record"),
         (["--record", "every:"], "--record"),
         (["--workers", "0"], "--workers"),
+        # upper bounds, NaN, infinities and huge numbers
+        (["--states", "1001"], "--states"),
+        (["--states", "2e4"], "--states"),
+        (["--states", "1e9"], "--states"),
+        (["--states", "-5"], "--states"),
+        (["--states", "inf"], "'--states'"),
+        (["--horizon", "1e30"], "--horizon"),
+        (["--horizon", "1000000001"], "--horizon"),
+        (["--horizon", "nan"], "'--horizon'"),
+        (["--horizon", "9" * 5000], "'--horizon'"),
+        (["--runs", "1e12"], "--runs"),
+        (["--runs", "10001"], "--runs"),
+        (["--runs", "2001", "--states", "1000"], "--runs"),  # runs x states: visit counts
+        (["--gamma", "nan"], "--gamma"),
+        (["--gamma", "inf"], "--gamma"),
+        (["--gamma", "-inf"], "--gamma"),
+        (["--gamma", "1e-400"], "--gamma"),  # rounds to 0
+        (["--gamma", "0.9999999"], "--gamma"),  # I - gamma P numerically singular
+        (["--epsilon", "nan"], "--epsilon"),
+        (["--epsilon", "inf"], "--epsilon"),
+        (["--alpha", "nan"], "--alpha"),
+        (["--alpha", "inf"], "--alpha"),
+        (["--alpha", "1e308"], "--alpha"),
+        (["--alpha", "1e10"], "--alpha"),
+        (["--record", "log:1e30"], "--record"),
+        (["--record", "log:1e400"], "--record"),
+        (["--record", "log:nan"], "--record"),
+        (["--record", "every:inf"], "--record"),
+        (["--record", "every:1e30"], "--record"),
+        (["--record", "every:" + "9" * 5000], "--record"),
+        (["--record", "every:1"], "--record"),  # 1e6 + 201 times at the default T = 1e6
+        (["--record", "log:100000", "--runs", "101"], "--record"),  # 1e7 over all runs
+        (["--workers", "1e12"], "--workers"),
+        (["--workers", "257"], "--workers"),
+        (["--seed", "1e30"], "'--seed'"),
+        (["--seed", "nan"], "'--seed'"),
+        (["--seed", "-1"], "'--seed'"),
     ],
 )
 def test_bad_input_exit_2_one_line_no_run_dir(
@@ -142,5 +179,37 @@ def test_bad_input_in_a_real_subprocess(tmp_path: Path) -> None:
     done = run_orl("riverswim", "--gamma", "1.2", "--out", str(tmp_path / "x"))
     assert done.returncode == 2
     assert done.stderr.strip() == (
-        "orl riverswim: error: --gamma accepts a discount strictly between 0 and 1 (got 1.2)"
+        "orl riverswim: error: --gamma accepts a discount above 0 and at most 0.999999 (got 1.2)"
     )
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--horizon", "1e30"], "--horizon accepts an integer from 1 to 1e9 (e.g. 1e6)"),
+        (["--states", "1e9"], "--states accepts an integer from 2 to 1000"),
+        (["--runs", "1e12"], "--runs accepts an integer from 1 to 10000"),
+    ],
+)
+def test_huge_counts_exit_2_at_once_in_a_real_subprocess(
+    tmp_path: Path, args: list[str], message: str
+) -> None:
+    """These used to overflow (exit 1), fail allocating after creating the run directory,
+    or hang spawning 1e12 seed sequences."""
+    out = tmp_path / "never"
+    done = run_orl("riverswim", *args, "--out", str(out), timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.strip().startswith(f"orl riverswim: error: {message} (got ")
+    assert not out.exists()
+
+
+def test_the_bounds_themselves_are_accepted(runner, tmp_path: Path) -> None:
+    """Largest gamma, alpha and every:K, the smallest horizon: a run, not an error."""
+    out = tmp_path / "edge"
+    args = ["--gamma", "0.999999", "--alpha", "1e9", "--horizon", "1", "--runs", "1"]
+    args += ["--record", "log:2,every:1e9", "--workers", "1", "--seed", "0"]
+    result = runner.invoke(app, ["riverswim", *args, "--no-plots", "--json", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    res = json.loads(result.stdout)["results"]
+    assert res["recording"]["times"] == [1]
+    assert res["solver"]["max_bellman_residual"] < 1e-6

@@ -37,6 +37,23 @@ from orlcli.experiments.riverswim import (
         ("variants", ()),
         ("variants", ("standard", "standard")),
         ("record", "log:1"),
+        # upper bounds (memory, time, numerics) and non-finite values
+        ("states", 1001),
+        ("states", 10**9),
+        ("gamma", 0.9999999),
+        ("gamma", 1.0 - 1e-16),  # I - gamma P singular in floating point (was ZeroDivisionError)
+        ("gamma", float("nan")),
+        ("epsilon", float("nan")),
+        ("alpha", float("nan")),
+        ("alpha", 1.0000001e9),
+        ("alpha", 1e308),  # alpha * S overflowed to inf: P^ rows of zeros
+        ("horizon", 10**9 + 1),
+        ("horizon", 10**30),  # was OverflowError
+        ("runs", 10_001),
+        ("runs", 10**12),  # used to hang spawning seed sequences
+        ("workers", 257),
+        ("record", "every:1000000001"),
+        ("record", "log:1000001"),
     ],
 )
 def test_config_refuses_bad_values_naming_the_field(field: str, value: object) -> None:
@@ -48,6 +65,27 @@ def test_config_refuses_bad_values_naming_the_field(field: str, value: object) -
 def test_config_accepts_the_edges() -> None:
     RiverSwimConfig(states=2, gamma=1e-6, epsilon=0.0, alpha=0.0, horizon=1)
     RiverSwimConfig(epsilon=1.0, gamma=0.999999, variants=("uniform-reward", "standard"))
+    RiverSwimConfig(states=1000, alpha=1e9, horizon=10**9, runs=2000, workers=256)
+    RiverSwimConfig(runs=10_000, record="log:500,every:1e9", horizon=10**9)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        # summary.json keeps each run's S x 2 visit counts: runs x variants x S <= 2e6
+        ({"states": 1000, "runs": 2001}, "runs"),
+        ({"states": 1000, "runs": 1001, "variants": ("standard", "uniform-reward")}, "runs"),
+        # recorded times over all runs (rows of metrics.csv) <= 1e7
+        ({"record": "log:100000", "runs": 100}, "record"),
+        ({"record": "every:1000", "horizon": 10**9, "runs": 1}, "record"),  # 1e6 + 1 per run
+        ({"record": "every:10000", "horizon": 10**9, "runs": 100}, "record"),
+    ],
+)
+def test_config_bounds_what_all_runs_together_keep(kwargs: dict, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        RiverSwimConfig(**kwargs)
+    assert info.value.field == field
+    RiverSwimConfig(**{**kwargs, "runs": 1, "horizon": 10**6})  # fewer runs/steps: fine
 
 
 @pytest.mark.parametrize(
