@@ -19,8 +19,15 @@ docs/neuroevo.md explains the protocol and why the bias-free network is faster.
 from __future__ import annotations
 
 import inspect
+import shutil
 import subprocess
 import sys
+
+
+def orl_launcher() -> list[str]:
+    """The ``orl`` console script if it is on PATH, else the same entry point through Python."""
+    orl = shutil.which("orl")
+    return [orl] if orl else [sys.executable, "-c", "from orlcli.cli.app import main; main()"]
 
 
 def main() -> int:
@@ -29,8 +36,9 @@ def main() -> int:
     print("# The policy network (orlcli/policies/mlp.py)")
     print(inspect.getsource(MLPPolicy))
     out = sys.argv[1] if len(sys.argv) > 1 else "runs/part1_2-neuroevo"
+    launcher = orl_launcher()
     command = [
-        "orl",
+        *launcher,
         "neuroevo",
         "--compare",
         "--trials",
@@ -43,7 +51,7 @@ def main() -> int:
         out,
         "--force",
     ]
-    print("$", " ".join(command))
+    print("$", " ".join(["orl", *command[len(launcher) :]]))
     return subprocess.call(command)
 
 

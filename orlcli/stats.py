@@ -34,13 +34,24 @@ def t_band(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndar
     return mean, mean - half, mean + half
 
 
-def t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float] | None:
-    """Student-t interval of the mean; None with fewer than two values."""
+def t_interval(
+    values: Sequence[float],
+    level: float = 0.95,
+    support: tuple[float, float] | None = None,
+) -> tuple[float, float] | None:
+    """Student-t interval of the mean; None with fewer than two values.
+
+    ``support`` is the range the mean can take (say, 0..500 steps): the interval is
+    intersected with it, which keeps its coverage and drops impossible values.
+    """
     values = np.asarray(values, dtype=float)
     if values.size < 2:
         return None
     _, low, high = t_band(values, level)
-    return float(low), float(high)
+    low, high = float(low), float(high)
+    if support is not None:
+        low, high = max(low, support[0]), min(high, support[1])
+    return low, high
 
 
 def median_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float] | None:

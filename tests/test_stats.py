@@ -59,3 +59,10 @@ def test_welch_and_mann_whitney_match_scipy() -> None:
     assert (u, p_u) == pytest.approx((reference.statistic, reference.pvalue))
     assert stats.mann_whitney([1.0, 1.0], [1.0]) == (1.0, 1.0)
     assert stats.mann_whitney([], [1.0]) is None
+
+
+def test_t_interval_is_kept_inside_the_support() -> None:
+    lengths = [500.0, 500.0, 500.0, 420.0, 500.0]
+    low, high = stats.t_interval(lengths, support=(0.0, 500.0))
+    assert high == 500.0 and low == stats.t_interval(lengths)[0]
+    assert stats.t_interval(lengths)[1] > 500.0

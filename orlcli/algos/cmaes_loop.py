@@ -64,7 +64,15 @@ def default_popsize(n: int) -> int:
 
 
 class CMAES:
-    """pycma's ``CMAEvolutionStrategy`` with explicit seed and every output file switched off."""
+    """pycma's ``CMAEvolutionStrategy`` on its own generator, with every output file switched off.
+
+    pycma samples with its ``randn`` option, numpy's global ``np.random.randn`` by
+    default, and its ``seed`` option then reseeds numpy's global generator. Here
+    ``randn`` draws from a private ``Generator`` built from ``seed`` (an int or a
+    ``SeedSequence``) and ``seed`` is NaN, which pycma reads as "do not seed": the
+    global random state is never read or written, and two instances never share
+    draws, however their calls interleave.
+    """
 
     name = "pycma"
 
@@ -72,17 +80,23 @@ class CMAES:
         self,
         x0: np.ndarray,
         sigma0: float,
-        seed: int,
+        seed: int | np.random.SeedSequence,
         popsize: int | None = None,
         ftarget: float | None = None,
         options: dict[str, Any] | None = None,
     ) -> None:
         import cma
 
+        seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        rng = np.random.Generator(np.random.PCG64(seq))
+
+        def randn(*shape: int) -> np.ndarray:
+            # pycma calls randn(lam, N) for a population and randn(N) for one vector.
+            return rng.standard_normal(shape)
+
         opts: dict[str, Any] = {
-            # pycma draws from numpy's global generator, which it seeds here; a seed of 0
-            # would mean "from the clock", so 0 is mapped to 1.
-            "seed": int(seed) or 1,
+            "seed": math.nan,
+            "randn": randn,
             "verbose": -9,
             "verb_log": 0,
             "verb_disp": 0,

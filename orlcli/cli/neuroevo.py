@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import enum
 import json
+import os
+import stat
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -30,6 +32,21 @@ from orlcli.cli.options import (
 from orlcli.errors import ConfigError
 
 COMMAND = "neuroevo"
+#: Largest policy file ``--evaluate`` reads; a real one is about 2 kB.
+MAX_POLICY_BYTES = 1_000_000
+#: Options that mean nothing to ``--evaluate`` (parameter name -> its spelling).
+TRAINING_OPTIONS = {
+    "bias": "--bias/--no-bias",
+    "compare": "--compare",
+    "start": "--start",
+    "sigma0": "--sigma0",
+    "popsize": "--popsize",
+    "budget": "--budget",
+    "trials": "--trials",
+    "workers": "--workers",
+    "resume": "--resume",
+    "plots": "--plots/--no-plots",
+}
 
 
 class Start(enum.StrEnum):
@@ -40,6 +57,7 @@ class Start(enum.StrEnum):
 
 
 def neuroevo(
+    ctx: typer.Context,
     bias: Annotated[
         bool,
         typer.Option(
@@ -109,6 +127,7 @@ def neuroevo(
     options = CommonOptions(out, force, json_out, quiet, plots, seed)
     n_workers = resolve_workers(workers)
     if evaluate is not None:
+        _refuse_training_options(ctx)
         raise typer.Exit(_evaluate(evaluate, test_episodes, options))
     if resume is not None and out is not None:
         raise ConfigError("out", "nothing together with --resume (the run directory is DIR)", out)
@@ -212,7 +231,7 @@ def _results(result) -> dict:
 
 
 def _write(ctx: RunContext, result) -> None:
-    from orlcli.policies.mlp import policy_document
+    from orlcli.policies.layout import policy_document
 
     trials = result.trials
     ctx.run_dir.write_csv(
@@ -387,8 +406,37 @@ def _render(console, result) -> None:
 # ----------------------------------------------------------------------------- --evaluate
 
 
+def _refuse_training_options(ctx: typer.Context) -> None:
+    """--evaluate re-tests a file: refuse training options given on the command line."""
+    # compared by name: typer ships its own copy of click, whose ParameterSource this is
+    given = [
+        spelling
+        for name, spelling in TRAINING_OPTIONS.items()
+        if getattr(ctx.get_parameter_source(name), "name", "DEFAULT")
+        not in ("DEFAULT", "DEFAULT_MAP")
+    ]
+    if given:
+        raise ConfigError(
+            "evaluate",
+            "only --test-episodes and the shared options beside it (it trains nothing)",
+            ", ".join(given),
+        )
+
+
+def _read_policy_text(path: Path) -> str:
+    """The file's text: a regular file of at most MAX_POLICY_BYTES, or ValueError/OSError."""
+    # stat first: opening a FIFO would block, and /dev/zero never ends
+    if not stat.S_ISREG(os.stat(path).st_mode):
+        raise ValueError("not a regular file")
+    with open(path, "rb") as handle:
+        data = handle.read(MAX_POLICY_BYTES + 1)
+    if len(data) > MAX_POLICY_BYTES:
+        raise ValueError(f"larger than {MAX_POLICY_BYTES:,} bytes")
+    return data.decode("utf-8")
+
+
 def _load_policy(path: Path):
-    from orlcli.policies.mlp import parse_policy_document
+    from orlcli.policies.layout import parse_policy_document
 
     def refuse(reason: str) -> ConfigError:
         return ConfigError(
@@ -396,17 +444,25 @@ def _load_policy(path: Path):
         )
 
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
+        text = _read_policy_text(path)
+    except UnicodeDecodeError:
+        raise refuse("cannot read it: not UTF-8 text") from None
+    except OSError as error:
         raise refuse(f"cannot read it: {type(error).__name__}") from None
+    except ValueError as error:
+        raise refuse(str(error)) from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as error:
         raise refuse(f"not JSON: {error.msg} at line {error.lineno}") from None
+    except RecursionError:
+        raise refuse("not JSON: nested too deeply") from None
+    except ValueError as error:  # e.g. an integer longer than Python's digit limit
+        raise refuse(f"not JSON: {error}") from None
     try:
         return parse_policy_document(doc)
-    except ValueError as error:
-        raise refuse(str(error)) from None
+    except (ValueError, RecursionError, OverflowError) as error:
+        raise refuse(str(error) or type(error).__name__) from None
 
 
 def _evaluate(path: Path, episodes: int, options: CommonOptions) -> int:

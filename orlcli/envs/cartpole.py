@@ -39,8 +39,10 @@ taken, at most 500.
 
 ## Policies
 The kernels here run the 4-5-1 tanh network of ``orlcli.policies.mlp`` (parameter
-order documented there), evaluated in float64. One call evaluates a whole
-population: an (N, P) array of parameter vectors, one episode each.
+order documented in ``orlcli.policies.layout``), evaluated in float64. One call
+evaluates a whole population: an (N, P) array of parameter vectors, one episode
+each (``rollout_mlp``), or one network from N starts (``rollout_policy``). numba
+does no bounds checks, so the Python wrappers check every shape first.
 
 >>> import numpy as np
 >>> lengths = rollout_mlp(np.zeros((2, 25)), False, reset_states([1, 2]), 500)
@@ -56,6 +58,10 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
+from orlcli.policies.layout import HIDDEN as _HIDDEN
+from orlcli.policies.layout import INPUTS as _INPUTS
+from orlcli.policies.layout import n_params
+
 GRAVITY = 9.8
 MASSCART = 1.0
 MASSPOLE = 0.1
@@ -70,8 +76,6 @@ X_THRESHOLD = 2.4
 MAX_STEPS = 500
 #: Gymnasium's default reset bounds.
 RESET_LOW, RESET_HIGH = -0.05, 0.05
-
-_INPUTS, _HIDDEN = 4, 5
 
 
 @njit(cache=True)
@@ -165,18 +169,64 @@ def _rollout_batch(params, bias, starts, max_steps):
     return lengths
 
 
+@njit(cache=True)
+def _rollout_one(params, bias, starts, max_steps):
+    n = starts.shape[0]
+    lengths = np.empty(n, dtype=np.int64)
+    no_states = np.empty((1, 4))
+    no_actions = np.empty(1, dtype=np.int64)
+    for i in range(n):
+        lengths[i] = _episode(params, bias, starts[i], max_steps, no_states, no_actions, False)
+    return lengths
+
+
+def _check_steps(max_steps: int) -> int:
+    if isinstance(max_steps, bool) or int(max_steps) != max_steps or max_steps < 0:
+        raise ValueError(f"max_steps must be an integer >= 0, got {max_steps!r}")
+    return int(max_steps)
+
+
+def _check_params(params: np.ndarray, bias: bool, ndim: int) -> np.ndarray:
+    # numba reads past the rows of a too-short parameter vector without complaint.
+    params = np.ascontiguousarray(params, dtype=np.float64)
+    p = n_params(bool(bias))
+    if params.ndim != ndim or params.shape[-1] != p:
+        wanted = f"(N, {p})" if ndim == 2 else f"({p},)"
+        raise ValueError(f"params must be {wanted} with bias={bool(bias)}, got {params.shape}")
+    return params
+
+
+def _check_starts(starts: np.ndarray, n: int | None) -> np.ndarray:
+    starts = np.ascontiguousarray(starts, dtype=np.float64)
+    if starts.ndim != 2 or starts.shape[1] != 4 or (n is not None and starts.shape[0] != n):
+        wanted = "(N, 4)" if n is None else f"({n}, 4)"
+        raise ValueError(f"starts must be {wanted}, got {starts.shape}")
+    return starts
+
+
 def rollout_mlp(
     params: np.ndarray, bias: bool, starts: np.ndarray, max_steps: int = MAX_STEPS
 ) -> np.ndarray:
     """Episode lengths of N networks, network i from start state i: one compiled call.
 
-    ``params`` is (N, 31) or (N, 25), ``starts`` is (N, 4) float64 (from ``reset_states``).
+    ``params`` is (N, 31) with bias or (N, 25) without, ``starts`` is (N, 4) float64
+    (from ``reset_states``); other shapes raise ``ValueError``.
     """
-    params = np.ascontiguousarray(params, dtype=np.float64)
-    starts = np.ascontiguousarray(starts, dtype=np.float64)
-    if params.ndim != 2 or starts.shape != (params.shape[0], 4):
-        raise ValueError("params must be (N, P) and starts (N, 4)")
-    return _rollout_batch(params, bool(bias), starts, int(max_steps))
+    params = _check_params(params, bias, 2)
+    starts = _check_starts(starts, params.shape[0])
+    return _rollout_batch(params, bool(bias), starts, _check_steps(max_steps))
+
+
+def rollout_policy(
+    vector: np.ndarray, bias: bool, starts: np.ndarray, max_steps: int = MAX_STEPS
+) -> np.ndarray:
+    """Episode lengths of ONE network (a (31,) or (25,) vector) from each of N starts.
+
+    The same as ``rollout_mlp`` on the vector repeated N times, without the N copies.
+    """
+    vector = _check_params(vector, bias, 1)
+    starts = _check_starts(starts, None)
+    return _rollout_one(vector, bool(bias), starts, _check_steps(max_steps))
 
 
 def trace_mlp(
@@ -186,11 +236,14 @@ def trace_mlp(
 
     The observations gymnasium returns are ``states.astype(np.float32)``.
     """
+    p = _check_params(params, bias, 1)
+    s = np.ascontiguousarray(start, dtype=np.float64)
+    if s.shape != (4,):
+        raise ValueError(f"start must be (4,), got {s.shape}")
+    max_steps = _check_steps(max_steps)
     states = np.zeros((max_steps + 1, 4))
     act = np.zeros(max_steps, dtype=np.int64)
-    p = np.ascontiguousarray(params, dtype=np.float64).ravel()
-    s = np.ascontiguousarray(start, dtype=np.float64).ravel()
-    t = _episode(p, bool(bias), s, int(max_steps), states, act, True)
+    t = _episode(p, bool(bias), s, max_steps, states, act, True)
     return states[: t + 1].copy(), act[:t].copy()
 
 

@@ -13,7 +13,7 @@ Protocol (the notebook's, SPEC.md "CartPole neuroevolution"):
 
 Seeds. Trial ``t`` of an architecture gets ``seed = int_seed(child t of stream A)``
 with stream A = 1 (bias) or 2 (no bias), so with-bias trials are the same with or
-without ``--compare``. From the trial seed: the initial mean, pycma's seed, the
+without ``--compare``. From the trial seed: the initial mean, pycma's private generator, the
 training reset seeds (even numbers) and the test reset seeds (odd numbers), so
 training and test starts are disjoint by construction. Every episode's reset seed is
 recorded, so any episode can be replayed with ``env.reset(seed=...)``.
@@ -34,6 +34,7 @@ import numpy as np
 from orlcli.algos.cmaes_loop import CMAES, Evaluation, SearchResult, default_popsize, run_search
 from orlcli.envs import cartpole
 from orlcli.errors import ConfigError
+from orlcli.policies.layout import n_params
 from orlcli.seeding import child_sequences, generator, int_seed
 from orlcli.stats import bootstrap_mean_interval, median_interval, t_interval
 from orlcli.stats import mann_whitney as mann_whitney_u
@@ -42,6 +43,9 @@ from orlcli.stats import mann_whitney as mann_whitney_u
 SOLVED_FITNESS = -1000.0
 #: pycma's ftarget: any fitness at or below it is a solution.
 FTARGET = -999.9
+#: Largest accepted ``sigma0``: far beyond any useful step for these weights, and small
+#: enough that pycma's internal arithmetic stays finite.
+MAX_SIGMA0 = 1e3
 #: Seed streams of the run seed.
 STREAM_BIAS, STREAM_NOBIAS, STREAM_EVALUATE = 1, 2, 3
 
@@ -64,7 +68,7 @@ class NeuroevoConfig:
     bias: bool = True  # architecture when not comparing: biases on hidden+output (31) or none (25)
     compare: bool = False  # run both architectures and compare them
     start: StartMode = StartMode.RANDOM  # random: fresh start per evaluation; fixed: one start
-    sigma0: float = 0.01  # CMA-ES initial step size
+    sigma0: float = 0.01  # CMA-ES initial step size, in (0, 1e3]
     popsize: int | None = None  # CMA-ES population size; None = pycma's 4 + floor(3 ln n)
     budget: int = 20000  # evaluations (episodes) per trial before giving up
     trials: int = 10  # independent trials per architecture
@@ -78,10 +82,12 @@ class NeuroevoConfig:
                 object.__setattr__(self, "start", StartMode(str(self.start)))
             except ValueError:
                 raise ConfigError("start", "random or fixed", self.start) from None
-        if not (isinstance(self.sigma0, (int, float)) and math.isfinite(self.sigma0)) or not (
-            self.sigma0 > 0
+        if (
+            isinstance(self.sigma0, bool)
+            or not isinstance(self.sigma0, (int, float))
+            or not 0 < self.sigma0 <= MAX_SIGMA0
         ):
-            raise ConfigError("sigma0", "a finite number > 0", self.sigma0)
+            raise ConfigError("sigma0", "a number > 0 and at most 1e3", self.sigma0)
         if self.popsize is not None and not 2 <= self.popsize <= 10_000:
             raise ConfigError("popsize", "an integer from 2 to 10000", self.popsize)
         if not 1 <= self.budget <= 100_000_000:
@@ -290,21 +296,24 @@ def test_policy(
     ``mirrored`` starts from -s instead of each start s (cart, pole and velocities
     reflected): a bias-free network is odd, so it must last exactly as long there.
     """
-    params = np.repeat(np.asarray(vector, dtype=np.float64)[None, :], len(seeds), axis=0)
     starts = cartpole.reset_states(seeds)
-    return cartpole.rollout_mlp(params, bias, -starts if mirrored else starts)
+    if mirrored:
+        np.negative(starts, out=starts)
+    # one network from every start: the vector is not copied per episode
+    return cartpole.rollout_policy(np.asarray(vector, dtype=np.float64), bias, starts)
 
 
 def run_trial(spec: TrialSpec) -> TrialResult:
-    """Train one network with CMA-ES and test it (module-level, so worker processes can run it)."""
-    from orlcli.policies.mlp import n_params
+    """Train one network with CMA-ES and test it (module-level, so worker processes can run it).
 
+    Torch-free (the kernel, pycma and the layout only), so a worker starts quickly.
+    """
     started = time.perf_counter()
     mean_seq, cma_seq, train_seq, test_seq = np.random.SeedSequence(spec.seed).spawn(4)
     n = n_params(spec.bias)
     x0 = generator(mean_seq).normal(0.0, spec.init_std, size=n)
     popsize = spec.popsize if spec.popsize is not None else default_popsize(n)
-    optimizer = CMAES(x0, spec.sigma0, int_seed(cma_seq), popsize=popsize, ftarget=FTARGET)
+    optimizer = CMAES(x0, spec.sigma0, cma_seq, popsize=popsize, ftarget=FTARGET)
     evaluator = CartPoleMLPEvaluator(
         spec.bias, generator(train_seq), fixed=spec.start is StartMode.FIXED
     )
@@ -353,33 +362,36 @@ class Interval:
     low: float | None
     high: float | None
     method: str
+    n: int = 0  # values the estimate is over (0: none, so every number above is null)
 
 
-def mean_ci(values: Sequence[float], level: float = 0.95) -> Interval:
-    """Mean with a Student-t interval over independent trials."""
+def mean_ci(
+    values: Sequence[float], level: float = 0.95, support: tuple[float, float] | None = None
+) -> Interval:
+    """Mean with a Student-t interval over independent trials, kept inside ``support``."""
     a = np.asarray(values, dtype=np.float64)
     if a.size == 0:
-        return Interval(None, None, None, "t")
-    bounds = t_interval(a, level)
-    return Interval(float(a.mean()), *(bounds or (None, None)), "t")
+        return Interval(None, None, None, "t", 0)
+    bounds = t_interval(a, level, support)
+    return Interval(float(a.mean()), *(bounds or (None, None)), "t", int(a.size))
 
 
 def skewed_mean_ci(values: Sequence[float], level: float = 0.95) -> Interval:
     """Mean with a BCa bootstrap interval (evaluations-to-solve are skewed and positive)."""
     a = np.asarray(values, dtype=np.float64)
     if a.size == 0:
-        return Interval(None, None, None, "BCa bootstrap")
+        return Interval(None, None, None, "BCa bootstrap", 0)
     bounds = bootstrap_mean_interval(a, level)
-    return Interval(float(a.mean()), *(bounds or (None, None)), "BCa bootstrap")
+    return Interval(float(a.mean()), *(bounds or (None, None)), "BCa bootstrap", int(a.size))
 
 
 def median_ci(values: Sequence[float], level: float = 0.95) -> Interval:
     """Median with the distribution-free order-statistic interval (``orlcli.stats``)."""
     a = np.asarray(values, dtype=np.float64)
     if a.size == 0:
-        return Interval(None, None, None, "order statistics")
+        return Interval(None, None, None, "order statistics", 0)
     bounds = median_interval(a, level)
-    return Interval(float(np.median(a)), *(bounds or (None, None)), "order statistics")
+    return Interval(float(np.median(a)), *(bounds or (None, None)), "order statistics", int(a.size))
 
 
 @dataclass(frozen=True)
@@ -398,11 +410,10 @@ class ArchitectureSummary:
     test_median_steps: Interval  # median of the same per-solution means
     test_frac_500: float | None  # pooled fraction of solutions' test episodes that reached 500
     mirror_agreement: float | None  # mean over solutions: P(same length from s and from -s)
+    note: str  # what the statistics are over; says so when no trial solved (they are null)
 
 
 def summarise_architecture(bias: bool, trials: Sequence[TrialResult]) -> ArchitectureSummary:
-    from orlcli.policies.mlp import n_params
-
     solved = [t for t in trials if t.solved]
     reasons: dict[str, int] = {}
     for t in trials:
@@ -410,6 +421,9 @@ def summarise_architecture(bias: bool, trials: Sequence[TrialResult]) -> Archite
     evals = [t.evaluations for t in solved]
     tests = [t.test.mean for t in solved]
     pooled = [s for t in solved for _, s in t.test_episodes]
+    note = f"evaluations and test statistics are over the {len(solved)} solved trials"
+    if not solved:
+        note += "; no trial solved, so they are null (not missing data)"
     return ArchitectureSummary(
         architecture=architecture_name(bias),
         bias=bias,
@@ -419,10 +433,11 @@ def summarise_architecture(bias: bool, trials: Sequence[TrialResult]) -> Archite
         stop_reasons=dict(sorted(reasons.items())),
         evaluations_mean=skewed_mean_ci(evals),
         evaluations_median=median_ci(evals),
-        test_mean_steps=mean_ci(tests),
+        test_mean_steps=mean_ci(tests, support=(0.0, float(cartpole.MAX_STEPS))),
         test_median_steps=median_ci(tests),
         test_frac_500=float(np.mean(np.asarray(pooled) >= cartpole.MAX_STEPS)) if pooled else None,
         mirror_agreement=float(np.mean([t.mirror_agreement for t in solved])) if solved else None,
+        note=note,
     )
 
 
@@ -556,6 +571,7 @@ def run_neuroevo(
     todo = [s for s in specs if f"{architecture_name(s.bias)}-{s.trial}" not in done]
     # Compile (or load from cache) the kernel once here, before workers start.
     cartpole.rollout_mlp(np.zeros((1, 25)), False, np.zeros((1, 4)), 1)
+    cartpole.rollout_policy(np.zeros(25), False, np.zeros((1, 4)), 1)
     callback = None if on_trial is None else (lambda _i, r: on_trial(r))
     fresh = run_tasks(run_trial, todo, workers, on_result=callback)
     by_key = {**done, **{r.key: r for r in fresh}}

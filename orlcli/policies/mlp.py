@@ -11,7 +11,9 @@ kernel, the policy files)::
     without bias: [W1 (5x4, row-major) | W2 (1x5)]                     25 numbers
 
 This is the order of ``module.parameters()`` (torch's ``parameters_to_vector``), where
-row ``j`` of W1 holds the input weights of hidden unit ``j``.
+row ``j`` of W1 holds the input weights of hidden unit ``j``. The layout, parameter
+counts and policy files live in the torch-free ``orlcli.policies.layout`` (re-exported
+here), so training and reading policies never import torch.
 
 The module computes in float64 by default. Gymnasium's observations are float32 (its
 state is float64); the network casts them up. Computing in float64 makes the
@@ -21,64 +23,38 @@ output, hence the action, is the same in both except at outputs within ~1e-15 of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
 
-INPUTS = 4
-HIDDEN = 5
-OUTPUTS = 1
+from orlcli.policies.layout import (
+    HIDDEN,
+    INPUTS,
+    MAX_SEED,
+    OUTPUTS,
+    Weights,
+    flatten,
+    n_params,
+    parse_policy_document,
+    policy_document,
+    unflatten,
+)
 
-
-def n_params(bias: bool) -> int:
-    """31 with biases, 25 without."""
-    return HIDDEN * INPUTS + OUTPUTS * HIDDEN + ((HIDDEN + OUTPUTS) if bias else 0)
-
-
-@dataclass(frozen=True)
-class Weights:
-    """The network's weights as arrays; ``hidden_bias``/``output_bias`` are None without biases."""
-
-    hidden_weight: np.ndarray  # (5, 4)
-    hidden_bias: np.ndarray | None  # (5,)
-    output_weight: np.ndarray  # (1, 5)
-    output_bias: np.ndarray | None  # (1,)
-
-    @property
-    def bias(self) -> bool:
-        return self.hidden_bias is not None
-
-
-def unflatten(vector: np.ndarray, bias: bool) -> Weights:
-    """Split a parameter vector in the documented order into weight arrays (copies)."""
-    v = np.asarray(vector, dtype=np.float64).ravel()
-    if v.size != n_params(bias):
-        raise ValueError(f"expected {n_params(bias)} parameters, got {v.size}")
-    i = 0
-    w1 = v[i : i + HIDDEN * INPUTS].reshape(HIDDEN, INPUTS).copy()
-    i += HIDDEN * INPUTS
-    b1 = None
-    if bias:
-        b1 = v[i : i + HIDDEN].copy()
-        i += HIDDEN
-    w2 = v[i : i + OUTPUTS * HIDDEN].reshape(OUTPUTS, HIDDEN).copy()
-    i += OUTPUTS * HIDDEN
-    b2 = v[i : i + OUTPUTS].copy() if bias else None
-    return Weights(w1, b1, w2, b2)
-
-
-def flatten(weights: Weights) -> np.ndarray:
-    """The inverse of ``unflatten``."""
-    parts = [np.asarray(weights.hidden_weight, dtype=np.float64).ravel()]
-    if weights.bias:
-        parts.append(np.asarray(weights.hidden_bias, dtype=np.float64).ravel())
-    parts.append(np.asarray(weights.output_weight, dtype=np.float64).ravel())
-    if weights.bias:
-        parts.append(np.asarray(weights.output_bias, dtype=np.float64).ravel())
-    return np.concatenate(parts)
+__all__ = [
+    "HIDDEN",
+    "INPUTS",
+    "MAX_SEED",
+    "OUTPUTS",
+    "MLPPolicy",
+    "Weights",
+    "flatten",
+    "n_params",
+    "parse_policy_document",
+    "policy_document",
+    "unflatten",
+]
 
 
 class MLPPolicy(nn.Module):
@@ -123,64 +99,3 @@ class MLPPolicy(nn.Module):
     @classmethod
     def from_vector(cls, vector: np.ndarray, bias: bool) -> MLPPolicy:
         return cls(bias=bias).set_vector(vector)
-
-
-def policy_document(vector: np.ndarray, bias: bool, solved_on_reset_seed: int | None) -> dict:
-    """The policy file's JSON object (schema of issue 5), weights listed explicitly."""
-    w = unflatten(vector, bias)
-    return {
-        "architecture": {"inputs": INPUTS, "hidden": HIDDEN, "activation": "tanh", "bias": bias},
-        "hidden_weight": w.hidden_weight.tolist(),
-        "hidden_bias": None if w.hidden_bias is None else w.hidden_bias.tolist(),
-        "output_weight": w.output_weight.tolist(),
-        "output_bias": None if w.output_bias is None else w.output_bias.tolist(),
-        "solved_on_reset_seed": solved_on_reset_seed,
-    }
-
-
-def _numbers(value: Any, shape: tuple[int, ...], key: str) -> np.ndarray:
-    described = "x".join(map(str, shape))
-    error = ValueError(f'"{key}" must be a {described} list of finite numbers')
-    if not isinstance(value, list):
-        raise error
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise error from None
-    flat = np.ravel(np.asarray(value, dtype=object))
-    if any(isinstance(x, bool) for x in flat):
-        raise error
-    if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise error
-    return arr
-
-
-def parse_policy_document(doc: Any) -> tuple[np.ndarray, bool, int | None]:
-    """Validate a policy file's object; return (vector, bias, solved_on_reset_seed).
-
-    Raises ``ValueError`` naming the first problem found.
-    """
-    if not isinstance(doc, dict):
-        raise ValueError("the top level must be a JSON object")
-    arch = doc.get("architecture")
-    expected = {"inputs": INPUTS, "hidden": HIDDEN, "activation": "tanh"}
-    if not isinstance(arch, dict) or any(arch.get(k) != v for k, v in expected.items()):
-        raise ValueError('"architecture" must be {"inputs": 4, "hidden": 5, "activation": "tanh"}')
-    bias = arch.get("bias")
-    if not isinstance(bias, bool):
-        raise ValueError('"architecture.bias" must be true or false')
-    for key in ("hidden_weight", "hidden_bias", "output_weight", "output_bias"):
-        if key not in doc:
-            raise ValueError(f'missing "{key}"')
-    w1 = _numbers(doc["hidden_weight"], (HIDDEN, INPUTS), "hidden_weight")
-    w2 = _numbers(doc["output_weight"], (OUTPUTS, HIDDEN), "output_weight")
-    b1 = b2 = None
-    if bias:
-        b1 = _numbers(doc["hidden_bias"], (HIDDEN,), "hidden_bias")
-        b2 = _numbers(doc["output_bias"], (OUTPUTS,), "output_bias")
-    elif doc["hidden_bias"] is not None or doc["output_bias"] is not None:
-        raise ValueError('"hidden_bias" and "output_bias" must be null when bias is false')
-    seed = doc.get("solved_on_reset_seed")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-        raise ValueError('"solved_on_reset_seed" must be a non-negative integer or null')
-    return flatten(Weights(w1, b1, w2, b2)), bias, seed

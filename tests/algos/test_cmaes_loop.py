@@ -126,3 +126,48 @@ def test_cmaes_solves_a_sphere_through_the_loop() -> None:
 
     r = run_search(CMAES(np.ones(4), 0.5, seed=3), Sphere(), budget=20000)
     assert r.solved and r.f_best < 1e-6 and r.evaluations < 20000
+
+
+def _populations(es: CMAES, generations: int) -> list[np.ndarray]:
+    out = []
+    for _ in range(generations):
+        x = es.ask()
+        out.append(x)
+        es.tell(x, (x**2).sum(axis=1))
+    return out
+
+
+def test_interleaved_instances_draw_what_each_draws_alone() -> None:
+    """Each CMAES has its own generator: creating or stepping another one changes nothing."""
+    alone_a = _populations(CMAES(np.zeros(6), 0.3, seed=5), 4)
+    alone_b = _populations(CMAES(np.ones(6), 0.7, seed=6), 4)
+    a = CMAES(np.zeros(6), 0.3, seed=5)
+    b = CMAES(np.ones(6), 0.7, seed=6)  # created after a, before a's first ask
+    got_a, got_b = [], []
+    for _ in range(4):
+        got_a += _populations(a, 1)
+        got_b += _populations(b, 1)
+    for x, y in zip(got_a + got_b, alone_a + alone_b, strict=True):
+        assert np.array_equal(x, y)
+
+
+def test_cmaes_never_touches_numpys_global_state() -> None:
+    np.random.seed(12345)
+    before = np.random.get_state()
+    pops = _populations(CMAES(np.zeros(5), 0.5, seed=11), 5)
+    after = np.random.get_state()
+    assert before[0] == after[0] and np.array_equal(before[1], after[1])
+    assert before[2:] == after[2:]
+    # and the global state does not leak in: another global seed, the same populations
+    np.random.seed(999)
+    again = _populations(CMAES(np.zeros(5), 0.5, seed=11), 5)
+    assert all(np.array_equal(x, y) for x, y in zip(pops, again, strict=True))
+
+
+def test_cmaes_accepts_a_seed_sequence() -> None:
+    seq = np.random.SeedSequence(77)
+    a = _populations(CMAES(np.zeros(4), 0.5, seed=seq), 2)
+    b = _populations(CMAES(np.zeros(4), 0.5, seed=np.random.SeedSequence(77)), 2)
+    c = _populations(CMAES(np.zeros(4), 0.5, seed=77), 2)  # an int seeds the same sequence
+    for x, y, z in zip(a, b, c, strict=True):
+        assert np.array_equal(x, y) and np.array_equal(x, z)

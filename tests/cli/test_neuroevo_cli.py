@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -81,8 +84,9 @@ def compare_run(tmp_path_factory):
             "10",
             "--workers",
             "1",
+            # seed 4: bias-1 solves (at evaluation 184), bias-2 runs out of budget
             "--seed",
-            "1",
+            "4",
             "--json",
             "--out",
             str(out),
@@ -95,7 +99,7 @@ def compare_run(tmp_path_factory):
 def test_compare_writes_results_files_and_policies(compare_run) -> None:
     out, summary = compare_run
     assert summary == load_summary(out)
-    assert summary["command"] == "neuroevo" and summary["seed"] == 1
+    assert summary["command"] == "neuroevo" and summary["seed"] == 4
     expected = {
         *CSVS,
         "trials.jsonl",
@@ -143,6 +147,7 @@ def test_compare_writes_results_files_and_policies(compare_run) -> None:
 def test_policy_files_have_the_schema_and_replay_in_gymnasium(compare_run) -> None:
     out, summary = compare_run
     solved = 0
+    solved_with_bias = 0
     for t in summary["results"]["trials"]:
         doc = json.loads((out / t["policy_file"]).read_text())
         assert set(doc) == POLICY_KEYS
@@ -160,6 +165,8 @@ def test_policy_files_have_the_schema_and_replay_in_gymnasium(compare_run) -> No
             assert doc["hidden_bias"] is None and doc["output_bias"] is None
         if t["solved"]:
             solved += 1
+            solved_with_bias += t["bias"]
+            # every solution, with or without bias, balances 500 steps in plain gymnasium
             assert gym_steps(doc, doc["solved_on_reset_seed"]) == 500
         else:
             assert doc["solved_on_reset_seed"] is None
@@ -175,7 +182,8 @@ def test_policy_files_have_the_schema_and_replay_in_gymnasium(compare_run) -> No
             assert all(r["mirror_steps"] == r["steps"] for r in tests)
         for r in tests[:3]:
             assert gym_steps(doc, int(r["reset_seed"])) == int(r["steps"])
-    assert solved >= 2  # both bias-free trials solve within a few dozen evaluations
+    assert solved >= 3  # both bias-free trials solve within a few dozen evaluations
+    assert solved_with_bias >= 1  # and a with-bias solution was replayed too
 
 
 def test_evaluate_a_saved_policy(compare_run, runner, tmp_path: Path) -> None:
@@ -301,6 +309,8 @@ def test_resume_refuses_a_different_run(runner, tmp_path: Path) -> None:
         (["--start", "sideways"], "--start"),
         (["--popsize", "1"], "--popsize"),
         (["--sigma0", "0"], "--sigma0"),
+        (["--sigma0", "1e308"], "--sigma0"),  # pycma used to fail an assertion (exit 1)
+        (["--sigma0", "nan"], "--sigma0"),
         (["--workers", "0"], "--workers"),
         (["--test-episodes", "0"], "--test-episodes"),
     ],
@@ -330,18 +340,56 @@ def _policy_text(kind: str) -> str | None:
         return json.dumps({k: v for k, v in good.items() if k != "output_weight"})
     if kind == "binary":
         return None
-    return json.dumps(good)
+    text = json.dumps(good)
+    if kind == "deeply nested":  # RecursionError in the JSON parser
+        return text.replace(
+            '"hidden_bias": null', '"hidden_bias": ' + "[" * 100_000 + "]" * 100_000
+        )
+    if kind == "long number":  # beyond Python's 4300-digit limit: ValueError, not JSONDecodeError
+        return text.replace('"hidden_bias": null', '"hidden_bias": ' + "1" * 5000)
+    if kind == "huge integer weight":  # a valid int that overflows a float
+        return json.dumps({**good, "output_weight": [[10**400] + [0.1] * 4]})
+    if kind == "NaN weight":
+        return text.replace("0.1", "NaN", 1)
+    if kind == "infinite weight":
+        return text.replace("0.1", "1e400", 1)
+    if kind == "no solved seed":
+        return json.dumps({k: v for k, v in good.items() if k != "solved_on_reset_seed"})
+    if kind == "seed too large":
+        return json.dumps({**good, "solved_on_reset_seed": 2**32})
+    if kind == "too large":
+        return text[:-1] + ', "padding": "' + "x" * 1_100_000 + '"}'
+    return text
 
 
-@pytest.mark.parametrize(
-    "kind", ["not json", "wrong shape", "missing key", "binary", "missing", "directory"]
-)
+BAD_POLICY_KINDS = [
+    "not json",
+    "wrong shape",
+    "missing key",
+    "binary",
+    "missing",
+    "directory",
+    "deeply nested",
+    "long number",
+    "huge integer weight",
+    "NaN weight",
+    "infinite weight",
+    "no solved seed",
+    "seed too large",
+    "too large",
+    "fifo",
+]
+
+
+@pytest.mark.parametrize("kind", BAD_POLICY_KINDS)
 def test_bad_policy_files_exit_2(runner, tmp_path: Path, kind: str) -> None:
     path = tmp_path / "policy.json"
     if kind == "binary":
         path.write_bytes(b"\xff\xfe\x00\x81")
     elif kind == "directory":
         path.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(path)  # opening it would block forever
     elif kind != "missing":
         path.write_text(_policy_text(kind))
     out = tmp_path / "never"
@@ -349,6 +397,53 @@ def test_bad_policy_files_exit_2(runner, tmp_path: Path, kind: str) -> None:
     assert result.exit_code == 2, result.output
     assert "--evaluate" in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_dev_zero_is_refused_without_reading_it(runner, tmp_path: Path) -> None:
+    out = tmp_path / "never"
+    result = runner.invoke(app, ["neuroevo", "--evaluate", "/dev/zero", "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    assert "--evaluate" in result.stderr and "regular file" in result.stderr
+    assert not out.exists()
+
+
+def test_evaluate_refuses_training_options(runner, tmp_path: Path) -> None:
+    path = tmp_path / "policy.json"
+    path.write_text(_policy_text("good"))
+    out = tmp_path / "never"
+    base = ["neuroevo", "--evaluate", str(path), "--out", str(out)]
+    result = runner.invoke(app, [*base, "--trials", "3", "--budget", "5", "--compare"])
+    assert result.exit_code == 2, result.output
+    line = result.stderr.strip()
+    assert len(line.splitlines()) == 1 and "--evaluate" in line
+    assert "--trials" in line and "--budget" in line and "--compare" in line
+    assert "--sigma0" not in line  # only what was given is named
+    for extra in (
+        ["--resume", str(tmp_path)],
+        ["--no-bias"],
+        ["--sigma0", "0.01"],  # even a value equal to the default was given explicitly
+        ["--workers", "1"],
+        ["--no-plots"],
+    ):
+        result = runner.invoke(app, [*base, *extra])
+        assert result.exit_code == 2, (extra, result.output)
+        assert extra[0].split("/")[0].replace("--no-", "--") in result.stderr.replace("--no-", "--")
+    assert not out.exists()
+
+
+def test_example_script_runs_orl_without_it_on_path(monkeypatch) -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "part1_2_neuroevo.py"
+    spec = importlib.util.spec_from_file_location("part1_2_neuroevo", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(module.shutil, "which", lambda _name: None)
+    launcher = module.orl_launcher()
+    assert launcher[0] == sys.executable
+    done = subprocess.run([*launcher, "neuroevo", "--help"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "--evaluate" in done.stdout
 
 
 def test_good_hand_written_policy_is_accepted(runner, tmp_path: Path) -> None:

@@ -137,7 +137,53 @@ def test_max_steps_truncates() -> None:
     assert lengths.tolist() == [37]
 
 
-@pytest.mark.parametrize("bad", [np.zeros((2, 25)), np.zeros(25)])
-def test_shape_errors(bad) -> None:
+@pytest.mark.parametrize(
+    ("params", "bias", "starts"),
+    [
+        (np.zeros((2, 25)), False, np.zeros((3, 4))),  # rows differ
+        (np.zeros(25), False, np.zeros((3, 4))),  # not (N, P)
+        (np.zeros((3, 25)), True, np.zeros((3, 4))),  # 25 weights but bias=True needs 31
+        (np.zeros((3, 31)), False, np.zeros((3, 4))),  # 31 weights but bias=False needs 25
+        (np.zeros((3, 24)), False, np.zeros((3, 4))),
+        (np.zeros((3, 25)), False, np.zeros((3, 3))),
+    ],
+)
+def test_rollout_shape_errors(params, bias, starts) -> None:
+    # numba has no bounds checks: a short vector would read past its row, so the wrapper refuses
     with pytest.raises(ValueError):
-        cartpole.rollout_mlp(bad, False, np.zeros((3, 4)))
+        cartpole.rollout_mlp(params, bias, starts)
+
+
+@pytest.mark.parametrize(
+    ("params", "bias", "start"),
+    [
+        (np.zeros(25), True, np.zeros(4)),
+        (np.zeros(31), False, np.zeros(4)),
+        (np.zeros((2, 25)), False, np.zeros(4)),
+        (np.zeros(25), False, np.zeros(3)),
+        (np.zeros(25), False, np.zeros((1, 4))),
+    ],
+)
+def test_trace_shape_errors(params, bias, start) -> None:
+    with pytest.raises(ValueError):
+        cartpole.trace_mlp(params, bias, start)
+
+
+def test_negative_max_steps_is_refused() -> None:
+    with pytest.raises(ValueError):
+        cartpole.trace_mlp(np.zeros(25), False, np.zeros(4), max_steps=-1)
+    with pytest.raises(ValueError):
+        cartpole.rollout_mlp(np.zeros((1, 25)), False, np.zeros((1, 4)), max_steps=-1)
+
+
+def test_rollout_policy_is_rollout_mlp_on_the_repeated_vector() -> None:
+    rng = np.random.default_rng(9)
+    starts = cartpole.reset_states(rng.integers(0, 2**32, 30).tolist())
+    for vector, bias in ((np.array(GOOD[False]), False), (rng.normal(0, 0.5, 31), True)):
+        one = cartpole.rollout_policy(vector, bias, starts)
+        many = cartpole.rollout_mlp(np.tile(vector, (30, 1)), bias, starts)
+        assert one.tolist() == many.tolist()
+    with pytest.raises(ValueError):
+        cartpole.rollout_policy(np.zeros(25), True, starts)
+    with pytest.raises(ValueError):
+        cartpole.rollout_policy(np.zeros((1, 25)), False, starts)

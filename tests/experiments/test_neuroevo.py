@@ -37,6 +37,9 @@ def replay_in_gymnasium(vector, bias: bool, seed: int) -> int:
         ({"start": "sideways"}, "start"),
         ({"sigma0": 0.0}, "sigma0"),
         ({"sigma0": math.inf}, "sigma0"),
+        ({"sigma0": math.nan}, "sigma0"),
+        ({"sigma0": 1e308}, "sigma0"),  # pycma used to fail an assertion (exit 1)
+        ({"sigma0": 1000.5}, "sigma0"),
         ({"popsize": 1}, "popsize"),
     ],
 )
@@ -44,6 +47,12 @@ def test_config_rejects(kwargs, field) -> None:
     with pytest.raises(ConfigError) as info:
         ne.NeuroevoConfig(**kwargs)
     assert info.value.field == field
+
+
+def test_sigma0_upper_end_is_accepted_and_runs() -> None:
+    config = ne.NeuroevoConfig(sigma0=1e3, trials=1, budget=30, test_episodes=2)
+    r = ne.run_trial(ne.trial_specs(config)[0])
+    assert r.evaluations <= 30
 
 
 def test_config_defaults_follow_the_notebook() -> None:
@@ -121,6 +130,86 @@ def test_solution_replays_in_plain_gymnasium(nobias_trials) -> None:
             assert replay_in_gymnasium(t.vector, t.bias, seed) == steps
 
 
+@pytest.fixture(scope="module")
+def bias_trial():
+    """A with-bias trial that solves quickly (seed 20: at evaluation 83)."""
+    config = ne.NeuroevoConfig(bias=True, trials=1, seed=20, budget=500, test_episodes=10)
+    return ne.run_trial(ne.trial_specs(config)[0])
+
+
+def test_with_bias_solution_replays_in_plain_gymnasium(bias_trial) -> None:
+    t = bias_trial
+    assert t.bias and t.solved and len(t.vector) == 31 and t.evaluations < 500
+    assert t.train_episodes[-1] == (t.solved_on_reset_seed, 500)
+    assert replay_in_gymnasium(t.vector, True, t.solved_on_reset_seed) == 500
+    for seed, steps in t.test_episodes:
+        assert replay_in_gymnasium(t.vector, True, seed) == steps
+    # the mirrored lengths are those of the torch policy from the reflected start
+    policy = MLPPolicy.from_vector(np.array(t.vector), True)
+    for (seed, _), mirrored in list(zip(t.test_episodes, t.test_mirror_steps, strict=True))[:3]:
+        env = gym.make("CartPole-v1")
+        env.reset(seed=seed)
+        env.unwrapped.state = -np.array(env.unwrapped.state)
+        obs, steps = np.array(env.unwrapped.state, dtype=np.float32), 0
+        while True:
+            obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+            steps += 1
+            if terminated or truncated:
+                break
+        assert steps == mirrored
+
+
+def test_trial_leaves_numpys_global_random_state_alone() -> None:
+    spec = ne.trial_specs(ne.NeuroevoConfig(trials=1, seed=3, budget=60, test_episodes=2))[0]
+    np.random.seed(2024)
+    before = np.random.get_state()
+    first = ne.run_trial(spec)
+    after = np.random.get_state()
+    assert np.array_equal(before[1], after[1]) and before[2:] == after[2:]
+    np.random.seed(7)  # another global state: the same trial
+    again = ne.run_trial(spec)
+    assert first.train_episodes == again.train_episodes and first.vector == again.vector
+
+
+def test_trial_runs_without_torch() -> None:
+    """Workers run run_trial: it must not pay for importing torch (~1 s per process)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from orlcli.experiments import neuroevo as ne\n"
+        "spec = ne.trial_specs(ne.NeuroevoConfig(bias=False, trials=1, seed=1, budget=50,"
+        " test_episodes=2))[0]\n"
+        "r = ne.run_trial(spec)\n"
+        "ne.summarise_architecture(False, [r])\n"
+        "print(r.evaluations, 'torch' in sys.modules)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    evaluations, torch_loaded = done.stdout.split()
+    assert int(evaluations) >= 1 and torch_loaded == "False"
+
+
+def test_test_policy_does_not_copy_the_vector_per_episode() -> None:
+    import tracemalloc
+
+    vector = np.array(
+        ne.run_trial(ne.trial_specs(ne.NeuroevoConfig(bias=False, trials=1, seed=1))[0]).vector
+    )
+    seeds = list(range(1, 16001, 2))
+    expected = cartpole.rollout_mlp(
+        np.tile(vector, (len(seeds), 1)), False, cartpole.reset_states(seeds)
+    )
+    tracemalloc.start()
+    got = ne.test_policy(vector, False, seeds)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert got.tolist() == expected.tolist()
+    # one copy per episode would be 8000 x 25 x 8 bytes = 1.6 MB on top of the starts
+    assert peak < len(seeds) * 25 * 8 / 2
+
+
 def test_budget_and_pycma_stops_are_not_solved() -> None:
     spec = ne.trial_specs(ne.NeuroevoConfig(trials=1, seed=3, budget=20, test_episodes=2))[0]
     r = ne.run_trial(spec)
@@ -169,6 +258,13 @@ def test_summary_and_comparison(nobias_trials) -> None:
     assert c.evaluations.p_value == pytest.approx(expected.pvalue)
     assert c.test_steps.p_value is None  # no solution with bias to test
     assert "Evaluations to solve" in c.reading and "not testable" in c.reading
+    assert s.evaluations_mean.n == s.evaluations_median.n == s.test_mean_steps.n == 3
+    assert "over the 3 solved trials" in s.note and "null" not in s.note
+    # no trial solved: the statistics are null, and the summary says why
+    none = ne.summarise_architecture(True, [unsolved])
+    assert none.solved == 0 and none.evaluations_median.estimate is None
+    assert none.evaluations_median.n == 0 and none.test_mean_steps.n == 0
+    assert "no trial solved" in none.note and "null" in none.note
 
 
 def test_evaluate_policy(nobias_trials) -> None:

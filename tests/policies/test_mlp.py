@@ -99,6 +99,12 @@ def _doc(bias: bool = True) -> dict:
         lambda d: d.__setitem__("solved_on_reset_seed", 1.5),
         lambda d: d["hidden_weight"][0].__setitem__(0, "x"),
         lambda d: d["hidden_weight"][0].__setitem__(0, True),
+        lambda d: d["hidden_weight"][0].__setitem__(0, 10**400),  # overflows a float
+        lambda d: d["hidden_weight"][0].__setitem__(0, float("nan")),
+        lambda d: d["output_bias"].__setitem__(0, float("inf")),
+        lambda d: d.pop("solved_on_reset_seed"),
+        lambda d: d.__setitem__("solved_on_reset_seed", 2**32),
+        lambda d: d.__setitem__("solved_on_reset_seed", 10**400),
     ],
 )
 def test_malformed_documents_are_refused(mutate) -> None:
@@ -112,3 +118,28 @@ def test_refuses_non_objects() -> None:
     for doc in ([], 3, None, "x"):
         with pytest.raises(ValueError):
             parse_policy_document(doc)
+
+
+def test_seed_range_ends_are_accepted() -> None:
+    for seed in (0, 2**32 - 1, None):
+        doc = _doc()
+        doc["solved_on_reset_seed"] = seed
+        assert parse_policy_document(doc)[2] == seed
+
+
+def test_layout_lives_in_a_torch_free_module() -> None:
+    """mlp re-exports the layout; importing the layout alone does not import torch."""
+    import subprocess
+    import sys
+
+    from orlcli.policies import layout, mlp
+
+    for name in ("n_params", "flatten", "unflatten", "policy_document", "parse_policy_document"):
+        assert getattr(mlp, name) is getattr(layout, name)
+    code = (
+        "import sys; from orlcli.policies.layout import n_params, parse_policy_document; "
+        "import orlcli.envs.cartpole; print(n_params(True), 'torch' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["31", "False"]

@@ -1,0 +1,65 @@
+"""Figures of ``orl neuroevo``: log-axis tick labels are plain numbers and never overlap."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import pytest
+
+from orlcli.experiments import neuroevo as ne
+from orlcli.output import figures_neuroevo as figures
+
+
+def _label_boxes(ax, axis: str = "x"):
+    ax.figure.canvas.draw()
+    renderer = ax.figure.canvas.get_renderer()
+    which = ax.xaxis if axis == "x" else ax.yaxis
+    low, high = sorted(ax.get_xlim() if axis == "x" else ax.get_ylim())
+    out = []
+    for label in [*which.get_majorticklabels(), *which.get_minorticklabels()]:
+        position = label.get_position()[0 if axis == "x" else 1]
+        if label.get_text() and label.get_visible() and low <= position <= high:
+            out.append((label.get_text(), label.get_window_extent(renderer)))
+    return out
+
+
+def _overlapping(boxes) -> list[tuple[str, str]]:
+    return [
+        (a, b)
+        for i, (a, box_a) in enumerate(boxes)
+        for b, box_b in boxes[i + 1 :]
+        if box_a.overlaps(box_b)
+    ]
+
+
+# ranges of evaluations a trial's curve spans: a bias-free trial solving in 11-27
+# evaluations made matplotlib label minor ticks as 2x10^1 and so on, on top of each other
+@pytest.mark.parametrize(
+    ("low", "high"),
+    [(11, 27), (12, 18), (8, 15), (5, 40), (30, 90), (50, 400), (100, 900), (14, 3000), (1, 2e4)],
+)
+def test_log_ticks_do_not_overlap(low: float, high: float) -> None:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.step([low, high], [10, 500], where="post")
+    ax.set_xscale("log")
+    figures._plain_log_ticks(ax, "x")
+    boxes = _label_boxes(ax)
+    plt.close(fig)
+    assert boxes, "at least one labelled tick"
+    assert _overlapping(boxes) == []
+    assert all("10^" not in text and "times" not in text for text, _ in boxes)
+
+
+def test_figures_of_a_real_run_have_readable_log_axes() -> None:
+    config = ne.NeuroevoConfig(compare=True, trials=2, seed=4, budget=250, test_episodes=3)
+    result = ne.run_neuroevo(config, workers=1)
+    curves = figures.curves_figure(result)
+    for ax in curves.axes:
+        assert _overlapping(_label_boxes(ax, "x")) == []
+    figures.close(curves)
+    dists = figures.distributions_figure(result)
+    assert _overlapping(_label_boxes(dists.axes[0], "y")) == []
+    figures.close(dists)
