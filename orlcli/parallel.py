@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from typing import Any, TypeVar
@@ -106,13 +106,3 @@ def run_tasks(
         raise
     pool.shutdown(wait=True)
     return results
-
-
-def chunked(items: Iterable[T], size: int) -> list[list[T]]:
-    """Split items into lists of at most ``size`` (for batching many small tasks)."""
-    out: list[list[T]] = []
-    for item in items:
-        if not out or len(out[-1]) == size:
-            out.append([])
-        out[-1].append(item)
-    return out

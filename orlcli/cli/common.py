@@ -38,7 +38,6 @@ class RunContext:
     run_dir: RunDir
     options: CommonOptions
     config: Any
-    resuming: bool = False
 
     def progress(self, description: str, total: int) -> AbstractContextManager[ProgressFn]:
         enabled = progress_enabled(self.options.quiet or self.options.json)
@@ -75,7 +74,7 @@ def execute(
     """
     out = resume_dir if resume_dir is not None else (options.out or default_run_dir(command))
     check_run_dir(out, options.force, resume=resume_dir is not None)
-    ctx = RunContext(command, RunDir(Path(out)), options, config, resuming=resume_dir is not None)
+    ctx = RunContext(command, RunDir(Path(out)), options, config)
     started = time.perf_counter()
     try:
         ctx.run_dir.create()

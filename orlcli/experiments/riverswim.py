@@ -274,11 +274,6 @@ def mean_ci(values: np.ndarray, level: float = 0.95) -> dict[str, Any]:
     return {"n": n, "mean": mean, "sd": float(x.std(ddof=1)), "ci95": list(t_interval(x, level))}
 
 
-def _welch(a: np.ndarray, b: np.ndarray) -> tuple[float | None, list[float] | None]:
-    """Welch t-test p-value and the 95% CI of mean(b) - mean(a) (Welch-Satterthwaite df)."""
-    return welch(a, b)
-
-
 def _mann_whitney(a: np.ndarray, b: np.ndarray) -> float | None:
     test = mann_whitney(a, b)
     return None if test is None else test[1]
@@ -295,7 +290,7 @@ def compare(
 
     ``primary`` picks the test whose p-value decides "meaningful" at level ``ALPHA_TEST``.
     """
-    p_welch, diff_ci = _welch(a, b)
+    p_welch, diff_ci = welch(a, b)
     p_mw = _mann_whitney(a, b)
     p = p_welch if primary == "welch" else p_mw
     meaningful = p is not None and p < ALPHA_TEST
