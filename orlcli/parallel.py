@@ -5,16 +5,28 @@ function of the payload (so it can be pickled) that derives all randomness
 from the payload's seed. Results come back in task order whatever the number
 of workers, so output is identical for ``workers=1`` and ``workers=N``.
 ``on_result`` sees each result as it finishes (used to append to a resume log).
+
+With ``dask_address`` the tasks run on a Dask distributed cluster instead (the optional
+extra ``pip install -e ".[dask]"``): one Dask task per payload, results still in payload
+order and identical to a local run, because every task carries its own seed.
+``check_dask_address`` refuses a malformed or unreachable scheduler address with a
+``ConfigError`` within a timeout, so a command can check ``--dask`` before it starts.
 """
 
 from __future__ import annotations
 
+import asyncio
+import logging
 import multiprocessing
 import os
+import re
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from typing import Any, TypeVar
+
+from orlcli.errors import ConfigError, RunError
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -61,11 +73,17 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
             process.terminate()
 
 
+#: Seconds to wait for a Dask scheduler to answer before the address is refused.
+DASK_TIMEOUT_S = 10.0
+
+
 def run_tasks(
     fn: Callable[[T], R],
     payloads: Sequence[T],
     workers: int = 1,
     on_result: Callable[[int, R], Any] | None = None,
+    dask_address: str | None = None,
+    dask_timeout_s: float = DASK_TIMEOUT_S,
 ) -> list[R]:
     """Apply ``fn`` to every payload; return the results in payload order.
 
@@ -73,7 +91,12 @@ def run_tasks(
     (``spawn`` start method, so no state leaks from the parent); at most
     ``len(payloads)`` processes are started. ``on_result`` sees every result that
     finished, also those that finished just before an interruption.
+
+    With ``dask_address`` (``tcp://HOST:PORT``) the tasks run on that Dask scheduler's
+    workers and ``workers`` is ignored; see ``run_on_dask``.
     """
+    if dask_address is not None:
+        return run_on_dask(fn, payloads, dask_address, on_result, dask_timeout_s)
     results: list[Any] = [None] * len(payloads)
     if workers <= 1 or len(payloads) <= 1:
         for i, payload in enumerate(payloads):
@@ -105,4 +128,185 @@ def run_tasks(
         _stop_pool(pool)
         raise
     pool.shutdown(wait=True)
+    return results
+
+
+# ----------------------------------------------------------------------------- Dask
+
+
+#: What ``--dask`` accepts, for the one-line error message.
+DASK_ACCEPTS = "the address of a reachable Dask scheduler, e.g. tcp://127.0.0.1:8786"
+_DASK_EXTRA = 'install the extra: pip install -e ".[dask]"'
+# tcp:// or tls:// (TLS settings come from the Dask config), a host name, an IPv4 address or
+# a bracketed IPv6 address, and a port. inproc:// is refused: it only reaches this process.
+_ADDRESS = re.compile(
+    r"(?P<scheme>tcp|tls)://"
+    r"(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9._-]*[A-Za-z0-9])?)"
+    r":(?P<port>[0-9]{1,5})"
+)
+
+
+@contextmanager
+def _quiet_distributed() -> Iterator[None]:
+    """Hide distributed's warnings (retries, slow event loop) while we use it; errors still show.
+
+    Only the level of the ``distributed`` logger changes, and only for the duration.
+    """
+    logger = logging.getLogger("distributed")
+    saved = logger.level
+    logger.setLevel(max(saved, logging.ERROR))
+    try:
+        yield
+    finally:
+        logger.setLevel(saved)
+
+
+def _import_distributed(address: str) -> Any:
+    try:
+        import distributed
+    except ImportError:
+        raise ConfigError("dask", f"{DASK_ACCEPTS}; {_DASK_EXTRA}", address) from None
+    return distributed
+
+
+async def _probe(address: str, host: str, port: int, timeout_s: float) -> str | None:
+    """Why ``address`` is not a usable scheduler, or None when one answered."""
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout_s
+    # A plain TCP connect first: a closed port is refused at once, whereas distributed
+    # retries a refused connection until its timeout.
+    try:
+        _, writer = await asyncio.wait_for(asyncio.open_connection(host, port), timeout_s)
+    except TimeoutError:
+        return f"no answer within {timeout_s:g} s"
+    except ConnectionRefusedError:
+        return "connection refused"
+    except OSError as exc:
+        return (exc.strerror or str(exc) or type(exc).__name__).lower()
+    writer.close()
+    try:
+        await writer.wait_closed()
+    except OSError:
+        pass
+    # Then ask for its identity: something else listening on the port is refused too.
+    remaining = max(0.1, deadline - loop.time())
+    args = Security().get_connection_args("client")
+    comm = await asyncio.wait_for(connect(address, timeout=remaining, **args), remaining)
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        reply = await asyncio.wait_for(comm.read(), max(0.1, deadline - loop.time()))
+    finally:
+        comm.abort()
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        return "not a Dask scheduler"
+    return None
+
+
+def _probe_within(address: str, host: str, port: int, timeout_s: float) -> str | None:
+    """Run ``_probe`` on a daemon thread: even a hanging name lookup cannot block the caller."""
+    outcome: dict[str, str | None] = {}
+
+    def target() -> None:
+        try:
+            outcome["reason"] = asyncio.run(_probe(address, host, port, timeout_s))
+        except TimeoutError:
+            outcome["reason"] = f"no answer within {timeout_s:g} s"
+        except OSError as exc:
+            outcome["reason"] = str(exc) or type(exc).__name__
+        except BaseException as exc:  # a peer speaking another protocol fails in odd ways
+            detail = f"{type(exc).__name__}: {exc}"
+            outcome["reason"] = f"no Dask scheduler answered ({detail[:100]})"
+
+    thread = threading.Thread(target=target, name="orl-dask-probe", daemon=True)
+    thread.start()
+    thread.join(timeout_s + 1.0)
+    if thread.is_alive() or "reason" not in outcome:
+        return f"no answer within {timeout_s:g} s"
+    return outcome["reason"]
+
+
+def check_dask_address(address: str, timeout_s: float = DASK_TIMEOUT_S) -> None:
+    """Refuse ``address`` unless a Dask scheduler answers there within ``timeout_s`` seconds.
+
+    Raises ``ConfigError`` with field ``dask`` when the address is not
+    ``tcp://HOST:PORT`` (or ``tls://``), when nothing (or something other than a
+    scheduler) answers in time, or when the ``distributed`` package is not installed.
+    Returns in about ``timeout_s`` seconds at most, whatever the network does.
+    """
+    if not isinstance(address, str):
+        raise ConfigError("dask", DASK_ACCEPTS, address)
+    match = _ADDRESS.fullmatch(address.strip())
+    if match is None or not 1 <= int(match["port"]) <= 65535:
+        raise ConfigError("dask", DASK_ACCEPTS, address)
+    if not (isinstance(timeout_s, int | float) and timeout_s > 0):
+        raise ValueError(f"timeout_s must be > 0, got {timeout_s!r}")
+    _import_distributed(address)
+    host = match["host"].strip("[]")
+    with _quiet_distributed():
+        reason = _probe_within(address.strip(), host, int(match["port"]), float(timeout_s))
+    if reason is not None:
+        raise ConfigError("dask", DASK_ACCEPTS, f"{address}: {reason}")
+
+
+def _task_key(fn: Callable[..., Any], i: int, payload: Any) -> str:
+    """A key unique within the run and the same in every run of the same tasks."""
+    from dask.base import tokenize
+
+    return f"orl-{getattr(fn, '__name__', 'task')}-{i}-{tokenize(fn, payload)}"
+
+
+def run_on_dask(
+    fn: Callable[[T], R],
+    payloads: Sequence[T],
+    address: str,
+    on_result: Callable[[int, R], Any] | None = None,
+    timeout_s: float = DASK_TIMEOUT_S,
+) -> list[R]:
+    """``run_tasks`` on the Dask scheduler at ``address``: one task per payload.
+
+    The address is checked first (``check_dask_address``: ``ConfigError`` when
+    malformed or unreachable). ``fn`` and the payloads are pickled by reference, so
+    the workers need the same ``orlcli`` installed. Results come back in payload order;
+    ``on_result`` sees each as it arrives. A task that raises re-raises here, after
+    the other tasks are cancelled; on Ctrl-C (or any error) the outstanding tasks are
+    cancelled too, and results already handed to ``on_result`` stay delivered. A
+    lost connection while running is a ``RunError``.
+    """
+    if not payloads:
+        return []
+    check_dask_address(address, timeout_s)
+    distributed = _import_distributed(address)
+    results: list[Any] = [None] * len(payloads)
+    with _quiet_distributed():
+        try:
+            client = distributed.Client(address.strip(), timeout=timeout_s, set_as_default=False)
+        except Exception as exc:  # the scheduler went away since the check
+            raise RunError(f"cannot connect to the Dask scheduler at {address}: {exc}") from exc
+        pending: dict[Any, int] = {}
+        try:
+            for i, payload in enumerate(payloads):
+                future = client.submit(fn, payload, key=_task_key(fn, i, payload), pure=False)
+                pending[future] = i
+            for future in distributed.as_completed(list(pending), loop=client.loop):
+                i = pending.pop(future)
+                try:
+                    results[i] = future.result()
+                except distributed.comm.CommClosedError as exc:
+                    raise RunError(f"lost the Dask scheduler at {address}: {exc}") from exc
+                future.release()  # the cluster may drop the result now
+                if on_result is not None:
+                    on_result(i, results[i])
+        except BaseException:
+            if pending:
+                try:
+                    client.cancel(list(pending))
+                except Exception:  # the connection may be gone; closing below still runs
+                    pass
+            raise
+        finally:
+            pending.clear()
+            client.close()
     return results

@@ -129,3 +129,36 @@ def mann_whitney(a: Sequence[float], b: Sequence[float]) -> tuple[float, float] 
         return float(a.size * b.size / 2.0), 1.0
     result = stats.mannwhitneyu(a, b, alternative="two-sided")
     return float(result.statistic), float(result.pvalue)
+
+
+def wilson_interval(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (stays inside [0, 1], fine at 0 or n)."""
+    from scipy import stats
+
+    if n < 1 or not 0 <= successes <= n:
+        raise ValueError("need 0 <= successes <= n and n >= 1")
+    z = float(stats.norm.ppf(0.5 + level / 2))
+    p = successes / n
+    denominator = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def two_proportions(
+    successes_a: int, n_a: int, successes_b: int, n_b: int
+) -> tuple[float | None, float | None, float]:
+    """Pearson chi-square (no continuity correction) and Fisher's exact test of a 2x2 table.
+
+    Returns (chi2, chi-square p, Fisher p). The chi-square test is undefined when a
+    column of the table is empty (both samples all successes or all failures): then
+    chi2 and its p are None and only Fisher's p (1.0 there) is given.
+    """
+    from scipy import stats
+
+    table = np.array([[successes_a, n_a - successes_a], [successes_b, n_b - successes_b]])
+    fisher_p = float(stats.fisher_exact(table)[1])
+    if np.any(table.sum(axis=0) == 0):
+        return None, None, fisher_p
+    chi2, p, _, _ = stats.chi2_contingency(table, correction=False)
+    return float(chi2), float(p), fisher_p

@@ -1,10 +1,11 @@
 """The ask/tell trial loop of direct policy search, behind two small interfaces.
 
-An ``Optimizer`` proposes a population (``ask``), learns from its fitness (``tell``)
-and may ask to stop (``stop``); ``CMAES`` wraps pycma. An ``Evaluator`` scores a
-whole population in one call, however it likes (a compiled batch kernel, say);
-the optimizer never sees the environment or the policy. ``run_search`` joins
-them and applies the trial protocol:
+An ``Optimizer`` proposes a population (``ask``), learns from its fitness and the
+evaluator's records (``tell``; a policy-gradient method reads its likelihood
+gradients from the records) and may ask to stop (``stop``); ``CMAES`` wraps pycma.
+An ``Evaluator`` scores a whole population in one call, however it likes (a
+compiled batch kernel, say); the optimizer never sees the environment or the
+policy. ``run_search`` joins them and applies the trial protocol:
 
 - the trial stops at the first candidate the evaluator marks ``solved``, in
   candidate order within a generation; the evaluations counted are those up to
@@ -47,7 +48,9 @@ class Optimizer(Protocol):
 
     def ask(self) -> np.ndarray: ...
 
-    def tell(self, candidates: np.ndarray, fitness: np.ndarray) -> None: ...
+    def tell(
+        self, candidates: np.ndarray, fitness: np.ndarray, records: Sequence[Any] = ()
+    ) -> None: ...
 
     def stop(self) -> dict[str, Any]: ...
 
@@ -119,7 +122,9 @@ class CMAES:
     def ask(self) -> np.ndarray:
         return np.asarray(self.es.ask(), dtype=np.float64)
 
-    def tell(self, candidates: np.ndarray, fitness: np.ndarray) -> None:
+    def tell(
+        self, candidates: np.ndarray, fitness: np.ndarray, records: Sequence[Any] = ()
+    ) -> None:
         self.es.tell(list(candidates), [float(f) for f in fitness])
 
     def stop(self) -> dict[str, Any]:
@@ -203,7 +208,7 @@ def run_search(
         if not full or evaluations >= budget:
             stop_reason = "budget"
             break
-        optimizer.tell(population, fitness)
+        optimizer.tell(population, fitness, result.records)
         stop = optimizer.stop()
         if stop:
             stop_reason = f"{optimizer.name}:" + ",".join(sorted(str(k) for k in stop))
@@ -220,3 +225,55 @@ def run_search(
         history=tuple(history),
         records=tuple(records),
     )
+
+
+class BoxedCMAES(CMAES):
+    """CMA-ES whose candidates all lie in the box [-bound, bound]^n.
+
+    A candidate outside the box is discarded and redrawn (pycma's documented
+    resampling: ``ask(1)``), so it is never evaluated and costs no episode. The
+    search distribution can drift out of the box, so redrawing is bounded: after
+    ``max_redraws`` outside draws for one candidate, the last draw is clipped into
+    the box instead (a *fallback*, counted). ``honour_stop=False`` ignores pycma's
+    termination criteria, so a trial runs until solved or out of budget.
+    """
+
+    def __init__(
+        self,
+        x0: np.ndarray,
+        sigma0: float,
+        seed: int | np.random.SeedSequence,
+        bound: float,
+        max_redraws: int,
+        popsize: int | None = None,
+        honour_stop: bool = True,
+        options: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(x0, sigma0, seed, popsize=popsize, options=options)
+        self.bound = float(bound)
+        self.max_redraws = int(max_redraws)
+        self.honour_stop = honour_stop
+        self.redraws = 0  # candidates discarded for lying outside the box
+        self.fallbacks = 0  # candidates clipped after max_redraws outside draws
+
+    def _inside(self, x: np.ndarray) -> bool:
+        return bool(np.all(np.abs(x) <= self.bound))
+
+    def ask(self) -> np.ndarray:
+        population = np.asarray(self.es.ask(), dtype=np.float64)
+        for i in range(len(population)):
+            x = population[i]
+            draws = 0
+            while not self._inside(x):
+                if draws == self.max_redraws:
+                    x = np.clip(x, -self.bound, self.bound)
+                    self.fallbacks += 1
+                    break
+                x = np.asarray(self.es.ask(1)[0], dtype=np.float64)
+                draws += 1
+            self.redraws += draws
+            population[i] = x
+        return population
+
+    def stop(self) -> dict[str, Any]:
+        return super().stop() if self.honour_stop else {}

@@ -104,9 +104,9 @@ def root(
 
 def _register() -> None:
     # One line per command module; each exposes ``register(app)``.
-    from orlcli.cli import assignment, gauss, neuroevo, riverswim, shape
+    from orlcli.cli import assignment, doublepole, gauss, landscape, neuroevo, riverswim, shape
 
-    for module in (assignment, gauss, neuroevo, riverswim, shape):
+    for module in (assignment, doublepole, gauss, landscape, neuroevo, riverswim, shape):
         module.register(app)
 
 

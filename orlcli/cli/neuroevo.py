@@ -29,6 +29,7 @@ from orlcli.cli.options import (
     parse_count,
     resolve_workers,
 )
+from orlcli.cli.resume import open_resume, resume_seed, start_log
 from orlcli.errors import ConfigError
 
 COMMAND = "neuroevo"
@@ -131,7 +132,7 @@ def neuroevo(
         raise typer.Exit(_evaluate(evaluate, test_episodes, options))
     if resume is not None and out is not None:
         raise ConfigError("out", "nothing together with --resume (the run directory is DIR)", out)
-    log_seed = _resume_seed(resume, seed) if resume is not None else None
+    log_seed = resume_seed(resume, seed) if resume is not None else None
     run_seed = log_seed if log_seed is not None else seed_of(options)
     config = NeuroevoConfig(
         bias=bias,
@@ -144,7 +145,11 @@ def neuroevo(
         test_episodes=test_episodes,
         seed=run_seed,
     )
-    done, log = _open_resume(resume, config) if resume is not None else ({}, None)
+    done, log = ({}, None)
+    if resume is not None:
+        from orlcli.experiments.neuroevo import TrialResult
+
+        done, log = open_resume(resume, COMMAND, config, TrialResult.from_json)
     code = execute(
         COMMAND,
         options,
@@ -159,58 +164,14 @@ def neuroevo(
     raise typer.Exit(code)
 
 
-# ----------------------------------------------------------------------------- resume
-
-
-def _header(config: Any) -> dict:
-    from orlcli.output.summary import jsonable
-    from orlcli.output.trial_log import TrialLog
-
-    return TrialLog.header_of(COMMAND, config.seed, jsonable(config))
-
-
-def _resume_seed(directory: Path, seed: int | None) -> int:
-    """The interrupted run's seed (so --seed may be omitted on --resume)."""
-    from orlcli.output.trial_log import LOG_NAME, read_log
-
-    if not directory.is_dir():
-        raise ConfigError("resume", "an existing run directory", str(directory))
-    header, _ = read_log(directory / LOG_NAME)
-    if header is None or not isinstance(header.get("seed"), int):
-        raise ConfigError("resume", f"a run directory holding {LOG_NAME}", str(directory))
-    if seed is not None and seed != header["seed"]:
-        raise ConfigError(
-            "resume", f"the interrupted run's seed {header['seed']}", f"--seed {seed}"
-        )
-    return int(header["seed"])
-
-
-def _open_resume(directory: Path, config: Any):
-    from orlcli.experiments.neuroevo import TrialResult
-    from orlcli.output.trial_log import TrialLog
-
-    log, raw = TrialLog.resume(directory, _header(config))
-    done = {}
-    for key, value in raw.items():
-        try:
-            done[key] = TrialResult.from_json(value)
-        except (KeyError, TypeError, ValueError):
-            continue  # an unreadable entry is simply run again
-    return done, log
-
-
 # ----------------------------------------------------------------------------- run
 
 
 def _compute(ctx: RunContext, workers: int, done: dict, log: Any):
     from orlcli.experiments.neuroevo import run_neuroevo, trial_specs
-    from orlcli.output.trial_log import LOG_NAME, TrialLog
 
     config = ctx.config
-    if log is None:
-        log = TrialLog.start(ctx.run_dir.path, _header(config))
-    if LOG_NAME not in ctx.run_dir.files:
-        ctx.run_dir.files.append(LOG_NAME)
+    log = start_log(ctx, COMMAND, log)
     total = len(trial_specs(config))
     if done:
         ctx.note(f"resuming: {len(done)} of {total} trials already finished")

@@ -8,20 +8,12 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.gauss import GaussResult
-
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from orlcli.output.plotting import pyplot
 
 
 def likelihood_figure(result: GaussResult) -> Any:
     """L(s^2) of the observation a = a_1, with its maximum at s^2 = a^2 marked."""
-    plt = _pyplot()
+    plt = pyplot()
     a = float(result.a[0])
     variances = np.geomspace(a * a / 50.0, a * a * 50.0, 400)
     likelihood = np.exp(-(a * a) / (2 * variances)) / np.sqrt(2 * math.pi * variances)
@@ -38,7 +30,7 @@ def likelihood_figure(result: GaussResult) -> Any:
 
 def projections_figure(result: GaussResult) -> Any:
     """Histograms of u^T z and u^T z_w against their theoretical normal densities."""
-    plt = _pyplot()
+    plt = pyplot()
     rows = len(result.sums)
     fig, axes = plt.subplots(rows, 2, figsize=(9, 2.8 * rows), squeeze=False)
     for row, sums in enumerate(result.sums):
@@ -61,7 +53,7 @@ def projections_figure(result: GaussResult) -> Any:
 
 def covariance_figure(result: GaussResult) -> Any:
     """Empirical covariance of z_w beside (sum w_i^2) I, per m."""
-    plt = _pyplot()
+    plt = pyplot()
     rows = len(result.sums)
     fig, axes = plt.subplots(rows, 2, figsize=(8, 3.6 * rows), squeeze=False)
     for row, sums in enumerate(result.sums):
@@ -79,7 +71,7 @@ def covariance_figure(result: GaussResult) -> Any:
 
 def rank_figure(result: GaussResult) -> Any:
     """Rank of sum_{i<=m} x_i x_i^T against m, with the line min(m, n)."""
-    plt = _pyplot()
+    plt = pyplot()
     ms = [m for m, _ in result.rank_curve]
     ranks = [r for _, r in result.rank_curve]
     n = result.config.dim

@@ -7,47 +7,18 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.neuroevo import NeuroevoResult, architecture_name
+from orlcli.output.plotting import close, plain_log_ticks, pyplot
 
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+__all__ = ["close", "curves_figure", "distributions_figure"]
 
 
 def _label(bias: bool, n_params: int) -> str:
     return f"{'with' if bias else 'without'} bias ({n_params} weights)"
 
 
-def _plain_log_ticks(ax: Any, axis: str = "x") -> None:
-    """Plain-number labels (10, 200, 5000) on a log axis, few enough never to overlap.
-
-    matplotlib's default labels some minor ticks in scientific form (``8x10^0``) when an
-    axis spans under a decade, and those collide. Here only majors are labelled:
-    1..9 within about half a decade, 1, 2, 5 per decade over a short span, 1 per decade
-    (every other one if needed) over a long one; minors stay unlabelled.
-    """
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
-    low, high = ax.get_xlim() if axis == "x" else ax.get_ylim()
-    decades = np.log10(max(high, 1e-300) / max(low, 1e-300))
-    if decades <= 0.6:
-        subs: tuple[float, ...] = tuple(float(k) for k in range(1, 10))
-    else:
-        subs = (1.0, 2.0, 5.0) if decades <= 2.5 else (1.0,)
-    numticks = 6 if decades > 2.5 else 10
-    which = ax.xaxis if axis == "x" else ax.yaxis
-    which.set_major_locator(LogLocator(base=10, subs=subs, numticks=numticks))
-    which.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:,.0f}" if v >= 1 else f"{v:g}"))
-    which.set_minor_formatter(NullFormatter())
-
-
 def curves_figure(result: NeuroevoResult) -> Any:
     """Best episode length so far vs evaluations: a line per trial, a panel per architecture."""
-    plt = _pyplot()
+    plt = pyplot()
     archs = result.by_architecture
     fig, axes = plt.subplots(1, len(archs), figsize=(6 * len(archs), 4), squeeze=False, sharey=True)
     for ax, summary in zip(axes[0], archs, strict=True):
@@ -67,7 +38,7 @@ def curves_figure(result: NeuroevoResult) -> Any:
             )
         ax.axhline(500, color="grey", ls=":", lw=1)
         ax.set_xscale("log")
-        _plain_log_ticks(ax, "x")
+        plain_log_ticks(ax, "x")
         ax.set_xlabel("evaluations (episodes)")
         solved = f"{summary.solved}/{summary.trials} solved"
         ax.set_title(f"{_label(summary.bias, summary.parameters)}: {solved}")
@@ -89,12 +60,12 @@ def _strip(ax: Any, groups: list[np.ndarray], labels: list[str], log: bool) -> N
     ax.set_xticks(range(1, len(labels) + 1), labels)
     if log:
         ax.set_yscale("log")
-        _plain_log_ticks(ax, "y")
+        plain_log_ticks(ax, "y")
 
 
 def distributions_figure(result: NeuroevoResult) -> Any:
     """Evaluations to solve and mean test length, the architectures side by side."""
-    plt = _pyplot()
+    plt = pyplot()
     archs = result.by_architecture
     labels = [_label(s.bias, s.parameters) for s in archs]
     evals = [
@@ -122,7 +93,3 @@ def distributions_figure(result: NeuroevoResult) -> Any:
         )
     fig.tight_layout()
     return fig
-
-
-def close(fig: Any) -> None:
-    _pyplot().close(fig)

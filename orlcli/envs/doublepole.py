@@ -1,0 +1,325 @@
+"""Compiled, batched double-pole balancing (Heidrich-Meisner & Igel 2008), linear policies.
+
+## Description
+Two poles of different length hinged side by side on one cart that moves on a
+track with friction; the agent pushes the cart with a continuous force and must
+keep both poles up. The set-up is the authors' own simulator, later published in
+the Shark library as ``DoublePole`` ("based on code written by Verena
+Heidrich-Meisner"); SPEC.md "Double-pole balancing" explains why it, and not the
+paper's garbled footnote, is the definition. The Gymnasium registration of the
+same dynamics is ``orl/DoublePole-v0`` (``orlcli.envs.doublepole_env``).
+
+## State
+| Num | State                      | unit  | normalised by | fails outside        |
+|-----|----------------------------|-------|---------------|----------------------|
+| 0   | cart position x            | m     | 4.8           | (-2.4, 2.4)          |
+| 1   | cart velocity              | m/s   | 2             |                      |
+| 2   | angle of pole 1 (long)     | rad   | 0.52          | +-0.628329 (36 deg)  |
+| 3   | angular velocity of pole 1 | rad/s | 2             |                      |
+| 4   | angle of pole 2 (short)    | rad   | 0.52          | +-0.628329 (36 deg)  |
+| 5   | angular velocity of pole 2 | rad/s | 2             |                      |
+
+Angles are from vertical. A policy sees the normalised state ``s_n``.
+
+## Action
+A linear policy outputs ``a = s_n . theta`` (theta in R^6); the force on the cart
+is ``F = (a - 0.5) * 20`` newtons, not clipped.
+
+## Dynamics
+Cart 1 kg; pole 1 half-length 0.5 m and mass 0.1 kg; pole 2 half-length 0.05 m
+and mass 0.01 kg; ``GRAVITY = -9.81`` (the code's sign convention); cart friction
+mu_c = 5e-4 and pole friction mu_p = 2e-6. With l_i the half-length:
+
+    temp_i  = mu_p * thdot_i / (m_i * l_i)
+    F~_i    = m_i * l_i * thdot_i^2 * sin(th_i)
+              + 0.75 * m_i * cos(th_i) * (temp_i + GRAVITY * sin(th_i))
+    m~_i    = m_i * (1 - 0.75 * cos(th_i)^2)
+    xddot   = (F - mu_c * sgn(xdot) + F~_1 + F~_2) / (m_c + m~_1 + m~_2)
+    thddot_i = -0.75 * (xddot * cos(th_i) + GRAVITY * sin(th_i) + temp_i) / l_i
+
+with sgn(0) = 0. Classical RK4 with step tau = 0.01 s, two RK4 steps per control
+step (0.02 s) with the force held across both; the RK4 arithmetic follows the
+simulator's order of operations, because the landscape is chaotic near the optimum
+(SPEC.md: perturbations of 1e-9 change the count) and rounding order is part of it.
+
+## Start, reward, end
+Every episode starts at ``[0, 0, 1 degree, 0, 0, 0]`` (deterministic). The reward
+is 1 per step and the fitness of a policy is its episode length T. The episode
+fails when |x| > 2.4 or |th_i| > 0.628329 after a step (that step counts), and
+succeeds at ``MAX_STEPS`` = 1000 steps (20 s).
+
+## Kernels
+``episode_length`` runs one policy, ``rollout_linear`` a whole population (an
+(N, 6) array, one episode each) in one compiled call, ``trajectory`` records the
+states, and ``stochastic_episodes`` runs the Gaussian policy of the episodic
+natural actor-critic from pre-drawn noise, returning each episode's length and its
+summed log-likelihood gradient. numba does no bounds checks, so the Python
+wrappers check every shape first.
+
+>>> import numpy as np
+>>> rollout_linear(np.zeros((2, 6))).tolist()
+[5, 5]
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+GRAVITY = -9.81
+MASSCART = 1.0
+MASSPOLE_1 = 0.1
+LENGTH_1 = 0.5  # half-length of pole 1
+MASSPOLE_2 = 0.01
+LENGTH_2 = 0.05  # half-length of pole 2
+MUC = 5e-4  # cart friction
+MUP = 2e-6  # pole friction
+TAU = 0.01  # RK4 step
+SUBSTEPS = 2  # RK4 steps per control step (0.02 s)
+FORCE_SCALE = 20.0  # F = (a - 0.5) * FORCE_SCALE
+FORCE_OFFSET = 0.5
+X_LIMIT = 2.4
+ANGLE_LIMIT = 0.628329  # 36 degrees
+MAX_STEPS = 1000
+N_STATE = 6
+#: The start state [0, 0, 1 degree, 0, 0, 0].
+START_STATE = (0.0, 0.0, math.pi / 180.0, 0.0, 0.0, 0.0)
+#: Divisors of the normalised policy input.
+STATE_SCALE = (4.8, 2.0, 0.52, 2.0, 0.52, 2.0)
+#: The paper's reported optimum (Fig. 1d and 2); balances 1000 steps under this set-up.
+THETA_STAR = (-4.19408, -13.2605, -1.54318, -36.91, 4.39037, 3.53484)
+#: The paper's search box for CMA-ES candidates.
+BOX = 50.0
+
+_SCALE = np.array(STATE_SCALE)
+_START = np.array(START_STATE)
+
+
+@njit(cache=True)
+def derivatives(force: float, y: np.ndarray, dydx: np.ndarray) -> None:
+    """The accelerations of state ``y`` under ``force`` into dydx[1], dydx[3], dydx[5]."""
+    costheta_1 = math.cos(y[2])
+    sintheta_1 = math.sin(y[2])
+    gsintheta_1 = GRAVITY * sintheta_1
+    costheta_2 = math.cos(y[4])
+    sintheta_2 = math.sin(y[4])
+    gsintheta_2 = GRAVITY * sintheta_2
+    ml_1 = LENGTH_1 * MASSPOLE_1
+    ml_2 = LENGTH_2 * MASSPOLE_2
+    temp_1 = MUP * y[3] / ml_1
+    temp_2 = MUP * y[5] / ml_2
+    fi_1 = (ml_1 * y[3] * y[3] * sintheta_1) + (
+        0.75 * MASSPOLE_1 * costheta_1 * (temp_1 + gsintheta_1)
+    )
+    fi_2 = (ml_2 * y[5] * y[5] * sintheta_2) + (
+        0.75 * MASSPOLE_2 * costheta_2 * (temp_2 + gsintheta_2)
+    )
+    mi_1 = MASSPOLE_1 * (1.0 - (0.75 * costheta_1 * costheta_1))
+    mi_2 = MASSPOLE_2 * (1.0 - (0.75 * costheta_2 * costheta_2))
+    sgn = 1.0 if y[1] > 0.0 else (-1.0 if y[1] < 0.0 else 0.0)
+    dydx[1] = (force - MUC * sgn + fi_1 + fi_2) / (mi_1 + mi_2 + MASSCART)
+    dydx[3] = -0.75 * (dydx[1] * costheta_1 + gsintheta_1 + temp_1) / LENGTH_1
+    dydx[5] = -0.75 * (dydx[1] * costheta_2 + gsintheta_2 + temp_2) / LENGTH_2
+
+
+@njit(cache=True)
+def _full_derivatives(force: float, y: np.ndarray, dydx: np.ndarray) -> None:
+    derivatives(force, y, dydx)
+    dydx[0] = y[1]
+    dydx[2] = y[3]
+    dydx[4] = y[5]
+
+
+@njit(cache=True)
+def rk4_step(force: float, y: np.ndarray, work: np.ndarray) -> None:
+    """One classical RK4 step of length TAU, in place on ``y``; ``work`` is (4, 6) scratch."""
+    dydx = work[0]
+    dym = work[1]
+    dyt = work[2]
+    yt = work[3]
+    hh = TAU * 0.5
+    h6 = TAU / 6.0
+    _full_derivatives(force, y, dydx)
+    for i in range(N_STATE):
+        yt[i] = y[i] + hh * dydx[i]
+    _full_derivatives(force, yt, dyt)
+    for i in range(N_STATE):
+        yt[i] = y[i] + hh * dyt[i]
+    _full_derivatives(force, yt, dym)
+    for i in range(N_STATE):
+        yt[i] = y[i] + TAU * dym[i]
+        dym[i] += dyt[i]
+    _full_derivatives(force, yt, dyt)
+    for i in range(N_STATE):
+        y[i] = y[i] + h6 * (dydx[i] + dyt[i] + 2.0 * dym[i])
+
+
+@njit(cache=True)
+def control_step(force: float, y: np.ndarray, work: np.ndarray) -> bool:
+    """One 0.02 s control step (two RK4 steps) in place; True if the state has failed.
+
+    Written as "not inside" so that a non-finite state (an overflowing force) fails
+    instead of balancing forever: every comparison with NaN is false.
+    """
+    for _ in range(SUBSTEPS):
+        rk4_step(force, y, work)
+    inside = (
+        -X_LIMIT <= y[0] <= X_LIMIT
+        and -ANGLE_LIMIT <= y[2] <= ANGLE_LIMIT
+        and -ANGLE_LIMIT <= y[4] <= ANGLE_LIMIT
+    )
+    return not inside
+
+
+@njit(cache=True)
+def policy_output(theta: np.ndarray, y: np.ndarray) -> float:
+    """a = s_n . theta for the normalised state of ``y``."""
+    a = 0.0
+    for i in range(N_STATE):
+        a += theta[i] * (y[i] / _SCALE[i])
+    return a
+
+
+@njit(cache=True)
+def force_of(a: float) -> float:
+    """The force in newtons for policy output ``a``."""
+    return (a - FORCE_OFFSET) * FORCE_SCALE
+
+
+@njit(cache=True)
+def _episode(theta: np.ndarray, start: np.ndarray, max_steps: int, work: np.ndarray) -> int:
+    y = work[4]
+    for i in range(N_STATE):
+        y[i] = start[i]
+    for t in range(1, max_steps + 1):
+        if control_step(force_of(policy_output(theta, y)), y, work):
+            return t
+    return max_steps
+
+
+@njit(cache=True)
+def _rollout_batch(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.ndarray:
+    work = np.empty((5, N_STATE))
+    out = np.empty(thetas.shape[0], dtype=np.int64)
+    for k in range(thetas.shape[0]):
+        out[k] = _episode(thetas[k], start, max_steps, work)
+    return out
+
+
+@njit(cache=True)
+def _trajectory(theta: np.ndarray, start: np.ndarray, max_steps: int) -> np.ndarray:
+    work = np.empty((5, N_STATE))
+    states = np.empty((max_steps + 1, N_STATE))
+    y = work[4]
+    for i in range(N_STATE):
+        y[i] = start[i]
+        states[0, i] = y[i]
+    for t in range(1, max_steps + 1):
+        failed = control_step(force_of(policy_output(theta, y)), y, work)
+        for i in range(N_STATE):
+            states[t, i] = y[i]
+        if failed:
+            return states[: t + 1]
+    return states
+
+
+@njit(cache=True)
+def _stochastic_batch(
+    theta: np.ndarray, sigma: float, noise: np.ndarray, start: np.ndarray, max_steps: int
+):
+    n_episodes = noise.shape[0]
+    work = np.empty((5, N_STATE))
+    lengths = np.empty(n_episodes, dtype=np.int64)
+    grads = np.zeros((n_episodes, N_STATE + 1))
+    y = work[4]
+    for e in range(n_episodes):
+        for i in range(N_STATE):
+            y[i] = start[i]
+        length = max_steps
+        for t in range(max_steps):
+            eps = noise[e, t]
+            # grad log N(a; s_n.theta, sigma) with a - s_n.theta = sigma * eps
+            for i in range(N_STATE):
+                grads[e, i] += eps / sigma * (y[i] / _SCALE[i])
+            grads[e, N_STATE] += (eps * eps - 1.0) / sigma
+            a = policy_output(theta, y) + sigma * eps
+            if control_step(force_of(a), y, work):
+                length = t + 1
+                break
+        lengths[e] = length
+    return lengths, grads
+
+
+def _start(start: np.ndarray | None) -> np.ndarray:
+    if start is None:
+        return _START
+    s = np.ascontiguousarray(start, dtype=np.float64)
+    if s.shape != (N_STATE,):
+        raise ValueError(f"start must have shape ({N_STATE},), got {s.shape}")
+    return s
+
+
+def _check_steps(max_steps: int) -> int:
+    if not 1 <= int(max_steps) <= 100_000_000:
+        raise ValueError("max_steps must be from 1 to 1e8")
+    return int(max_steps)
+
+
+def rollout_linear(
+    thetas: np.ndarray, max_steps: int = MAX_STEPS, start: np.ndarray | None = None
+) -> np.ndarray:
+    """Episode lengths (N,) of the N linear policies ``thetas`` (N, 6), one episode each."""
+    t = np.ascontiguousarray(thetas, dtype=np.float64)
+    if t.ndim != 2 or t.shape[1] != N_STATE:
+        raise ValueError(f"thetas must have shape (N, {N_STATE}), got {t.shape}")
+    return _rollout_batch(t, _start(start), _check_steps(max_steps))
+
+
+def episode_length(
+    theta: np.ndarray, max_steps: int = MAX_STEPS, start: np.ndarray | None = None
+) -> int:
+    """The fitness T of one linear policy: steps balanced, at most ``max_steps``."""
+    return int(rollout_linear(np.reshape(theta, (1, N_STATE)), max_steps, start)[0])
+
+
+def trajectory(
+    theta: np.ndarray, max_steps: int = MAX_STEPS, start: np.ndarray | None = None
+) -> np.ndarray:
+    """States (T+1, 6) of one episode, the start state first and the failing state last."""
+    t = np.ascontiguousarray(theta, dtype=np.float64)
+    if t.shape != (N_STATE,):
+        raise ValueError(f"theta must have shape ({N_STATE},), got {t.shape}")
+    return _trajectory(t, _start(start), _check_steps(max_steps))
+
+
+def stochastic_episodes(
+    theta: np.ndarray,
+    sigma: float,
+    noise: np.ndarray,
+    max_steps: int = MAX_STEPS,
+    start: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Episodes of the Gaussian policy a ~ N(s_n . theta, sigma), one per row of ``noise``.
+
+    ``noise`` is (E, max_steps) standard normals: step t of episode e takes
+    ``a = s_n . theta + sigma * noise[e, t]``. Returns the lengths (E,) and, per
+    episode, the sum over its steps of grad log pi with respect to (theta, sigma),
+    an (E, 7) array.
+    """
+    t = np.ascontiguousarray(theta, dtype=np.float64)
+    if t.shape != (N_STATE,):
+        raise ValueError(f"theta must have shape ({N_STATE},), got {t.shape}")
+    if not (math.isfinite(sigma) and sigma > 0):
+        raise ValueError("sigma must be a finite number > 0")
+    steps = _check_steps(max_steps)
+    z = np.ascontiguousarray(noise, dtype=np.float64)
+    if z.ndim != 2 or z.shape[1] < steps:
+        raise ValueError(f"noise must have shape (E, >= {steps}), got {z.shape}")
+    return _stochastic_batch(t, float(sigma), z, _start(start), steps)
+
+
+def normalise(state: np.ndarray) -> np.ndarray:
+    """The policy input s_n of a state (or of states, along the last axis)."""
+    return np.asarray(state, dtype=np.float64) / _SCALE

@@ -1,0 +1,163 @@
+"""Double-pole balancing as a Gymnasium environment, ``orl/DoublePole-v0`` (``register_envs``).
+
+The physics is the compiled kernel's (``orlcli.envs.doublepole.control_step``); this
+module only wraps it in the Gymnasium API, so an episode stepped here equals the
+kernel's ``trajectory`` state for state.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from orlcli.envs import doublepole as dp
+from orlcli.errors import ConfigError
+
+
+class DoublePoleEnv(gym.Env):
+    """
+    ## Description
+    Two poles of different length are hinged side by side on a cart that moves on a
+    track with friction; the agent pushes the cart with a continuous force and must
+    keep both poles up for 20 s. This is the benchmark of Heidrich-Meisner & Igel,
+    "Evolution Strategies for Direct Policy Search" (PPSN 2008), in the set-up of the
+    authors' own simulator, later published in the Shark library as ``DoublePole``
+    ("based on code written by Verena Heidrich-Meisner"). ``SPEC.md`` ("Double-pole
+    balancing") is the definition; the dynamics are those of the compiled kernel
+    ``orlcli.envs.doublepole`` (one function, shared with the batched evaluation).
+
+    ## Action Space
+    ``Box(-inf, inf, (1,), float64)``: the force on the cart in newtons, applied as
+    given (never clipped). The bounds are infinite on purpose: the paper's linear
+    policy ``F = (s_n . theta - 0.5) * 20`` is unbounded (theta* itself pushes with
+    up to ~290 N), and a finite box that the dynamics ignore would misstate the task.
+    ``gymnasium``'s checker passes; it only warns that the bounds are infinite and not
+    normalised to [-1, 1]. An agent that needs a finite box can wrap the env in a
+    small ``gymnasium.ActionWrapper`` that maps, say, [-1, 1] to newtons.
+
+    ## Observation Space
+    ``Box(-inf, inf, (6,), float64)``: the normalised state ``s_n``, the state divided
+    elementwise by ``(4.8, 2, 0.52, 2, 0.52, 2)``, exactly what the paper's policy sees.
+    The bounds are infinite because the velocities are unbounded and the state after
+    the failing step lies outside the failure box by any amount.
+
+    | Num | Observation                         | state unit | divisor | fails outside (state) |
+    |-----|-------------------------------------|------------|---------|-----------------------|
+    | 0   | cart position x / 4.8               | m          | 4.8     | (-2.4, 2.4)           |
+    | 1   | cart velocity / 2                   | m/s        | 2       |                       |
+    | 2   | angle of pole 1 (long) / 0.52       | rad        | 0.52    | +-0.628329 (36 deg)   |
+    | 3   | angular velocity of pole 1 / 2      | rad/s      | 2       |                       |
+    | 4   | angle of pole 2 (short) / 0.52      | rad        | 0.52    | +-0.628329 (36 deg)   |
+    | 5   | angular velocity of pole 2 / 2      | rad/s      | 2       |                       |
+
+    Angles are from vertical. ``info["state"]`` carries the raw (unnormalised) state
+    ``[x, xdot, th1, th1dot, th2, th2dot]`` and ``info["steps"]`` the steps taken.
+
+    ## Transitions
+    Deterministic. Cart 1 kg; pole 1 half-length 0.5 m, mass 0.1 kg; pole 2
+    half-length 0.05 m, mass 0.01 kg; ``GRAVITY = -9.81`` in the code's convention;
+    cart friction 5e-4 and pole friction 2e-6. With l_i the half-length:
+
+        temp_i   = mu_p * thdot_i / (m_i * l_i)
+        F~_i     = m_i * l_i * thdot_i^2 * sin(th_i)
+                   + 0.75 * m_i * cos(th_i) * (temp_i + GRAVITY * sin(th_i))
+        m~_i     = m_i * (1 - 0.75 * cos(th_i)^2)
+        xddot    = (F - mu_c * sgn(xdot) + F~_1 + F~_2) / (m_c + m~_1 + m~_2)
+        thddot_i = -0.75 * (xddot * cos(th_i) + GRAVITY * sin(th_i) + temp_i) / l_i
+
+    One step is 0.02 s: two classical RK4 steps of tau = 0.01 s with the force held
+    across both (``orlcli.envs.doublepole.control_step``).
+
+    ## Rewards
+    1 for every step, including the step that fails, so the return is the paper's
+    fitness: the number of steps balanced.
+
+    ## Starting State
+    ``[0, 0, 1 degree, 0, 0, 0]`` (deterministic; ``seed`` changes nothing). For tests
+    and experiments ``reset(options={"state": s})`` starts from a custom raw state
+    ``s`` (6 finite numbers) instead.
+
+    ## Episode End
+    - Termination: after a step, |x| > 2.4 or |th1| > 0.628329 or |th2| > 0.628329
+      (36 degrees), or the state is not finite (an overflowing force); that step counts.
+    - Truncation: at 1000 steps (20 s), the paper's success. The env truncates by itself
+      (``truncated`` is True on step 1000, also when that step fails), so even
+      ``env.unwrapped`` never runs longer than 1000 steps, exactly like the kernel's
+      ``MAX_STEPS``. The registration also sets ``max_episode_steps=1000``, which
+      only makes the limit visible in ``env.spec``; a larger ``max_episode_steps``
+      passed to ``gymnasium.make`` cannot lengthen an episode. ``step`` after the end
+      raises ``RuntimeError`` until ``reset``.
+
+    ## Arguments
+    - ``render_mode``: only None (no rendering).
+
+    >>> import gymnasium, numpy as np
+    >>> from orlcli.envs import register_envs
+    >>> register_envs()
+    >>> env = gymnasium.make("orl/DoublePole-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.round(4).tolist()
+    [0.0, 0.0, 0.0336, 0.0, 0.0, 0.0]
+    >>> obs, reward, terminated, truncated, info = env.step(np.array([0.0]))
+    >>> reward, terminated, truncated, info["steps"]
+    (1.0, False, False, 1)
+
+    ## Version History
+    - v0: first version.
+    """
+
+    metadata = {"render_modes": [], "render_fps": 50}
+
+    def __init__(self, render_mode: str | None = None) -> None:
+        if render_mode is not None:
+            raise ConfigError("render_mode", "None (DoublePole does not render)", render_mode)
+        self.render_mode = render_mode
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(dp.N_STATE,), dtype=np.float64)
+        self.action_space = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64)
+        self.max_steps = dp.MAX_STEPS
+        # (5, 6) like the kernel's episode scratch; control_step uses rows 0-3.
+        self._work = np.empty((5, dp.N_STATE))
+        self._state = np.array(dp.START_STATE, dtype=np.float64)
+        self._steps = 0
+        self._done = True
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        start = (options or {}).get("state")
+        if start is None:
+            self._state = np.array(dp.START_STATE, dtype=np.float64)
+        else:
+            s = np.array(start, dtype=np.float64)
+            if s.shape != (dp.N_STATE,) or not np.all(np.isfinite(s)):
+                raise ConfigError("state", f"{dp.N_STATE} finite numbers", start)
+            self._state = s
+        self._steps = 0
+        self._done = False
+        return self._obs(), self._info()
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._done:
+            raise RuntimeError("the episode has ended (or never started): call reset() first")
+        a = np.asarray(action, dtype=np.float64)
+        if a.size != 1:
+            raise ValueError(f"action must be one force in newtons, shape (1,), got {a.shape}")
+        failed = bool(dp.control_step(float(a.reshape(-1)[0]), self._state, self._work))
+        self._steps += 1
+        truncated = self._steps >= self.max_steps
+        self._done = failed or truncated
+        return self._obs(), 1.0, failed, truncated, self._info()
+
+    def _obs(self) -> np.ndarray:
+        # The same division as the kernel's policy input (state / scale, elementwise).
+        return dp.normalise(self._state)
+
+    def _info(self) -> dict[str, Any]:
+        return {"state": self._state.copy(), "steps": self._steps}
+
+    def render(self) -> None:
+        return None

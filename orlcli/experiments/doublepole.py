@@ -1,0 +1,628 @@
+"""Double-pole balancing with CMA-ES, random weight guessing and eNAC (the paper's Table 1, Fig. 1).
+
+Protocol (Heidrich-Meisner & Igel 2008; SPEC.md "Double-pole balancing"):
+
+- a *setting* is one optimizer with one value of its swept parameter: CMA-ES with
+  an initial step size ``sigma0``, random search with a box ``theta_max``, or eNAC
+  with a step size ``alpha`` and an initial ``nac_sigma``;
+- a setting runs ``trials`` independent trials; a trial has a budget of ``budget``
+  episodes and succeeds at its first 1000-step episode;
+- CMA-ES (pycma): theta0 = 0, lambda = 6, mu = 3, other settings at pycma's
+  defaults; a candidate outside [-50, 50]^6 is redrawn and costs no episode
+  (``BoxedCMAES``, with bounded redrawing and a counted clipping fallback);
+  pycma's own termination criteria are ignored by default (``cma_stop``), so
+  every trial has the whole budget, as in the paper;
+- random search draws theta uniformly from [-theta_max, theta_max]^6;
+- eNAC (``orlcli.algos.enac``) starts at theta = 0, or uniformly in the ball of
+  radius ``start_radius`` around the paper's theta* (Fig. 1d); each update runs
+  the deterministic policy once (its fitness) and ``nac_episodes`` stochastic
+  episodes, and every one of them is an episode of the budget.
+
+Seeds. The trials of a setting come from stream (optimizer, crc32 of the setting's
+label) of the run seed, so a setting's trials are the same whichever other settings
+run beside it. Each trial's seed spawns the optimizer's generator, the eNAC
+exploration noise and the eNAC start.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+import zlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from orlcli.algos.cmaes_loop import BoxedCMAES, Evaluation, run_search
+from orlcli.algos.enac import EpisodicNAC
+from orlcli.algos.random_search import RandomSearch
+from orlcli.envs import doublepole
+from orlcli.errors import ConfigError
+from orlcli.seeding import generator, int_seed
+from orlcli.stats import two_proportions, wilson_interval
+
+
+class OptimizerName(enum.StrEnum):
+    CMA = "cma"
+    RANDOM = "random"
+    NAC = "nac"
+
+
+#: The parameter each optimizer sweeps (eNAC also sweeps nac_sigma).
+PARAMETER = {
+    OptimizerName.CMA: "sigma0",
+    OptimizerName.RANDOM: "theta_max",
+    OptimizerName.NAC: "alpha",
+}
+#: The paper's grids.
+PAPER_SIGMA0 = (0.001, 0.01, 0.1, 1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 50.0)
+PAPER_THETA_MAX = (0.001, 0.01, 0.1, 1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 50.0)
+PAPER_ALPHA = (0.0001, 0.001, 0.01, 0.1, 0.3)
+PAPER_NAC_SIGMA = (0.1, 1.0, 5.0, 10.0, 15.0, 25.0, 50.0, 100.0)
+#: The paper's Table 1 success counts out of 500 (SPEC.md; the CMA-ES row was damaged
+#: in extraction: sigma0 = 1 reads "~224", 5 and 25 are illegible).
+PAPER_CMA = {0.001: 151, 0.01: 172, 0.1: 201, 1.0: 224, 10.0: 144, 15.0: 145, 20.0: 141, 50.0: 161}
+PAPER_RANDOM = {
+    0.001: 0,
+    0.01: 0,
+    0.1: 0,
+    1.0: 0,
+    5.0: 171,
+    10.0: 182,
+    15.0: 191,
+    20.0: 159,
+    25.0: 113,
+    30.0: 85,
+    35.0: 77,
+    50.0: 20,
+}
+PAPER_NAC_SUCCESSES = {(0.001, 100.0): 1, (0.01, 50.0): 2}
+PAPER_TRIALS = 500
+#: Seed streams of the run seed, per optimizer.
+STREAM = {OptimizerName.CMA: 1, OptimizerName.RANDOM: 2, OptimizerName.NAC: 3}
+#: CMA-ES population and parent number (the paper's lambda and mu).
+CMA_POPSIZE = 6
+#: Random-search candidates scored per kernel call (does not change the search).
+RANDOM_BATCH = 100
+
+
+def paper_successes(optimizer: str, value: float, nac_sigma: float | None) -> int | None:
+    """The paper's success count out of 500 for a setting, or None where it gives none."""
+    if optimizer == OptimizerName.CMA:
+        return PAPER_CMA.get(value)
+    if optimizer == OptimizerName.RANDOM:
+        return PAPER_RANDOM.get(value)
+    if value in PAPER_ALPHA and nac_sigma in PAPER_NAC_SIGMA:
+        return PAPER_NAC_SUCCESSES.get((value, nac_sigma), 0)
+    return None
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One optimizer with one value of its swept parameter."""
+
+    optimizer: str
+    value: float
+    nac_sigma: float | None = None  # eNAC only
+
+    @property
+    def parameter(self) -> str:
+        return PARAMETER[OptimizerName(self.optimizer)]
+
+    @property
+    def label(self) -> str:
+        text = f"{self.optimizer} {self.parameter}={self.value:g}"
+        if self.nac_sigma is not None:
+            text += f" nac_sigma={self.nac_sigma:g}"
+        return text
+
+
+def _positive_list(name: str, values: Sequence[float], most: float) -> tuple[float, ...]:
+    accepts = f"a non-empty comma-separated list of numbers > 0 and at most {most:g}"
+    if len(values) == 0:
+        raise ConfigError(name, accepts, "an empty list")
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ConfigError(name, accepts, v)
+        if not (math.isfinite(v) and 0 < v <= most):
+            raise ConfigError(name, accepts, v)
+        out.append(float(v))
+    if len(set(out)) != len(out):
+        raise ConfigError(name, accepts + ", each value once", ",".join(f"{v:g}" for v in out))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class DoublePoleConfig:
+    """Options of ``orl doublepole``."""
+
+    optimizers: tuple[str, ...] = ("cma", "random")  # which rows of Table 1 to run
+    sigma0: tuple[float, ...] = PAPER_SIGMA0  # CMA-ES initial step sizes
+    theta_max: tuple[float, ...] = PAPER_THETA_MAX  # random-search box half-widths
+    alpha: tuple[float, ...] = PAPER_ALPHA  # eNAC step sizes
+    nac_sigma: tuple[float, ...] = PAPER_NAC_SIGMA  # eNAC initial exploration sigma
+    nac_episodes: int = 8  # stochastic episodes per eNAC update (at least n + 1 = 8)
+    start_radius: float | None = None  # eNAC starts in this ball around theta* (None: at 0)
+    trials: int = 500  # independent trials per setting
+    budget: int = 10000  # episodes per trial
+    max_redraws: int = 1000  # CMA-ES redraws of one outside candidate before clipping it
+    cma_stop: bool = True  # end a CMA-ES trial on pycma's own termination criteria (its default)
+    seed: int = 0  # run seed; every draw derives from it
+
+    RESOLVED = ("settings_count",)
+
+    def __post_init__(self) -> None:
+        names = []
+        for name in self.optimizers:
+            try:
+                names.append(OptimizerName(str(name)).value)
+            except ValueError:
+                raise ConfigError(
+                    "optimizer", "cma, random or nac (comma-separated)", name
+                ) from None
+        if not names:
+            raise ConfigError("optimizer", "cma, random or nac (comma-separated)", "an empty list")
+        if len(set(names)) != len(names):
+            raise ConfigError("optimizer", "each of cma, random, nac at most once", ",".join(names))
+        object.__setattr__(self, "optimizers", tuple(names))
+        object.__setattr__(self, "sigma0", _positive_list("sigma0", self.sigma0, 1e3))
+        object.__setattr__(self, "theta_max", _positive_list("theta_max", self.theta_max, 1e6))
+        object.__setattr__(self, "alpha", _positive_list("alpha", self.alpha, 1e3))
+        object.__setattr__(self, "nac_sigma", _positive_list("nac_sigma", self.nac_sigma, 1e6))
+        if not 8 <= self.nac_episodes <= 10_000:
+            raise ConfigError(
+                "nac_episodes", "an integer from 8 (n + 1) to 10000", self.nac_episodes
+            )
+        if self.start_radius is not None and not (
+            math.isfinite(self.start_radius) and 0 <= self.start_radius <= 100
+        ):
+            raise ConfigError("start_radius", "a number from 0 to 100", self.start_radius)
+        if not 1 <= self.trials <= 100_000:
+            raise ConfigError("trials", "an integer from 1 to 100000", self.trials)
+        if not 1 <= self.budget <= 10_000_000:
+            raise ConfigError("budget", "an integer from 1 to 1e7", self.budget)
+        if not 0 <= self.max_redraws <= 1_000_000:
+            raise ConfigError("max_redraws", "an integer from 0 to 1e6", self.max_redraws)
+        if not 0 <= self.seed <= 2**32 - 1:
+            raise ConfigError("seed", "an integer from 0 to 2^32-1", self.seed)
+
+    @property
+    def settings(self) -> tuple[Setting, ...]:
+        out: list[Setting] = []
+        for name in self.optimizers:
+            if name == OptimizerName.CMA:
+                out += [Setting(name, v) for v in self.sigma0]
+            elif name == OptimizerName.RANDOM:
+                out += [Setting(name, v) for v in self.theta_max]
+            else:
+                out += [Setting(name, a, s) for a in self.alpha for s in self.nac_sigma]
+        return tuple(out)
+
+    @property
+    def settings_count(self) -> int:
+        return len(self.settings)
+
+
+# ----------------------------------------------------------------------------- evaluation
+
+
+class LinearPolicyEvaluator:
+    """One double-pole episode per candidate, the population in one compiled call.
+
+    A candidate is theta (6 columns), or (theta, sigma) (7 columns) for eNAC: sigma
+    = 0 is the deterministic policy, sigma > 0 the Gaussian one, whose exploration
+    noise comes from ``noise_rng``. Fitness is -steps (pycma minimises); records are
+    ``(steps, grad_sum)`` with grad_sum None for deterministic episodes.
+    """
+
+    def __init__(self, noise_rng: np.random.Generator | None = None) -> None:
+        self.noise_rng = noise_rng
+
+    def evaluate(self, candidates: np.ndarray, first_evaluation: int) -> Evaluation:
+        candidates = np.asarray(candidates, dtype=np.float64)
+        k = len(candidates)
+        steps = np.empty(k, dtype=np.int64)
+        grads: list[np.ndarray | None] = [None] * k
+        thetas = candidates[:, : doublepole.N_STATE]
+        sigmas = candidates[:, doublepole.N_STATE] if candidates.shape[1] > 6 else np.zeros(k)
+        deterministic = np.flatnonzero(sigmas == 0)
+        if deterministic.size:
+            steps[deterministic] = doublepole.rollout_linear(thetas[deterministic])
+        for i in np.flatnonzero(sigmas != 0):
+            assert self.noise_rng is not None, "stochastic candidates need a noise generator"
+            noise = self.noise_rng.standard_normal((1, doublepole.MAX_STEPS))
+            n, g = doublepole.stochastic_episodes(thetas[i], float(sigmas[i]), noise)
+            steps[i], grads[i] = int(n[0]), g[0]
+        return Evaluation(
+            fitness=-steps.astype(np.float64),
+            solved=steps >= doublepole.MAX_STEPS,
+            records=[(int(s), g) for s, g in zip(steps, grads, strict=True)],
+        )
+
+
+# ----------------------------------------------------------------------------- trials
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """A picklable task: everything a worker needs to run one trial."""
+
+    setting: Setting
+    trial: int  # 1-based
+    seed: int
+    budget: int
+    max_redraws: int
+    cma_stop: bool
+    nac_episodes: int
+    start_radius: float | None
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """One trial; JSON round-trips via to_json/from_json."""
+
+    optimizer: str
+    value: float
+    nac_sigma: float | None
+    trial: int
+    seed: int
+    solved: bool
+    episodes: int  # episodes used: up to and including the solving one, or the budget
+    best_steps: int
+    theta_best: tuple[float, ...]  # the solution, or the best policy seen (first on ties)
+    stop_reason: str
+    redraws: int  # CMA-ES candidates discarded outside the box (cost no episode)
+    fallbacks: int  # CMA-ES candidates clipped into the box after max_redraws
+    skipped_updates: int  # eNAC updates skipped because the regression was not finite
+    curve: tuple[tuple[int, int], ...]  # (episode, best steps so far) where the best rose
+    wall_s: float  # timing only: differs between runs
+
+    @property
+    def setting(self) -> Setting:
+        return Setting(self.optimizer, self.value, self.nac_sigma)
+
+    @property
+    def key(self) -> str:
+        return f"{self.setting.label} #{self.trial}"
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> TrialResult:
+        return cls(
+            optimizer=str(d["optimizer"]),
+            value=float(d["value"]),
+            nac_sigma=None if d["nac_sigma"] is None else float(d["nac_sigma"]),
+            trial=int(d["trial"]),
+            seed=int(d["seed"]),
+            solved=bool(d["solved"]),
+            episodes=int(d["episodes"]),
+            best_steps=int(d["best_steps"]),
+            theta_best=tuple(float(v) for v in d["theta_best"]),
+            stop_reason=str(d["stop_reason"]),
+            redraws=int(d["redraws"]),
+            fallbacks=int(d["fallbacks"]),
+            skipped_updates=int(d["skipped_updates"]),
+            curve=tuple((int(e), int(b)) for e, b in d["curve"]),
+            wall_s=float(d["wall_s"]),
+        )
+
+
+def setting_stream(setting: Setting) -> tuple[int, int]:
+    """The seed path of a setting's trials (stable whatever else runs beside it)."""
+    return STREAM[OptimizerName(setting.optimizer)], zlib.crc32(setting.label.encode())
+
+
+def trial_specs(config: DoublePoleConfig) -> list[TrialSpec]:
+    """Every trial of the run, setting-major, with its seed."""
+    specs = []
+    for setting in config.settings:
+        root = np.random.SeedSequence(config.seed, spawn_key=setting_stream(setting))
+        for t, seq in enumerate(root.spawn(config.trials), start=1):
+            specs.append(
+                TrialSpec(
+                    setting,
+                    t,
+                    int_seed(seq),
+                    config.budget,
+                    config.max_redraws,
+                    config.cma_stop,
+                    config.nac_episodes,
+                    config.start_radius,
+                )
+            )
+    return specs
+
+
+def uniform_in_ball(rng: np.random.Generator, center: np.ndarray, radius: float) -> np.ndarray:
+    """A point uniform in the ball of ``radius`` around ``center``."""
+    direction = rng.standard_normal(center.size)
+    direction /= np.linalg.norm(direction)
+    return center + radius * rng.uniform() ** (1.0 / center.size) * direction
+
+
+def best_so_far_curve(steps: Sequence[int]) -> tuple[tuple[int, int], ...]:
+    """The (episode, best so far) points where the best episode length rose."""
+    points = []
+    best = 0
+    for episode, s in enumerate(steps, start=1):
+        if s > best:
+            best = int(s)
+            points.append((episode, best))
+    return tuple(points)
+
+
+def run_trial(spec: TrialSpec) -> TrialResult:
+    """One trial of one setting (module-level, so worker processes can run it)."""
+    started = time.perf_counter()
+    opt_seq, noise_seq, start_seq = np.random.SeedSequence(spec.seed).spawn(3)
+    name = OptimizerName(spec.setting.optimizer)
+    evaluator = LinearPolicyEvaluator()
+    optimizer: Any
+    if name is OptimizerName.CMA:
+        optimizer = BoxedCMAES(
+            np.zeros(doublepole.N_STATE),
+            spec.setting.value,
+            opt_seq,
+            bound=doublepole.BOX,
+            max_redraws=spec.max_redraws,
+            popsize=CMA_POPSIZE,
+            honour_stop=spec.cma_stop,
+        )
+    elif name is OptimizerName.RANDOM:
+        optimizer = RandomSearch(
+            doublepole.N_STATE, spec.setting.value, generator(opt_seq), RANDOM_BATCH
+        )
+    else:
+        theta0 = np.zeros(doublepole.N_STATE)
+        if spec.start_radius is not None:
+            center = np.array(doublepole.THETA_STAR)
+            theta0 = uniform_in_ball(generator(start_seq), center, spec.start_radius)
+        assert spec.setting.nac_sigma is not None
+        optimizer = EpisodicNAC(
+            theta0, spec.setting.nac_sigma, spec.setting.value, spec.nac_episodes
+        )
+        evaluator = LinearPolicyEvaluator(generator(noise_seq))
+    search = run_search(optimizer, evaluator, spec.budget)
+    steps = [r[0] for r in search.records]
+    return TrialResult(
+        optimizer=name.value,
+        value=spec.setting.value,
+        nac_sigma=spec.setting.nac_sigma,
+        trial=spec.trial,
+        seed=spec.seed,
+        solved=search.solved,
+        episodes=search.evaluations,
+        best_steps=int(search.record_best[0]),
+        theta_best=tuple(float(v) for v in search.x_best[: doublepole.N_STATE]),
+        stop_reason=search.stop_reason,
+        redraws=int(getattr(optimizer, "redraws", 0)),
+        fallbacks=int(getattr(optimizer, "fallbacks", 0)),
+        skipped_updates=int(getattr(optimizer, "skipped_updates", 0)),
+        curve=best_so_far_curve(steps),
+        wall_s=time.perf_counter() - started,
+    )
+
+
+# ----------------------------------------------------------------------------- summaries
+
+
+def episode_grid(budget: int, points: int = 200) -> np.ndarray:
+    """Episodes at which Fig. 1's curves are sampled: log-spaced from 1 to the budget."""
+    return np.unique(np.round(np.geomspace(1, budget, points)).astype(np.int64))
+
+
+def curve_values(curve: Sequence[tuple[int, int]], grid: np.ndarray) -> np.ndarray:
+    """Best steps so far at each grid episode (0 before the first episode)."""
+    if not curve:
+        return np.zeros(grid.size)
+    episodes = np.array([e for e, _ in curve])
+    bests = np.array([b for _, b in curve], dtype=np.float64)
+    index = np.searchsorted(episodes, grid, side="right") - 1
+    return np.where(index >= 0, bests[np.maximum(index, 0)], 0.0)
+
+
+@dataclass(frozen=True)
+class SettingSummary:
+    """One row of Table 1."""
+
+    optimizer: str
+    parameter: str
+    value: float
+    nac_sigma: float | None
+    label: str
+    trials: int
+    successes: int
+    success_rate: float
+    ci_low: float  # Wilson 95%
+    ci_high: float
+    paper_successes: int | None  # out of 500; None where the paper gives no count
+    paper_rate: float | None
+    paper_p_value: float | None  # Fisher's exact test, ours against the paper's count
+    episodes_median_solved: float | None  # median episodes to success over solved trials
+    best_steps_median: float
+    redraws: int
+    fallbacks: int
+    skipped_updates: int
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """CMA-ES against another optimizer on one pair of settings (the paper's chi-square tests)."""
+
+    cma_value: float
+    other: str
+    other_value: float
+    other_nac_sigma: float | None
+    cma_successes: int
+    other_successes: int
+    trials_cma: int
+    trials_other: int
+    chi2: float | None
+    chi2_p_value: float | None
+    fisher_p_value: float
+    better: str  # "cma", the other optimizer's name, or "neither" (p >= 0.05)
+
+
+def summarise_setting(setting: Setting, trials: Sequence[TrialResult]) -> SettingSummary:
+    n = len(trials)
+    successes = sum(t.solved for t in trials)
+    low, high = wilson_interval(successes, n)
+    paper = paper_successes(setting.optimizer, setting.value, setting.nac_sigma)
+    paper_p = None
+    if paper is not None:
+        paper_p = two_proportions(successes, n, paper, PAPER_TRIALS)[2]
+    solved_episodes = [t.episodes for t in trials if t.solved]
+    return SettingSummary(
+        optimizer=setting.optimizer,
+        parameter=setting.parameter,
+        value=setting.value,
+        nac_sigma=setting.nac_sigma,
+        label=setting.label,
+        trials=n,
+        successes=successes,
+        success_rate=successes / n,
+        ci_low=low,
+        ci_high=high,
+        paper_successes=paper,
+        paper_rate=None if paper is None else paper / PAPER_TRIALS,
+        paper_p_value=paper_p,
+        episodes_median_solved=float(np.median(solved_episodes)) if solved_episodes else None,
+        best_steps_median=float(np.median([t.best_steps for t in trials])),
+        redraws=sum(t.redraws for t in trials),
+        fallbacks=sum(t.fallbacks for t in trials),
+        skipped_updates=sum(t.skipped_updates for t in trials),
+    )
+
+
+def compare_with_cma(rows: Sequence[SettingSummary]) -> tuple[Comparison, ...]:
+    """Every CMA-ES setting against every setting of the other optimizers."""
+    out = []
+    for cma in (r for r in rows if r.optimizer == OptimizerName.CMA):
+        for other in (r for r in rows if r.optimizer != OptimizerName.CMA):
+            chi2, chi2_p, fisher_p = two_proportions(
+                cma.successes, cma.trials, other.successes, other.trials
+            )
+            p = chi2_p if chi2_p is not None else fisher_p
+            better = "neither"
+            if p < 0.05 and cma.success_rate != other.success_rate:
+                better = "cma" if cma.success_rate > other.success_rate else other.optimizer
+            out.append(
+                Comparison(
+                    cma.value,
+                    other.optimizer,
+                    other.value,
+                    other.nac_sigma,
+                    cma.successes,
+                    other.successes,
+                    cma.trials,
+                    other.trials,
+                    chi2,
+                    chi2_p,
+                    fisher_p,
+                    better,
+                )
+            )
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class CurveSummary:
+    """Fig. 1 for one setting: quartiles over trials of the best steps so far, per episode."""
+
+    setting: Setting
+    episodes: tuple[int, ...]
+    median: tuple[float, ...]
+    q25: tuple[float, ...]
+    q75: tuple[float, ...]
+
+
+def summarise_curves(setting: Setting, trials: Sequence[TrialResult], budget: int) -> CurveSummary:
+    grid = episode_grid(budget)
+    values = np.array([curve_values(t.curve, grid) for t in trials])
+    q25, median, q75 = np.percentile(values, [25, 50, 75], axis=0)
+    return CurveSummary(
+        setting,
+        tuple(int(e) for e in grid),
+        tuple(float(v) for v in median),
+        tuple(float(v) for v in q25),
+        tuple(float(v) for v in q75),
+    )
+
+
+@dataclass(frozen=True)
+class DoublePoleResult:
+    config: DoublePoleConfig
+    trials: tuple[TrialResult, ...]  # setting-major, trial order
+    settings: tuple[SettingSummary, ...]
+    comparisons: tuple[Comparison, ...]
+    curves: tuple[CurveSummary, ...]
+    resumed_trials: int  # trials taken from the log instead of being run
+
+
+def warm_up() -> None:
+    """Compile (or load from cache) the kernels once, before workers start."""
+    doublepole.rollout_linear(np.zeros((1, doublepole.N_STATE)), 1)
+    doublepole.stochastic_episodes(np.zeros(doublepole.N_STATE), 1.0, np.zeros((1, 1)), 1)
+
+
+def run_doublepole(
+    config: DoublePoleConfig,
+    workers: int = 1,
+    done: Mapping[str, TrialResult] | None = None,
+    on_trial: Callable[[TrialResult], None] | None = None,
+    dask_address: str | None = None,
+) -> DoublePoleResult:
+    """Run every trial not in ``done`` (keyed by ``TrialResult.key``), then summarise."""
+    from orlcli.parallel import run_tasks
+
+    done = dict(done or {})
+    specs = trial_specs(config)
+
+    def key(spec: TrialSpec) -> str:
+        return f"{spec.setting.label} #{spec.trial}"
+
+    todo = [s for s in specs if key(s) not in done]
+    warm_up()
+    callback = None if on_trial is None else (lambda _i, r: on_trial(r))
+    extra = {} if dask_address is None else {"dask_address": dask_address}
+    fresh = run_tasks(run_trial, todo, workers, on_result=callback, **extra)
+    by_key = {**done, **{r.key: r for r in fresh}}
+    trials = tuple(by_key[key(s)] for s in specs)
+    rows = []
+    curves = []
+    for setting in config.settings:
+        mine = [t for t in trials if t.setting == setting]
+        rows.append(summarise_setting(setting, mine))
+        curves.append(summarise_curves(setting, mine, config.budget))
+    return DoublePoleResult(
+        config,
+        trials,
+        tuple(rows),
+        compare_with_cma(rows),
+        tuple(curves),
+        len(specs) - len(todo),
+    )
+
+
+def results_dict(result: DoublePoleResult) -> dict[str, Any]:
+    """summary.json ``results`` (timings excluded, so identical runs give identical results)."""
+    from orlcli.output.summary import jsonable
+
+    return {
+        "settings": [jsonable(s) for s in result.settings],
+        "comparisons": [jsonable(c) for c in result.comparisons],
+        "totals": {
+            "trials": len(result.trials),
+            "successes": sum(t.solved for t in result.trials),
+            "episodes": sum(t.episodes for t in result.trials),
+            "redraws": sum(t.redraws for t in result.trials),
+            "fallbacks": sum(t.fallbacks for t in result.trials),
+            "skipped_updates": sum(t.skipped_updates for t in result.trials),
+        },
+    }

@@ -1,0 +1,77 @@
+"""Figure 1 of ``orl doublepole``: median best steps against episodes, quartile bands.
+
+One panel per optimizer in the run (the paper's Fig. 1a CMA-ES, 1b random search,
+1c eNAC; with ``--start-radius`` the eNAC panel is Fig. 1d). Each line is one
+setting: the median over its trials of the best episode length so far, the band
+its 25-75% quartiles. The x axis is logarithmic so the early episodes, where
+most of the differences are, stay readable.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from orlcli.experiments.doublepole import CurveSummary, DoublePoleResult
+from orlcli.output.plotting import close, plain_log_ticks, pyplot
+
+#: Lines per panel at most; eNAC's 40-setting grid is cut to one step size.
+MAX_LINES = 12
+#: The step size shown when the eNAC grid is cut (the paper's Fig. 1c).
+PAPER_NAC_ALPHA = 0.1
+
+TITLES = {
+    "cma": "CMA-ES (Fig. 1a)",
+    "random": "random weight guessing (Fig. 1b)",
+    "nac": "episodic NAC (Fig. 1c)",
+}
+
+__all__ = ["close", "figure1"]
+
+
+def _panel_curves(curves: list[CurveSummary]) -> tuple[list[CurveSummary], str]:
+    if len(curves) <= MAX_LINES or curves[0].setting.optimizer != "nac":
+        return curves, ""
+    alphas = sorted({c.setting.value for c in curves})
+    alpha = PAPER_NAC_ALPHA if PAPER_NAC_ALPHA in alphas else alphas[0]
+    return [c for c in curves if c.setting.value == alpha], f", alpha = {alpha:g} only"
+
+
+def _legend(curve: CurveSummary) -> str:
+    s = curve.setting
+    if s.optimizer == "cma":
+        return f"sigma0 = {s.value:g}"
+    if s.optimizer == "random":
+        return f"theta_max = {s.value:g}"
+    return f"alpha = {s.value:g}, sigma = {s.nac_sigma:g}"
+
+
+def figure1(result: DoublePoleResult) -> Any:
+    plt = pyplot()
+    optimizers = list(dict.fromkeys(c.setting.optimizer for c in result.curves))
+    fig, axes = plt.subplots(
+        1, len(optimizers), figsize=(5.2 * len(optimizers), 4.2), squeeze=False, sharey=True
+    )
+    cmap = plt.get_cmap("viridis")
+    for ax, name in zip(axes[0], optimizers, strict=True):
+        curves, cut = _panel_curves([c for c in result.curves if c.setting.optimizer == name])
+        for i, c in enumerate(curves):
+            color = cmap(i / max(1, len(curves) - 1))
+            ax.plot(c.episodes, c.median, color=color, lw=1.5, label=_legend(c))
+            ax.fill_between(c.episodes, c.q25, c.q75, color=color, alpha=0.15, lw=0)
+        title = TITLES[name]
+        if name == "nac" and result.config.start_radius is not None:
+            radius = result.config.start_radius
+            title = f"episodic NAC from within r = {radius:g} of theta* (Fig. 1d)"
+        ax.set_title(title + cut, fontsize=10)
+        ax.set_xscale("log")
+        ax.set_xlim(1, result.config.budget)
+        plain_log_ticks(ax)
+        ax.set_ylim(0, 1050)
+        ax.set_xlabel("episodes")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    axes[0][0].set_ylabel("best steps balanced so far (median, 25-75%)")
+    trials = result.config.trials
+    fig.suptitle(f"Double-pole balancing, {trials} trials per setting", fontsize=11)
+    fig.tight_layout()
+    return fig
