@@ -12,10 +12,15 @@ all 1000 steps), side by side in one run:
 
 Each of ``--repeats`` rounds times both paths, one after the other; the script prints
 the median episodes (and steps) per second of each, their ratio, and whether the
-episode lengths are identical. The time of one Table-1 setting is not measured here
-yet.
+episode lengths are identical.
 
-Usage: ``python bench/bench_doublepole.py [--episodes 2000] [--repeats 5] [--seed 0]``
+``--setting cma:1`` (or ``random:5``, ``nac:0.1:1`` for alpha and nac_sigma) then times
+one Table-1 setting end to end through the engine: ``--trials`` trials (500) with the
+paper's 10000-episode budget on ``--workers`` processes (all cores), against the
+issue's target of 5 minutes per setting on this 2-core machine.
+
+Usage: ``python bench/bench_doublepole.py [--episodes 2000] [--repeats 5] [--seed 0]
+[--setting cma:1 --trials 500 --workers 2]``
 """
 
 from __future__ import annotations
@@ -122,6 +127,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=2000)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--setting", default=None, help="cma:SIGMA0, random:THETA_MAX, nac:A:S")
+    parser.add_argument("--trials", type=int, default=500)
+    parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args()
 
     from orlcli.envs.doublepole import rollout_linear
@@ -156,6 +164,37 @@ def main() -> None:
         f"  {steps / med_fast:14,.0f} steps/s"
     )
     print(f"speed-up: {med_slow / med_fast:,.0f}x")
+    if args.setting:
+        time_setting(args.setting, args.trials, args.workers, args.seed)
+
+
+#: The issue's target for one Table-1 setting (500 trials, 10000 episodes each).
+TARGET_S = 300.0
+
+
+def time_setting(text: str, trials: int, workers: int | None, seed: int) -> None:
+    """One Table-1 setting through ``run_doublepole``, timed end to end."""
+    from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
+    from orlcli.parallel import default_workers
+
+    name, *values = text.split(":")
+    lists = {
+        "cma": lambda v: {"sigma0": (float(v[0]),)},
+        "random": lambda v: {"theta_max": (float(v[0]),)},
+        "nac": lambda v: {"alpha": (float(v[0]),), "nac_sigma": (float(v[1]),)},
+    }[name](values)
+    config = DoublePoleConfig(optimizers=(name,), trials=trials, seed=seed, **lists)
+    n_workers = workers or default_workers()
+    started = time.perf_counter()
+    result = run_doublepole(config, workers=n_workers)
+    wall = time.perf_counter() - started
+    row = result.settings[0]
+    episodes = sum(t.episodes for t in result.trials)
+    print(
+        f"setting {row.label}: {trials} trials, budget {config.budget}, {n_workers} workers: "
+        f"{wall:.1f} s wall, {row.successes}/{trials} solved, {episodes:,} episodes"
+    )
+    print(f"target {TARGET_S:.0f} s per setting: {wall / TARGET_S:.2f} of it")
 
 
 if __name__ == "__main__":

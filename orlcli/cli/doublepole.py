@@ -295,40 +295,32 @@ def _write(ctx: RunContext, result) -> None:
 def _render(console, result) -> None:
     from orlcli.output.console import fmt, table
 
-    def count(n: int | None) -> str:
-        return "n/a" if n is None else f"{n}/500"
-
     rows = [
         [
-            s.optimizer,
-            s.parameter if s.nac_sigma is None else f"{s.parameter}, nac_sigma",
-            f"{s.value:g}" if s.nac_sigma is None else f"{s.value:g}, {s.nac_sigma:g}",
+            s.label,
             f"{s.successes}/{s.trials}",
-            f"[{fmt(s.ci_low, 3)}, {fmt(s.ci_high, 3)}]",
-            count(s.paper_successes),
+            f"{fmt(s.success_rate, 3)} [{fmt(s.ci_low, 3)}, {fmt(s.ci_high, 3)}]",
+            "n/a" if s.paper_successes is None else f"{s.paper_successes}/500",
             "n/a" if s.paper_p_value is None else fmt(s.paper_p_value, 3),
             "n/a" if s.episodes_median_solved is None else fmt(s.episodes_median_solved),
-            s.fallbacks,
         ]
         for s in result.settings
     ]
     console.print(
         table(
-            "Table 1: success counts (Wilson 95% CI of the rate; p: Fisher, ours vs the paper)",
-            [
-                "optimizer",
-                "parameter",
-                "value",
-                "successes",
-                "95% CI",
-                "paper",
-                "p vs paper",
-                "median episodes",
-                "fallbacks",
-            ],
+            "Table 1 (rate with Wilson 95% CI; p: Fisher's exact test, ours vs the paper)",
+            ["setting", "successes", "rate [95% CI]", "paper", "p", "median episodes"],
             rows,
         )
     )
+    fallbacks = sum(s.fallbacks for s in result.settings)
+    redraws = sum(s.redraws for s in result.settings)
+    if redraws or fallbacks:
+        console.print(
+            f"CMA-ES: {redraws} candidates outside [-50,50]^6 redrawn (no episode spent), "
+            f"{fallbacks} clipped into the box after --max-redraws redraws.",
+            highlight=False,
+        )
 
 
 def register(app: typer.Typer) -> None:

@@ -227,7 +227,7 @@ def _trajectory(theta: np.ndarray, start: np.ndarray, max_steps: int) -> np.ndar
 
 @njit(cache=True)
 def _stochastic_batch(
-    theta: np.ndarray, sigma: float, noise: np.ndarray, start: np.ndarray, max_steps: int
+    thetas: np.ndarray, sigmas: np.ndarray, noise: np.ndarray, start: np.ndarray, max_steps: int
 ):
     n_episodes = noise.shape[0]
     work = np.empty((5, N_STATE))
@@ -235,6 +235,8 @@ def _stochastic_batch(
     grads = np.zeros((n_episodes, N_STATE + 1))
     y = work[4]
     for e in range(n_episodes):
+        theta = thetas[e]
+        sigma = sigmas[e]
         for i in range(N_STATE):
             y[i] = start[i]
         length = max_steps
@@ -311,13 +313,30 @@ def stochastic_episodes(
     t = np.ascontiguousarray(theta, dtype=np.float64)
     if t.shape != (N_STATE,):
         raise ValueError(f"theta must have shape ({N_STATE},), got {t.shape}")
-    if not (math.isfinite(sigma) and sigma > 0):
-        raise ValueError("sigma must be a finite number > 0")
+    z = np.asarray(noise)
+    rows = z.shape[0] if z.ndim == 2 else 0
+    return stochastic_rollouts(np.tile(t, (rows, 1)), np.full(rows, sigma), noise, max_steps, start)
+
+
+def stochastic_rollouts(
+    thetas: np.ndarray,
+    sigmas: np.ndarray,
+    noise: np.ndarray,
+    max_steps: int = MAX_STEPS,
+    start: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``stochastic_episodes`` with a policy (theta, sigma) per episode: (E, 6) and (E,)."""
+    t = np.ascontiguousarray(thetas, dtype=np.float64)
+    s = np.ascontiguousarray(sigmas, dtype=np.float64)
     steps = _check_steps(max_steps)
     z = np.ascontiguousarray(noise, dtype=np.float64)
     if z.ndim != 2 or z.shape[1] < steps:
         raise ValueError(f"noise must have shape (E, >= {steps}), got {z.shape}")
-    return _stochastic_batch(t, float(sigma), z, _start(start), steps)
+    if t.shape != (z.shape[0], N_STATE) or s.shape != (z.shape[0],):
+        raise ValueError(f"thetas must be (E, {N_STATE}) and sigmas (E,) for E = {z.shape[0]}")
+    if not np.all(np.isfinite(s) & (s > 0)):
+        raise ValueError("sigma must be a finite number > 0")
+    return _stochastic_batch(t, s, z, _start(start), steps)
 
 
 def normalise(state: np.ndarray) -> np.ndarray:

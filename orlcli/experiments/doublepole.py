@@ -232,11 +232,14 @@ class LinearPolicyEvaluator:
         deterministic = np.flatnonzero(sigmas == 0)
         if deterministic.size:
             steps[deterministic] = doublepole.rollout_linear(thetas[deterministic])
-        for i in np.flatnonzero(sigmas != 0):
+        stochastic = np.flatnonzero(sigmas != 0)
+        if stochastic.size:
             assert self.noise_rng is not None, "stochastic candidates need a noise generator"
-            noise = self.noise_rng.standard_normal((1, doublepole.MAX_STEPS))
-            n, g = doublepole.stochastic_episodes(thetas[i], float(sigmas[i]), noise)
-            steps[i], grads[i] = int(n[0]), g[0]
+            noise = self.noise_rng.standard_normal((stochastic.size, doublepole.MAX_STEPS))
+            n, g = doublepole.stochastic_rollouts(thetas[stochastic], sigmas[stochastic], noise)
+            steps[stochastic] = n
+            for row, i in enumerate(stochastic):
+                grads[i] = g[row]
         return Evaluation(
             fitness=-steps.astype(np.float64),
             solved=steps >= doublepole.MAX_STEPS,
@@ -594,10 +597,13 @@ def run_doublepole(
     fresh = run_tasks(run_trial, todo, workers, on_result=callback, **extra)
     by_key = {**done, **{r.key: r for r in fresh}}
     trials = tuple(by_key[key(s)] for s in specs)
+    by_setting: dict[Setting, list[TrialResult]] = {s: [] for s in config.settings}
+    for t in trials:
+        by_setting[t.setting].append(t)
     rows = []
     curves = []
     for setting in config.settings:
-        mine = [t for t in trials if t.setting == setting]
+        mine = by_setting[setting]
         rows.append(summarise_setting(setting, mine))
         curves.append(summarise_curves(setting, mine, config.budget))
     return DoublePoleResult(
