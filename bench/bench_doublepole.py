@@ -130,6 +130,7 @@ def main() -> None:
     parser.add_argument("--setting", default=None, help="cma:SIGMA0, random:THETA_MAX, nac:A:S")
     parser.add_argument("--trials", type=int, default=500)
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--flat-escape", action="store_true", help="CMA-ES flat-fitness escape")
     args = parser.parse_args()
 
     from orlcli.envs.doublepole import rollout_linear
@@ -165,14 +166,16 @@ def main() -> None:
     )
     print(f"speed-up: {med_slow / med_fast:,.0f}x")
     if args.setting:
-        time_setting(args.setting, args.trials, args.workers, args.seed)
+        time_setting(args.setting, args.trials, args.workers, args.seed, args.flat_escape)
 
 
 #: The issue's target for one Table-1 setting (500 trials, 10000 episodes each).
 TARGET_S = 300.0
 
 
-def time_setting(text: str, trials: int, workers: int | None, seed: int) -> None:
+def time_setting(
+    text: str, trials: int, workers: int | None, seed: int, flat_escape: bool = False
+) -> None:
     """One Table-1 setting through ``run_doublepole``, timed end to end."""
     from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
     from orlcli.parallel import default_workers
@@ -183,7 +186,9 @@ def time_setting(text: str, trials: int, workers: int | None, seed: int) -> None
         "random": lambda v: {"theta_max": (float(v[0]),)},
         "nac": lambda v: {"alpha": (float(v[0]),), "nac_sigma": (float(v[1]),)},
     }[name](values)
-    config = DoublePoleConfig(optimizers=(name,), trials=trials, seed=seed, **lists)
+    config = DoublePoleConfig(
+        optimizers=(name,), trials=trials, seed=seed, flat_escape=flat_escape, **lists
+    )
     n_workers = workers or default_workers()
     started = time.perf_counter()
     result = run_doublepole(config, workers=n_workers)

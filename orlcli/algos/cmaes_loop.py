@@ -236,6 +236,10 @@ class BoxedCMAES(CMAES):
     ``max_redraws`` outside draws for one candidate, the last draw is clipped into
     the box instead (a *fallback*, counted). ``honour_stop=False`` ignores pycma's
     termination criteria, so a trial runs until solved or out of budget.
+    ``flat_sigma_increase`` multiplies sigma by exp(0.2 + c_sigma/d_sigma) after a
+    *flat* generation, one whose best fitness equals its ceil(0.7 lambda)-th best (the
+    rule of Hansen's reference implementation ``purecmaes.m``; pycma 4 has none). Flat
+    generations are counted in ``flat_generations`` either way.
     """
 
     def __init__(
@@ -247,9 +251,12 @@ class BoxedCMAES(CMAES):
         max_redraws: int,
         popsize: int | None = None,
         honour_stop: bool = True,
+        flat_sigma_increase: bool = False,
         options: dict[str, Any] | None = None,
     ) -> None:
         super().__init__(x0, sigma0, seed, popsize=popsize, options=options)
+        self.flat_sigma_increase = flat_sigma_increase
+        self.flat_generations = 0  # generations whose candidates all had the same fitness
         self.bound = float(bound)
         self.max_redraws = int(max_redraws)
         self.honour_stop = honour_stop
@@ -274,6 +281,20 @@ class BoxedCMAES(CMAES):
             self.redraws += draws
             population[i] = x
         return population
+
+    def tell(
+        self, candidates: np.ndarray, fitness: np.ndarray, records: Sequence[Any] = ()
+    ) -> None:
+        super().tell(candidates, fitness, records)
+        ranked = np.sort(np.asarray(fitness, dtype=np.float64))
+        if ranked[0] == ranked[math.ceil(0.7 * len(ranked)) - 1]:
+            self.flat_generations += 1
+            if self.flat_sigma_increase:
+                # Hansen's reference code (purecmaes.m, "escape flat fitness"): when the best
+                # and the 70th-percentile candidates tie, selection is random and cumulative
+                # step-size adaptation cannot grow sigma, so it is enlarged by hand.
+                adapt = self.es.adapt_sigma
+                self.es.sigma *= math.exp(0.2 + adapt.cs / adapt.damps)
 
     def stop(self) -> dict[str, Any]:
         return super().stop() if self.honour_stop else {}

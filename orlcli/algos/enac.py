@@ -93,8 +93,9 @@ class EpisodicNAC:
             self.skipped_updates += 1
             return
         v, _ = natural_gradient(grads, returns)
-        theta = self.theta + self.alpha * v[:-1]
-        sigma = self.sigma + self.alpha * v[-1]
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflowing step is skipped below
+            theta = self.theta + self.alpha * v[:-1]
+            sigma = float(self.sigma + self.alpha * v[-1])
         if not (np.all(np.isfinite(theta)) and math.isfinite(sigma)):
             self.skipped_updates += 1
             return

@@ -122,9 +122,18 @@ def doublepole(
         bool,
         typer.Option(
             "--cma-stop/--no-cma-stop",
-            help="End a CMA-ES trial on pycma's own termination criteria, or run its whole budget.",
+            help="End a CMA-ES trial on pycma's own termination criteria (default: ignore them "
+            "and spend the whole budget, as the paper does).",
         ),
-    ] = True,
+    ] = False,
+    flat_escape: Annotated[
+        bool,
+        typer.Option(
+            "--flat-escape/--no-flat-escape",
+            help="CMA-ES: enlarge sigma after a flat generation, as Hansen's reference code "
+            "does (pycma 4 does not; needed to leave the plateau at small --sigma0).",
+        ),
+    ] = False,
     workers: WorkersOption = None,
     dask: Annotated[
         str | None,
@@ -178,6 +187,7 @@ def doublepole(
         budget=budget,
         max_redraws=max_redraws,
         cma_stop=cma_stop,
+        flat_escape=flat_escape,
         seed=run_seed,
         **lists,
     )
@@ -253,6 +263,7 @@ def _write(ctx: RunContext, result) -> None:
             "stop_reason",
             "redraws",
             "fallbacks",
+            "flat_generations",
             "skipped_updates",
             *[f"theta_{i}" for i in range(1, 7)],
         ],
@@ -269,6 +280,7 @@ def _write(ctx: RunContext, result) -> None:
                 t.stop_reason,
                 t.redraws,
                 t.fallbacks,
+                t.flat_generations,
                 t.skipped_updates,
                 *t.theta_best,
             ]

@@ -98,88 +98,120 @@ _START = np.array(START_STATE)
 
 
 @njit(cache=True)
-def derivatives(force: float, y: np.ndarray, dydx: np.ndarray) -> None:
-    """The accelerations of state ``y`` under ``force`` into dydx[1], dydx[3], dydx[5]."""
-    costheta_1 = math.cos(y[2])
-    sintheta_1 = math.sin(y[2])
+def accelerations(force: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+    """(xddot, th1ddot, th2ddot) at state (., y1..y5) under ``force`` (x itself does not enter)."""
+    costheta_1 = math.cos(y2)
+    sintheta_1 = math.sin(y2)
     gsintheta_1 = GRAVITY * sintheta_1
-    costheta_2 = math.cos(y[4])
-    sintheta_2 = math.sin(y[4])
+    costheta_2 = math.cos(y4)
+    sintheta_2 = math.sin(y4)
     gsintheta_2 = GRAVITY * sintheta_2
     ml_1 = LENGTH_1 * MASSPOLE_1
     ml_2 = LENGTH_2 * MASSPOLE_2
-    temp_1 = MUP * y[3] / ml_1
-    temp_2 = MUP * y[5] / ml_2
-    fi_1 = (ml_1 * y[3] * y[3] * sintheta_1) + (
-        0.75 * MASSPOLE_1 * costheta_1 * (temp_1 + gsintheta_1)
-    )
-    fi_2 = (ml_2 * y[5] * y[5] * sintheta_2) + (
-        0.75 * MASSPOLE_2 * costheta_2 * (temp_2 + gsintheta_2)
-    )
+    temp_1 = MUP * y3 / ml_1
+    temp_2 = MUP * y5 / ml_2
+    fi_1 = (ml_1 * y3 * y3 * sintheta_1) + (0.75 * MASSPOLE_1 * costheta_1 * (temp_1 + gsintheta_1))
+    fi_2 = (ml_2 * y5 * y5 * sintheta_2) + (0.75 * MASSPOLE_2 * costheta_2 * (temp_2 + gsintheta_2))
     mi_1 = MASSPOLE_1 * (1.0 - (0.75 * costheta_1 * costheta_1))
     mi_2 = MASSPOLE_2 * (1.0 - (0.75 * costheta_2 * costheta_2))
-    sgn = 1.0 if y[1] > 0.0 else (-1.0 if y[1] < 0.0 else 0.0)
-    dydx[1] = (force - MUC * sgn + fi_1 + fi_2) / (mi_1 + mi_2 + MASSCART)
-    dydx[3] = -0.75 * (dydx[1] * costheta_1 + gsintheta_1 + temp_1) / LENGTH_1
-    dydx[5] = -0.75 * (dydx[1] * costheta_2 + gsintheta_2 + temp_2) / LENGTH_2
+    sgn = 1.0 if y1 > 0.0 else (-1.0 if y1 < 0.0 else 0.0)
+    xddot = (force - MUC * sgn + fi_1 + fi_2) / (mi_1 + mi_2 + MASSCART)
+    th1ddot = -0.75 * (xddot * costheta_1 + gsintheta_1 + temp_1) / LENGTH_1
+    th2ddot = -0.75 * (xddot * costheta_2 + gsintheta_2 + temp_2) / LENGTH_2
+    return xddot, th1ddot, th2ddot
 
 
 @njit(cache=True)
-def _full_derivatives(force: float, y: np.ndarray, dydx: np.ndarray) -> None:
-    derivatives(force, y, dydx)
-    dydx[0] = y[1]
-    dydx[2] = y[3]
-    dydx[4] = y[5]
+def derivatives(force: float, y: np.ndarray, dydx: np.ndarray) -> None:
+    """The accelerations of state ``y`` under ``force`` into dydx[1], dydx[3], dydx[5]."""
+    dydx[1], dydx[3], dydx[5] = accelerations(force, y[1], y[2], y[3], y[4], y[5])
+
+
+@njit(cache=True)
+def _rk4(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+    """One classical RK4 step of length TAU on scalars, in the simulator's order of operations.
+
+    The state lives in registers (no array views, so no reference counting in the loop);
+    the four stages are k1 = d, k2 = e, k3 = m, k4 = e again, and the update is
+    y + h/6 * (k1 + k4 + 2 * (k2 + k3)), summed exactly as the simulator sums it. The
+    intermediate cart positions are never needed: the accelerations do not depend on x.
+    """
+    hh = TAU * 0.5
+    h6 = TAU / 6.0
+    a1, a3, a5 = accelerations(force, y1, y2, y3, y4, y5)
+    d0, d1, d2, d3, d4, d5 = y1, a1, y3, a3, y5, a5
+    t1, t2 = y1 + hh * d1, y2 + hh * d2
+    t3, t4, t5 = y3 + hh * d3, y4 + hh * d4, y5 + hh * d5
+    a1, a3, a5 = accelerations(force, t1, t2, t3, t4, t5)
+    e0, e1, e2, e3, e4, e5 = t1, a1, t3, a3, t5, a5
+    t1, t2 = y1 + hh * e1, y2 + hh * e2
+    t3, t4, t5 = y3 + hh * e3, y4 + hh * e4, y5 + hh * e5
+    a1, a3, a5 = accelerations(force, t1, t2, t3, t4, t5)
+    m0, m1, m2, m3, m4, m5 = t1, a1, t3, a3, t5, a5
+    t1, t2 = y1 + TAU * m1, y2 + TAU * m2
+    t3, t4, t5 = y3 + TAU * m3, y4 + TAU * m4, y5 + TAU * m5
+    m0, m1, m2, m3, m4, m5 = m0 + e0, m1 + e1, m2 + e2, m3 + e3, m4 + e4, m5 + e5
+    a1, a3, a5 = accelerations(force, t1, t2, t3, t4, t5)
+    e0, e1, e2, e3, e4, e5 = t1, a1, t3, a3, t5, a5
+    return (
+        y0 + h6 * (d0 + e0 + 2.0 * m0),
+        y1 + h6 * (d1 + e1 + 2.0 * m1),
+        y2 + h6 * (d2 + e2 + 2.0 * m2),
+        y3 + h6 * (d3 + e3 + 2.0 * m3),
+        y4 + h6 * (d4 + e4 + 2.0 * m4),
+        y5 + h6 * (d5 + e5 + 2.0 * m5),
+    )
+
+
+@njit(cache=True)
+def _step(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+    """One 0.02 s control step on scalars: the new state and whether it has failed.
+
+    Written as "not inside" so that a non-finite state (an overflowing force) fails
+    instead of balancing forever: every comparison with NaN is false.
+    """
+    for _ in range(SUBSTEPS):
+        y0, y1, y2, y3, y4, y5 = _rk4(force, y0, y1, y2, y3, y4, y5)
+    inside = (
+        -X_LIMIT <= y0 <= X_LIMIT
+        and -ANGLE_LIMIT <= y2 <= ANGLE_LIMIT
+        and -ANGLE_LIMIT <= y4 <= ANGLE_LIMIT
+    )
+    return y0, y1, y2, y3, y4, y5, not inside
 
 
 @njit(cache=True)
 def rk4_step(force: float, y: np.ndarray, work: np.ndarray) -> None:
-    """One classical RK4 step of length TAU, in place on ``y``; ``work`` is (4, 6) scratch."""
-    dydx = work[0]
-    dym = work[1]
-    dyt = work[2]
-    yt = work[3]
-    hh = TAU * 0.5
-    h6 = TAU / 6.0
-    _full_derivatives(force, y, dydx)
-    for i in range(N_STATE):
-        yt[i] = y[i] + hh * dydx[i]
-    _full_derivatives(force, yt, dyt)
-    for i in range(N_STATE):
-        yt[i] = y[i] + hh * dyt[i]
-    _full_derivatives(force, yt, dym)
-    for i in range(N_STATE):
-        yt[i] = y[i] + TAU * dym[i]
-        dym[i] += dyt[i]
-    _full_derivatives(force, yt, dyt)
-    for i in range(N_STATE):
-        y[i] = y[i] + h6 * (dydx[i] + dyt[i] + 2.0 * dym[i])
+    """One classical RK4 step of length TAU, in place on ``y`` (``work`` is unused scratch)."""
+    y[0], y[1], y[2], y[3], y[4], y[5] = _rk4(force, y[0], y[1], y[2], y[3], y[4], y[5])
 
 
 @njit(cache=True)
 def control_step(force: float, y: np.ndarray, work: np.ndarray) -> bool:
     """One 0.02 s control step (two RK4 steps) in place; True if the state has failed.
 
-    Written as "not inside" so that a non-finite state (an overflowing force) fails
-    instead of balancing forever: every comparison with NaN is false.
+    A non-finite state fails. ``work`` is unused scratch, kept for callers.
     """
-    for _ in range(SUBSTEPS):
-        rk4_step(force, y, work)
-    inside = (
-        -X_LIMIT <= y[0] <= X_LIMIT
-        and -ANGLE_LIMIT <= y[2] <= ANGLE_LIMIT
-        and -ANGLE_LIMIT <= y[4] <= ANGLE_LIMIT
-    )
-    return not inside
+    y[0], y[1], y[2], y[3], y[4], y[5], failed = _step(force, y[0], y[1], y[2], y[3], y[4], y[5])
+    return failed
+
+
+@njit(cache=True)
+def _output(theta: np.ndarray, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+    a = 0.0
+    a += theta[0] * (y0 / _SCALE[0])
+    a += theta[1] * (y1 / _SCALE[1])
+    a += theta[2] * (y2 / _SCALE[2])
+    a += theta[3] * (y3 / _SCALE[3])
+    a += theta[4] * (y4 / _SCALE[4])
+    a += theta[5] * (y5 / _SCALE[5])
+    return a
 
 
 @njit(cache=True)
 def policy_output(theta: np.ndarray, y: np.ndarray) -> float:
-    """a = s_n . theta for the normalised state of ``y``."""
-    a = 0.0
-    for i in range(N_STATE):
-        a += theta[i] * (y[i] / _SCALE[i])
-    return a
+    """a = s_n . theta for the normalised state of ``y``, summed left to right."""
+    return _output(theta, y[0], y[1], y[2], y[3], y[4], y[5])
 
 
 @njit(cache=True)
@@ -189,37 +221,33 @@ def force_of(a: float) -> float:
 
 
 @njit(cache=True)
-def _episode(theta: np.ndarray, start: np.ndarray, max_steps: int, work: np.ndarray) -> int:
-    y = work[4]
-    for i in range(N_STATE):
-        y[i] = start[i]
+def _episode(theta: np.ndarray, start: np.ndarray, max_steps: int) -> int:
+    y0, y1, y2, y3, y4, y5 = start[0], start[1], start[2], start[3], start[4], start[5]
     for t in range(1, max_steps + 1):
-        if control_step(force_of(policy_output(theta, y)), y, work):
+        force = force_of(_output(theta, y0, y1, y2, y3, y4, y5))
+        y0, y1, y2, y3, y4, y5, failed = _step(force, y0, y1, y2, y3, y4, y5)
+        if failed:
             return t
     return max_steps
 
 
 @njit(cache=True)
 def _rollout_batch(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.ndarray:
-    work = np.empty((5, N_STATE))
     out = np.empty(thetas.shape[0], dtype=np.int64)
     for k in range(thetas.shape[0]):
-        out[k] = _episode(thetas[k], start, max_steps, work)
+        out[k] = _episode(thetas[k], start, max_steps)
     return out
 
 
 @njit(cache=True)
 def _trajectory(theta: np.ndarray, start: np.ndarray, max_steps: int) -> np.ndarray:
-    work = np.empty((5, N_STATE))
     states = np.empty((max_steps + 1, N_STATE))
-    y = work[4]
-    for i in range(N_STATE):
-        y[i] = start[i]
-        states[0, i] = y[i]
+    y = start.copy()
+    states[0] = y
+    work = np.empty((5, N_STATE))
     for t in range(1, max_steps + 1):
         failed = control_step(force_of(policy_output(theta, y)), y, work)
-        for i in range(N_STATE):
-            states[t, i] = y[i]
+        states[t] = y
         if failed:
             return states[: t + 1]
     return states
@@ -230,10 +258,10 @@ def _stochastic_batch(
     thetas: np.ndarray, sigmas: np.ndarray, noise: np.ndarray, start: np.ndarray, max_steps: int
 ):
     n_episodes = noise.shape[0]
-    work = np.empty((5, N_STATE))
     lengths = np.empty(n_episodes, dtype=np.int64)
     grads = np.zeros((n_episodes, N_STATE + 1))
-    y = work[4]
+    y = np.empty(N_STATE)
+    work = np.empty((5, N_STATE))
     for e in range(n_episodes):
         theta = thetas[e]
         sigma = sigmas[e]

@@ -11,7 +11,11 @@ Protocol (Heidrich-Meisner & Igel 2008; SPEC.md "Double-pole balancing"):
   defaults; a candidate outside [-50, 50]^6 is redrawn and costs no episode
   (``BoxedCMAES``, with bounded redrawing and a counted clipping fallback);
   pycma's own termination criteria are ignored by default (``cma_stop``), so
-  every trial has the whole budget, as in the paper;
+  every trial has the whole budget, as in the paper: honoured, ``tolfun`` ends
+  every trial at sigma0 <= 0.01 after one generation (all six candidates
+  balance the same 5 steps), where the paper solves 151 and 172 of 500;
+  ``flat_escape`` adds the flat-fitness step-size increase of Hansen's reference
+  code, without which pycma never leaves that plateau (see docs/paper.md);
 - random search draws theta uniformly from [-theta_max, theta_max]^6;
 - eNAC (``orlcli.algos.enac``) starts at theta = 0, or uniformly in the ball of
   radius ``start_radius`` around the paper's theta* (Fig. 1d); each update runs
@@ -150,7 +154,8 @@ class DoublePoleConfig:
     trials: int = 500  # independent trials per setting
     budget: int = 10000  # episodes per trial
     max_redraws: int = 1000  # CMA-ES redraws of one outside candidate before clipping it
-    cma_stop: bool = True  # end a CMA-ES trial on pycma's own termination criteria (its default)
+    cma_stop: bool = False  # end a CMA-ES trial on pycma's own termination criteria
+    flat_escape: bool = False  # CMA-ES: enlarge sigma after a flat generation (purecmaes.m)
     seed: int = 0  # run seed; every draw derives from it
 
     RESOLVED = ("settings_count",)
@@ -260,6 +265,7 @@ class TrialSpec:
     budget: int
     max_redraws: int
     cma_stop: bool
+    flat_escape: bool
     nac_episodes: int
     start_radius: float | None
 
@@ -280,6 +286,7 @@ class TrialResult:
     stop_reason: str
     redraws: int  # CMA-ES candidates discarded outside the box (cost no episode)
     fallbacks: int  # CMA-ES candidates clipped into the box after max_redraws
+    flat_generations: int  # CMA-ES generations with a flat fitness (best = 70th percentile)
     skipped_updates: int  # eNAC updates skipped because the regression was not finite
     curve: tuple[tuple[int, int], ...]  # (episode, best steps so far) where the best rose
     wall_s: float  # timing only: differs between runs
@@ -310,6 +317,7 @@ class TrialResult:
             stop_reason=str(d["stop_reason"]),
             redraws=int(d["redraws"]),
             fallbacks=int(d["fallbacks"]),
+            flat_generations=int(d["flat_generations"]),
             skipped_updates=int(d["skipped_updates"]),
             curve=tuple((int(e), int(b)) for e, b in d["curve"]),
             wall_s=float(d["wall_s"]),
@@ -335,6 +343,7 @@ def trial_specs(config: DoublePoleConfig) -> list[TrialSpec]:
                     config.budget,
                     config.max_redraws,
                     config.cma_stop,
+                    config.flat_escape,
                     config.nac_episodes,
                     config.start_radius,
                 )
@@ -376,6 +385,7 @@ def run_trial(spec: TrialSpec) -> TrialResult:
             max_redraws=spec.max_redraws,
             popsize=CMA_POPSIZE,
             honour_stop=spec.cma_stop,
+            flat_sigma_increase=spec.flat_escape,
         )
     elif name is OptimizerName.RANDOM:
         optimizer = RandomSearch(
@@ -406,6 +416,7 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         stop_reason=search.stop_reason,
         redraws=int(getattr(optimizer, "redraws", 0)),
         fallbacks=int(getattr(optimizer, "fallbacks", 0)),
+        flat_generations=int(getattr(optimizer, "flat_generations", 0)),
         skipped_updates=int(getattr(optimizer, "skipped_updates", 0)),
         curve=best_so_far_curve(steps),
         wall_s=time.perf_counter() - started,
@@ -629,6 +640,7 @@ def results_dict(result: DoublePoleResult) -> dict[str, Any]:
             "episodes": sum(t.episodes for t in result.trials),
             "redraws": sum(t.redraws for t in result.trials),
             "fallbacks": sum(t.fallbacks for t in result.trials),
+            "flat_generations": sum(t.flat_generations for t in result.trials),
             "skipped_updates": sum(t.skipped_updates for t in result.trials),
         },
     }

@@ -28,7 +28,7 @@ class ScriptedOptimizer:
     def ask(self):
         return self.populations[len(self.told)]
 
-    def tell(self, candidates, fitness):
+    def tell(self, candidates, fitness, records=()):
         self.told.append(list(fitness))
 
     def stop(self):

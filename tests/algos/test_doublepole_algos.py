@@ -1,0 +1,392 @@
+"""The double-pole optimizers: boxed CMA-ES, random weight guessing and the episodic NAC."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from orlcli.algos.cmaes_loop import BoxedCMAES, Evaluation, run_search
+from orlcli.algos.enac import EpisodicNAC, natural_gradient
+from orlcli.algos.random_search import RandomSearch
+
+BOUND = 50.0
+
+
+class RecordingEvaluator:
+    """Fitness = squared distance to ``target``; keeps every candidate it was asked to score."""
+
+    def __init__(self, target: np.ndarray, solved_within: float = -1.0) -> None:
+        self.target = np.asarray(target, dtype=np.float64)
+        self.solved_within = solved_within
+        self.seen: list[np.ndarray] = []
+        self.firsts: list[int] = []
+
+    def evaluate(self, candidates: np.ndarray, first_evaluation: int) -> Evaluation:
+        self.seen.append(np.array(candidates, copy=True))
+        self.firsts.append(first_evaluation)
+        distance = np.sum((candidates - self.target) ** 2, axis=1)
+        return Evaluation(
+            fitness=distance,
+            solved=distance <= self.solved_within,
+            records=[float(d) for d in distance],
+        )
+
+
+def record_draws(opt: BoxedCMAES) -> list[np.ndarray]:
+    """Wrap pycma's ask so the test sees every raw draw (population draws and redraws)."""
+    draws: list[np.ndarray] = []
+    original = opt.es.ask
+
+    def ask(*args, **kwargs):
+        out = original(*args, **kwargs)
+        draws.append(np.array(out, dtype=np.float64))
+        return out
+
+    opt.es.ask = ask
+    return draws
+
+
+# ----------------------------------------------------------------------------- BoxedCMAES
+
+
+def test_boxed_cmaes_never_returns_a_candidate_outside_the_box_and_counts_redraws() -> None:
+    opt = BoxedCMAES(np.zeros(6), 50.0, seed=3, bound=BOUND, max_redraws=1000, popsize=6)
+    draws = record_draws(opt)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        population = opt.ask()
+        assert population.shape == (6, 6)
+        assert np.all(np.abs(population) <= BOUND)
+        opt.tell(population, rng.standard_normal(6))
+    # sigma0 = 50 puts about 1 - 0.68^6 ~ 90% of the first draws outside the box
+    assert opt.redraws > 20
+    assert opt.fallbacks == 0
+    # every redraw is one ask(1) call beyond the 20 population draws
+    singles = [d for d in draws if d.shape[0] == 1]
+    assert len(draws) == 20 + opt.redraws and len(singles) == opt.redraws
+    outside = sum(int(np.any(np.abs(d) > BOUND, axis=1).sum()) for d in draws)
+    assert outside == opt.redraws  # each outside draw was discarded exactly once
+
+
+def test_fallback_clips_the_last_draw_into_the_box() -> None:
+    # the mean sits far outside the box in coordinate 0 only: every draw is outside
+    x0 = np.array([200.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    opt = BoxedCMAES(x0, 1.0, seed=5, bound=BOUND, max_redraws=5, popsize=6)
+    draws = record_draws(opt)
+    population = opt.ask()
+    assert opt.fallbacks == 6 and opt.redraws == 6 * 5
+    assert np.all(np.abs(population) <= BOUND)
+    # draws: one population of 6, then 5 single redraws per candidate
+    assert len(draws) == 1 + 6 * 5
+    for i in range(6):
+        last = draws[1 + 5 * i + 4][0]  # the candidate's 5th (last) redraw
+        assert last[0] > BOUND
+        np.testing.assert_array_equal(population[i], np.clip(last, -BOUND, BOUND))
+        assert population[i][0] == BOUND
+        np.testing.assert_array_equal(population[i][1:], last[1:])  # inside coordinates kept
+
+
+def test_fallback_far_outside_everywhere_and_max_redraws_zero() -> None:
+    opt = BoxedCMAES(200.0 * np.ones(6), 1.0, seed=1, bound=BOUND, max_redraws=5, popsize=6)
+    for generation in range(1, 4):
+        population = opt.ask()
+        np.testing.assert_array_equal(population, np.full((6, 6), BOUND))
+        assert opt.fallbacks == 6 * generation and opt.redraws == 30 * generation
+        opt.tell(population, np.arange(6.0))
+    zero = BoxedCMAES(200.0 * np.ones(6), 1.0, seed=1, bound=BOUND, max_redraws=0, popsize=6)
+    np.testing.assert_array_equal(zero.ask(), np.full((6, 6), BOUND))
+    assert zero.redraws == 0 and zero.fallbacks == 6
+
+
+@pytest.mark.parametrize(
+    ("x0", "sigma0", "max_redraws"),
+    [(0.0, 50.0, 1000), (0.0, 50.0, 2), (200.0, 50.0, 5), (200.0, 1.0, 5)],
+)
+def test_run_search_never_evaluates_an_outside_candidate(
+    x0: float, sigma0: float, max_redraws: int
+) -> None:
+    # the optimum lies outside the box, so the distribution presses against its wall
+    target = np.array([80.0, -70.0, 60.0, 0.0, 10.0, -90.0])
+    opt = BoxedCMAES(
+        np.full(6, x0), sigma0, seed=7, bound=BOUND, max_redraws=max_redraws, popsize=6,
+        honour_stop=False,
+    )  # fmt: skip
+    evaluator = RecordingEvaluator(target)
+    result = run_search(opt, evaluator, budget=301)
+    seen = np.vstack(evaluator.seen)
+    assert np.all(np.abs(seen) <= BOUND)
+    # evaluations count evaluated candidates only, never the discarded draws
+    assert result.evaluations == 301 == len(seen) == len(result.records)
+    assert evaluator.firsts == list(range(0, 301, 6))
+    assert len(evaluator.seen[-1]) == 1  # the last generation was cut to the budget
+    assert opt.redraws > 0
+    assert result.stop_reason == "budget"
+    assert np.all(np.abs(result.x_best) <= BOUND)
+    if max_redraws < 1000:
+        assert opt.fallbacks > 0
+        # a clipped fallback has a coordinate exactly on the wall (a draw almost never has)
+        assert np.any(np.abs(seen) == BOUND)
+    if x0 == 200.0 and sigma0 == 1.0:
+        # the mean starts 150 sigma outside: the first generation is all fallbacks
+        np.testing.assert_array_equal(evaluator.seen[0], np.full((6, 6), BOUND))
+    if x0 == 0.0:
+        # the search still works in the box: it gets near the box's corner closest to the target
+        corner = float(np.sum((np.clip(target, -BOUND, BOUND) - target) ** 2))
+        assert result.f_best < corner + 500
+
+
+def test_honour_stop_false_ignores_pycma_termination() -> None:
+    for honour, expect_stop in ((True, True), (False, False)):
+        opt = BoxedCMAES(
+            np.zeros(6), 1.0, seed=2, bound=BOUND, max_redraws=10, popsize=6,
+            honour_stop=honour, options={"maxiter": 1},
+        )  # fmt: skip
+        population = opt.ask()
+        opt.tell(population, np.arange(6.0))
+        assert bool(opt.es.stop()) is True  # pycma itself wants to stop
+        assert bool(opt.stop()) is expect_stop
+        if not honour:
+            assert opt.stop() == {}
+
+
+def test_boxed_cmaes_same_seed_same_candidates() -> None:
+    def run(seed: int) -> np.ndarray:
+        opt = BoxedCMAES(np.zeros(6), 20.0, seed=seed, bound=BOUND, max_redraws=100, popsize=6)
+        out = []
+        for _ in range(5):
+            p = opt.ask()
+            out.append(p)
+            opt.tell(p, np.sum(p**2, axis=1))
+        return np.vstack(out)
+
+    np.testing.assert_array_equal(run(11), run(11))
+    assert not np.array_equal(run(11), run(12))
+
+
+# ----------------------------------------------------------------------------- RandomSearch
+
+
+def test_random_search_draws_inside_the_box_and_is_seeded() -> None:
+    for theta_max in (0.001, 5.0, 50.0):
+        opt = RandomSearch(6, theta_max, np.random.default_rng(4), batch=100)
+        draws = np.vstack([opt.ask() for _ in range(20)])
+        assert draws.shape == (2000, 6)
+        assert np.all(np.abs(draws) <= theta_max)
+        # uniform: the box is filled (each coordinate reaches close to both walls)
+        assert np.all(draws.max(axis=0) > 0.99 * theta_max)
+        assert np.all(draws.min(axis=0) < -0.99 * theta_max)
+        assert abs(draws.mean()) < 0.05 * theta_max
+        assert opt.step_size == theta_max and opt.stop() == {}
+    a = RandomSearch(6, 5.0, np.random.default_rng(9)).ask()
+    b = RandomSearch(6, 5.0, np.random.default_rng(9)).ask()
+    c = RandomSearch(6, 5.0, np.random.default_rng(10)).ask()
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    with pytest.raises(ValueError):
+        RandomSearch(6, 0.0, np.random.default_rng(0))
+
+
+def test_uniform_draws_in_a_batch_equal_draws_one_at_a_time() -> None:
+    # The premise of "batching does not change the search": numpy's Generator.uniform
+    # fills (100, 6) in the same order as 100 separate (1, 6) calls.
+    batch = np.random.default_rng(123).uniform(-5, 5, size=(100, 6))
+    rng = np.random.default_rng(123)
+    single = np.vstack([rng.uniform(-5, 5, size=(1, 6)) for _ in range(100)])
+    np.testing.assert_array_equal(batch, single)
+
+
+@pytest.mark.parametrize(("budget", "threshold"), [(10_000, 0.985), (250, 2.0)])
+def test_batch_size_does_not_change_the_random_search(budget: int, threshold: float) -> None:
+    class FirstCoordinate:
+        """Solved when x[0] > threshold * theta_max (0.985: probability 0.0075 per candidate)."""
+
+        def evaluate(self, candidates, first_evaluation):
+            x0 = candidates[:, 0]
+            return Evaluation(
+                -x0, x0 > threshold, list(range(first_evaluation, first_evaluation + len(x0)))
+            )
+
+    results = []
+    for batch in (100, 1, 7):
+        opt = RandomSearch(6, 1.0, np.random.default_rng(2024), batch=batch)
+        results.append(run_search(opt, FirstCoordinate(), budget=budget))
+    first = results[0]
+    for other in results[1:]:
+        assert other.evaluations == first.evaluations
+        assert other.solved == first.solved
+        np.testing.assert_array_equal(other.x_best, first.x_best)
+        assert other.record_best == first.record_best
+    if budget == 10_000:
+        assert first.solved and 1 < first.evaluations < 10_000
+        assert first.evaluations % 100 != 0  # it really stopped inside a batch of 100
+    else:
+        # never solved: the (100-batch) run cut its third batch to fit; still the same search
+        assert not first.solved and first.evaluations == 250
+
+
+# ----------------------------------------------------------------------------- natural gradient
+
+
+def bandit_episodes(theta: float, s: float, n: int, seed: int):
+    """One-step Gaussian bandit a ~ N(theta, s^2): actions and grad log pi w.r.t. (theta, s)."""
+    a = theta + s * np.random.default_rng(seed).standard_normal(n)
+    grads = np.column_stack([(a - theta) / s**2, ((a - theta) ** 2 - s**2) / s**3])
+    return a, grads
+
+
+def test_natural_gradient_quadratic_bandit_is_exact() -> None:
+    # r = -(a - c)^2 is exactly linear in the compatible features (eps/s, (eps^2-1)/s):
+    # r = -2 (theta - c) s^2 * g_theta - s^3 * g_s - ((theta - c)^2 + s^2),
+    # so the regression returns the natural gradient F^-1 grad J and J itself, exactly.
+    theta, s, c = 1.0, 0.7, 3.0
+    a, grads = bandit_episodes(theta, s, 50, seed=1)
+    v, baseline = natural_gradient(grads, -((a - c) ** 2))
+    vanilla = np.array([-2 * (theta - c), -2 * s])  # dJ/dtheta, dJ/ds
+    fisher = np.diag([1 / s**2, 2 / s**2])
+    np.testing.assert_allclose(v, np.linalg.solve(fisher, vanilla), rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(v, [-2 * (theta - c) * s**2, -(s**3)], rtol=1e-10)
+    assert baseline == pytest.approx(-((theta - c) ** 2 + s**2), rel=1e-10)
+
+
+def test_natural_gradient_recovers_a_nonlinear_bandit_within_standard_errors() -> None:
+    # r(a) = exp(-(a - c)^2 / 2) is not linear in the features; the regression is then
+    # an estimate of F^-1 grad J with J = exp(-d^2 / (2 (1 + s^2))) / sqrt(1 + s^2).
+    theta, s, c = 0.5, 0.8, 1.0
+    d = theta - c
+    q = 1 + s**2
+    J = math.exp(-(d**2) / (2 * q)) / math.sqrt(q)
+    grad = np.array([-d / q * J, J * (-s / q + d**2 * s / q**2)])
+
+    # a finite-difference check of the analytic gradient
+    def j_of(t: float, sd: float) -> float:
+        return math.exp(-((t - c) ** 2) / (2 * (1 + sd**2))) / math.sqrt(1 + sd**2)
+
+    h = 1e-6
+    fd = [
+        (j_of(theta + h, s) - j_of(theta - h, s)) / (2 * h),
+        (j_of(theta, s + h) - j_of(theta, s - h)) / (2 * h),
+    ]
+    np.testing.assert_allclose(grad, fd, rtol=1e-6)
+    expected = np.array([s**2 * grad[0], s**2 / 2 * grad[1]])  # F = diag(1/s^2, 2/s^2)
+
+    batches = 40
+    a, grads = bandit_episodes(theta, s, 200_000, seed=7)
+    r = np.exp(-((a - c) ** 2) / 2)
+    v, baseline = natural_gradient(grads, r)
+    per_batch = np.array(
+        [
+            natural_gradient(g, rr)[0]
+            for g, rr in zip(
+                np.array_split(grads, batches), np.array_split(r, batches), strict=True
+            )
+        ]
+    )
+    se = per_batch.std(axis=0, ddof=1) / math.sqrt(batches)
+    assert np.all(se < 0.01)  # a meaningful check, not a wide tolerance
+    assert np.all(np.abs(v - expected) < 4 * se), (v, expected, se)
+    assert baseline == pytest.approx(J, abs=0.01)
+
+
+def test_natural_gradient_exactly_linear_returns() -> None:
+    rng = np.random.default_rng(3)
+    grads = rng.standard_normal((20, 7))
+    coefficients = rng.standard_normal(7) * 10
+    returns = grads @ coefficients + 42.5
+    v, baseline = natural_gradient(grads, returns)
+    np.testing.assert_allclose(v, coefficients, atol=1e-10)
+    assert abs(baseline - 42.5) < 1e-10
+    # the minimum number of episodes, P + 1, is enough
+    v, baseline = natural_gradient(grads[:8], returns[:8])
+    np.testing.assert_allclose(v, coefficients, atol=1e-9)
+    assert abs(baseline - 42.5) < 1e-9
+
+
+def test_natural_gradient_refuses_too_few_episodes_or_bad_shapes() -> None:
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="at least 8"):
+        natural_gradient(rng.standard_normal((7, 7)), rng.standard_normal(7))
+    with pytest.raises(ValueError):
+        natural_gradient(rng.standard_normal((10, 7)), rng.standard_normal(9))
+    with pytest.raises(ValueError):
+        natural_gradient(rng.standard_normal(10), rng.standard_normal(10))
+
+
+# ----------------------------------------------------------------------------- EpisodicNAC
+
+
+def hand_records(rng: np.random.Generator, episodes: int, returns=None):
+    grads = rng.standard_normal((episodes, 7))
+    steps = rng.integers(1, 200, episodes) if returns is None else returns
+    return [(17, None)] + [(int(s), g) for s, g in zip(steps, grads, strict=True)], grads, steps
+
+
+def test_enac_ask_rows() -> None:
+    theta0 = np.arange(6.0) - 2.5
+    nac = EpisodicNAC(theta0, 2.0, alpha=0.1, episodes=10)
+    rows = nac.ask()
+    assert rows.shape == (11, 7)
+    np.testing.assert_array_equal(rows[:, :6], np.tile(theta0, (11, 1)))
+    assert rows[0, 6] == 0.0  # the deterministic policy, whose fitness is reported
+    np.testing.assert_array_equal(rows[1:, 6], np.full(10, 2.0))
+    assert nac.step_size == 2.0 and nac.stop() == {}
+    with pytest.raises(ValueError):
+        EpisodicNAC(theta0, 2.0, alpha=0.1, episodes=7)  # n + 1 = 8 parameters with sigma
+    for sigma0 in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(ValueError):
+            EpisodicNAC(theta0, sigma0, alpha=0.1, episodes=8)
+
+
+def test_enac_tell_moves_by_alpha_times_the_natural_gradient() -> None:
+    rng = np.random.default_rng(8)
+    theta0 = rng.standard_normal(6)
+    nac = EpisodicNAC(theta0, 5.0, alpha=0.01, episodes=12)
+    records, grads, steps = hand_records(rng, 12)
+    v, _ = natural_gradient(grads, np.asarray(steps, dtype=np.float64))
+    candidates = nac.ask()
+    nac.tell(candidates, -np.array([r[0] for r in records], dtype=float), records)
+    np.testing.assert_allclose(nac.theta, theta0 + 0.01 * v[:6], rtol=1e-14, atol=1e-14)
+    assert nac.sigma == pytest.approx(5.0 + 0.01 * v[6], rel=1e-14)
+    assert nac.sigma > 0 and nac.updates == 1 and nac.skipped_updates == 0
+    # the next ask uses the new parameters
+    rows = nac.ask()
+    np.testing.assert_array_equal(rows[0, :6], nac.theta)
+    assert rows[1, 6] == nac.sigma
+
+
+def test_enac_skips_non_finite_updates() -> None:
+    rng = np.random.default_rng(1)
+    theta0 = rng.standard_normal(6)
+    for poison in ("nan grad", "inf grad", "nan return"):
+        nac = EpisodicNAC(theta0, 1.0, alpha=0.1, episodes=8)
+        records, grads, steps = hand_records(rng, 8)
+        i = 3
+        if poison == "nan grad":
+            records[i] = (records[i][0], np.where(np.arange(7) == 2, np.nan, records[i][1]))
+        elif poison == "inf grad":
+            records[i] = (records[i][0], np.full(7, np.inf))
+        else:
+            records[i] = (math.nan, records[i][1])
+        nac.tell(nac.ask(), np.zeros(9), records)
+        assert nac.skipped_updates == 1 and nac.updates == 0, poison
+        np.testing.assert_array_equal(nac.theta, theta0)
+        assert nac.sigma == 1.0
+    # a finite regression whose step overflows is skipped too
+    nac = EpisodicNAC(theta0, 1.0, alpha=1e308, episodes=8)
+    records, _, _ = hand_records(rng, 8)
+    nac.tell(nac.ask(), np.zeros(9), records)
+    assert nac.skipped_updates == 1
+    np.testing.assert_array_equal(nac.theta, theta0)
+
+
+def test_enac_sigma_is_floored() -> None:
+    rng = np.random.default_rng(2)
+    grads = rng.standard_normal((8, 7))
+    returns = -1000.0 * grads[:, 6] + 50.0  # the natural gradient for sigma is -1000
+    nac = EpisodicNAC(np.zeros(6), 2.0, alpha=0.1, episodes=8, sigma_floor=1e-3)
+    records = [(0, None)] + [(r, g) for r, g in zip(returns, grads, strict=True)]
+    nac.tell(nac.ask(), np.zeros(9), records)
+    assert nac.sigma == 1e-3 and nac.updates == 1
+    np.testing.assert_allclose(nac.theta, np.zeros(6), atol=1e-9)  # v_theta = 0 here
+    assert np.all(nac.ask()[1:, 6] == 1e-3)

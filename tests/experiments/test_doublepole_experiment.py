@@ -1,0 +1,379 @@
+"""The double-pole sweep engine: config, seeds, trials replayed in the kernel, summaries, stats."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from orlcli.envs import doublepole
+from orlcli.errors import ConfigError
+from orlcli.experiments.doublepole import (
+    DoublePoleConfig,
+    LinearPolicyEvaluator,
+    Setting,
+    best_so_far_curve,
+    curve_values,
+    episode_grid,
+    paper_successes,
+    run_doublepole,
+    run_trial,
+    trial_specs,
+)
+from orlcli.stats import two_proportions, wilson_interval
+
+
+def timeless(result):
+    return dataclasses.replace(result, wall_s=0.0)
+
+
+def spec_of(optimizer: str, value: float, seed: int, trial: int = 1, **kw):
+    lists = {"cma": "sigma0", "random": "theta_max", "nac": "alpha"}
+    extra = {lists[optimizer]: (value,)}
+    if optimizer == "nac":
+        extra["nac_sigma"] = (kw.pop("nac_sigma", 1.0),)
+    config = DoublePoleConfig(optimizers=(optimizer,), seed=seed, trials=trial, **extra, **kw)
+    return trial_specs(config)[trial - 1]
+
+
+# ----------------------------------------------------------------------------- config
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"optimizers": ()}, "optimizer"),
+        ({"optimizers": ("foo",)}, "optimizer"),
+        ({"optimizers": ("cma", "cma")}, "optimizer"),
+        ({"sigma0": ()}, "sigma0"),
+        ({"sigma0": (0.0,)}, "sigma0"),
+        ({"sigma0": (-1.0,)}, "sigma0"),
+        ({"sigma0": (1.0, math.nan)}, "sigma0"),
+        ({"sigma0": (1.0, 1.0)}, "sigma0"),
+        ({"theta_max": ()}, "theta_max"),
+        ({"theta_max": (0.0,)}, "theta_max"),
+        ({"theta_max": (-5.0,)}, "theta_max"),
+        ({"theta_max": (5.0, 10.0, 5.0)}, "theta_max"),
+        ({"alpha": ()}, "alpha"),
+        ({"alpha": (0.0,)}, "alpha"),
+        ({"alpha": (0.1, 0.1)}, "alpha"),
+        ({"nac_sigma": (0.0,)}, "nac_sigma"),
+        ({"nac_sigma": ()}, "nac_sigma"),
+        ({"nac_episodes": 7}, "nac_episodes"),
+        ({"start_radius": -0.1}, "start_radius"),
+        ({"trials": 0}, "trials"),
+        ({"budget": 0}, "budget"),
+        ({"max_redraws": -1}, "max_redraws"),
+        ({"seed": -1}, "seed"),
+    ],
+)
+def test_config_rejects_bad_values_naming_the_field(kwargs, field) -> None:
+    with pytest.raises(ConfigError) as info:
+        DoublePoleConfig(**kwargs)
+    assert info.value.field == field
+
+
+def test_config_defaults_are_the_papers_grid() -> None:
+    config = DoublePoleConfig()
+    assert config.optimizers == ("cma", "random")
+    assert config.sigma0 == (0.001, 0.01, 0.1, 1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 50.0)
+    assert config.theta_max[4:] == (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 50.0)
+    assert config.trials == 500 and config.budget == 10000 and config.nac_episodes == 8
+    assert config.settings_count == 10 + 12
+    nac = DoublePoleConfig(optimizers=("nac",), alpha=(0.1, 0.3), nac_sigma=(1, 5, 10))
+    assert nac.optimizers == ("nac",)
+    assert [(s.value, s.nac_sigma) for s in nac.settings] == [
+        (a, s) for a in (0.1, 0.3) for s in (1.0, 5.0, 10.0)
+    ]
+    assert nac.settings[0].label == "nac alpha=0.1 nac_sigma=1"
+
+
+# ----------------------------------------------------------------------------- seeds and trials
+
+
+def test_trial_seeds_differ_and_a_setting_does_not_depend_on_its_neighbours() -> None:
+    both = DoublePoleConfig(
+        optimizers=("cma", "random", "nac"),
+        sigma0=(0.1, 1.0),
+        theta_max=(1.0, 5.0),
+        alpha=(0.1,),
+        nac_sigma=(1.0,),
+        trials=4,
+        seed=3,
+    )
+    specs = trial_specs(both)
+    assert len(specs) == 5 * 4
+    seeds = [s.seed for s in specs]
+    assert len(set(seeds)) == len(seeds)  # across trials and across settings (even 1.0 vs 1.0)
+    assert [(s.setting.label, s.trial) for s in specs[:5]] == [
+        ("cma sigma0=0.1", 1),
+        ("cma sigma0=0.1", 2),
+        ("cma sigma0=0.1", 3),
+        ("cma sigma0=0.1", 4),
+        ("cma sigma0=1", 1),
+    ]
+    alone = trial_specs(
+        DoublePoleConfig(optimizers=("random",), theta_max=(5.0,), trials=4, seed=3)
+    )
+    beside = [s for s in specs if s.setting == Setting("random", 5.0)]
+    assert alone == beside
+    # a different run seed gives different trials
+    other = trial_specs(
+        DoublePoleConfig(optimizers=("random",), theta_max=(5.0,), trials=4, seed=4)
+    )
+    assert not {s.seed for s in other} & {s.seed for s in alone}
+    # more trials extend the list without changing the first ones
+    more = trial_specs(DoublePoleConfig(optimizers=("random",), theta_max=(5.0,), trials=6, seed=3))
+    assert more[:4] == alone
+
+
+@pytest.mark.parametrize(
+    ("optimizer", "value"), [("cma", 1.0), ("cma", 50.0), ("random", 5.0), ("nac", 0.1)]
+)
+def test_run_trial_is_deterministic(optimizer: str, value: float) -> None:
+    spec = spec_of(optimizer, value, seed=0, trial=2, budget=400)
+    first, second = run_trial(spec), run_trial(spec)
+    assert timeless(first) == timeless(second)
+    assert first.trial == 2 and first.seed == spec.seed and first.optimizer == optimizer
+    assert 1 <= first.episodes <= 400
+    if not first.solved:
+        assert first.episodes == 400 or first.stop_reason.startswith("pycma:")
+    # a different trial of the same setting is a different search
+    other = run_trial(spec_of(optimizer, value, seed=0, trial=1, budget=400))
+    assert other.seed != first.seed
+    assert other.theta_best != first.theta_best or optimizer == "nac"
+
+
+def test_cma_trials_replay_in_the_kernel() -> None:
+    # seed 1: all three sigma0 = 1 trials solve within a few hundred episodes
+    config = DoublePoleConfig(optimizers=("cma",), sigma0=(1.0,), trials=3, budget=10000, seed=1)
+    results = [run_trial(s) for s in trial_specs(config)]
+    assert all(r.solved for r in results)
+    for r in results:
+        theta = np.array(r.theta_best)
+        assert r.best_steps == 1000 and r.stop_reason == "solved"
+        assert doublepole.episode_length(theta) == 1000
+        assert np.all(np.abs(theta) <= doublepole.BOX)
+        assert r.curve[-1] == (r.episodes, 1000)  # the solving episode is the last one
+        assert r.redraws == 0 and r.fallbacks == 0  # sigma0 = 1 stays well inside the box
+    # seed 0, trial 2 does not solve and pycma stops it (cma_stop=True): its best policy
+    # still balances exactly best_steps
+    unsolved = run_trial(spec_of("cma", 1.0, seed=0, trial=2, budget=10000, cma_stop=True))
+    assert not unsolved.solved and unsolved.best_steps < 1000
+    assert doublepole.episode_length(np.array(unsolved.theta_best)) == unsolved.best_steps
+    assert unsolved.curve[-1][1] == unsolved.best_steps
+    assert unsolved.stop_reason.startswith("pycma:") and unsolved.episodes < 10000
+
+
+def test_cma_sigma0_50_redraws_and_no_stop_runs_the_budget() -> None:
+    spec = spec_of("cma", 50.0, seed=2, trial=1, budget=300, cma_stop=False)
+    r = run_trial(spec)
+    assert r.redraws > 0  # sigma0 = 50 draws most first candidates outside [-50, 50]^6
+    assert np.all(np.abs(r.theta_best) <= doublepole.BOX)
+    assert doublepole.episode_length(np.array(r.theta_best)) == r.best_steps
+    if not r.solved:
+        assert r.episodes == 300 and r.stop_reason == "budget"
+
+
+def test_random_trials_replay_in_the_kernel() -> None:
+    config = DoublePoleConfig(optimizers=("random",), theta_max=(5.0,), trials=3, seed=1)
+    results = [run_trial(s) for s in trial_specs(config)]
+    # seed 1: trial 1 solves at episode 14, the others use the whole budget
+    assert [r.solved for r in results] == [True, False, False]
+    assert results[0].episodes == 14
+    for r in results:
+        theta = np.array(r.theta_best)
+        assert np.all(np.abs(theta) <= 5.0)
+        assert doublepole.episode_length(theta) == r.best_steps
+        if not r.solved:
+            assert r.episodes == 10000 and r.stop_reason == "budget"
+
+
+def test_nac_trial_counts_every_episode_and_replays() -> None:
+    r = run_trial(spec_of("nac", 0.1, seed=0, trial=1, budget=95, nac_sigma=1.0))
+    # each update: 1 deterministic + 8 stochastic episodes; 95 = 10 * 9 + 5
+    assert r.episodes == 95 or r.solved
+    assert r.redraws == 0 and r.fallbacks == 0
+    assert len(r.theta_best) == 6
+    # the best record may be a stochastic episode; its mean policy replays to at most 1000
+    assert 1 <= r.best_steps <= 1000
+    near = run_trial(spec_of("nac", 0.01, seed=0, budget=45, start_radius=0.0, nac_sigma=1.0))
+    # started exactly at theta*, the first (deterministic) episode balances 1000 steps
+    assert near.solved and near.episodes == 1
+    np.testing.assert_allclose(near.theta_best, doublepole.THETA_STAR)
+
+
+# ----------------------------------------------------------------------------- evaluator
+
+
+def test_linear_policy_evaluator_matches_the_kernel() -> None:
+    rng = np.random.default_rng(0)
+    thetas = rng.uniform(-20, 20, size=(8, 6))
+    thetas[3] = doublepole.THETA_STAR
+    result = LinearPolicyEvaluator().evaluate(thetas, 0)
+    steps = doublepole.rollout_linear(thetas)
+    np.testing.assert_array_equal(result.fitness, -steps.astype(float))
+    np.testing.assert_array_equal(result.solved, steps >= 1000)
+    assert result.solved[3]
+    assert [r for r in result.records] == [(int(s), None) for s in steps]
+
+    # 7 columns: sigma 0 rows are the deterministic policy, others stochastic
+    sigmas = np.array([0.0, 1.0, 0.0, 5.0, 0.0, 0.5, 2.0, 0.0])
+    candidates = np.column_stack([thetas, sigmas])
+    mixed = LinearPolicyEvaluator(np.random.default_rng(5)).evaluate(candidates, 10)
+    zero = sigmas == 0
+    np.testing.assert_array_equal(-mixed.fitness[zero], steps[zero])
+    assert all(mixed.records[i][1] is None for i in np.flatnonzero(zero))
+    noise = np.random.default_rng(5).standard_normal((int((~zero).sum()), doublepole.MAX_STEPS))
+    n, g = doublepole.stochastic_rollouts(thetas[~zero], sigmas[~zero], noise)
+    np.testing.assert_array_equal(-mixed.fitness[~zero], n)
+    for row, i in enumerate(np.flatnonzero(~zero)):
+        assert mixed.records[i][0] == n[row]
+        np.testing.assert_array_equal(mixed.records[i][1], g[row])
+
+
+# ----------------------------------------------------------------------------- curves
+
+
+def test_best_so_far_curve_and_curve_values() -> None:
+    assert best_so_far_curve([3, 1, 5, 5, 7, 2]) == ((1, 3), (3, 5), (5, 7))
+    assert best_so_far_curve([]) == ()
+    assert best_so_far_curve([0, 0, 4]) == ((3, 4),)
+    curve = ((1, 3), (3, 5), (5, 7))
+    grid = np.array([1, 2, 3, 4, 5, 10])
+    np.testing.assert_array_equal(curve_values(curve, grid), [3, 3, 5, 5, 7, 7])
+    np.testing.assert_array_equal(
+        curve_values(((2, 4), (6, 9)), np.array([1, 2, 5, 6])), [0, 4, 4, 9]
+    )
+    np.testing.assert_array_equal(curve_values((), np.array([1, 5])), [0, 0])
+    grid = episode_grid(10000)
+    assert grid[0] == 1 and grid[-1] == 10000
+    assert np.all(np.diff(grid) > 0) and len(grid) <= 200
+    np.testing.assert_array_equal(episode_grid(5), [1, 2, 3, 4, 5])
+
+
+# ----------------------------------------------------------------------------- statistics
+
+
+@pytest.mark.parametrize(("k", "n"), [(0, 20), (10, 20), (1, 500), (171, 500), (500, 500), (3, 7)])
+def test_wilson_interval_inverts_the_score_test(k: int, n: int) -> None:
+    low, high = wilson_interval(k, n)
+    z = stats.norm.ppf(0.975)
+    p = k / n
+    # each bound is a p0 at which the score statistic |p - p0| / sqrt(p0 (1 - p0) / n) is z
+    for bound in (low, high):
+        if 0 < bound < 1:
+            assert abs(p - bound) / math.sqrt(bound * (1 - bound) / n) == pytest.approx(z, rel=1e-9)
+        else:
+            assert bound == (0.0 if bound == low else 1.0) and p in (0.0, 1.0)
+    assert low <= p <= high
+
+
+@pytest.mark.parametrize("n", [1, 3, 7, 20, 500])
+def test_wilson_interval_is_exactly_0_or_1_at_the_ends(n: int) -> None:
+    # centre - half is 0 in exact arithmetic at 0 successes, but rounds to ~1e-17
+    assert wilson_interval(0, n)[0] == 0.0
+    assert wilson_interval(n, n)[1] == 1.0
+
+
+def test_wilson_interval_textbook_values() -> None:
+    low, high = wilson_interval(0, 20)
+    assert low == 0.0 and high == pytest.approx(0.1611, abs=1e-4)
+    low, high = wilson_interval(10, 20)
+    assert (low, high) == (pytest.approx(0.2993, abs=1e-4), pytest.approx(0.7007, abs=1e-4))
+    with pytest.raises(ValueError):
+        wilson_interval(5, 4)
+    with pytest.raises(ValueError):
+        wilson_interval(0, 0)
+
+
+@pytest.mark.parametrize(
+    ("a", "na", "b", "nb"),
+    [(224, 500, 171, 500), (3, 10, 7, 12), (0, 5, 4, 5), (151, 500, 20, 500)],
+)
+def test_two_proportions_equals_scipy(a: int, na: int, b: int, nb: int) -> None:
+    chi2, chi2_p, fisher_p = two_proportions(a, na, b, nb)
+    table = [[a, na - a], [b, nb - b]]
+    expected = stats.chi2_contingency(table, correction=False)
+    assert chi2 == pytest.approx(expected[0], rel=1e-12)
+    assert chi2_p == pytest.approx(expected[1], rel=1e-12)
+    assert fisher_p == pytest.approx(stats.fisher_exact(table)[1], rel=1e-12)
+    # Pearson's statistic by hand: n (ad - bc)^2 / (row and column totals)
+    c, d = na - a, nb - b
+    n = na + nb
+    by_hand = n * (a * d - c * b) ** 2 / (na * nb * (a + b) * (c + d))
+    assert chi2 == pytest.approx(by_hand, rel=1e-12)
+
+
+def test_two_proportions_without_a_chi_square() -> None:
+    assert two_proportions(0, 10, 0, 12) == (None, None, 1.0)
+    assert two_proportions(10, 10, 12, 12) == (None, None, 1.0)
+
+
+def test_paper_successes() -> None:
+    assert paper_successes("cma", 0.001, None) == 151
+    assert paper_successes("cma", 1.0, None) == 224
+    assert paper_successes("cma", 50.0, None) == 161
+    assert paper_successes("cma", 5.0, None) is None  # illegible in the damaged table
+    assert paper_successes("cma", 25.0, None) is None
+    assert paper_successes("cma", 2.0, None) is None
+    assert paper_successes("random", 0.001, None) == 0
+    assert paper_successes("random", 5.0, None) == 171
+    assert paper_successes("random", 15.0, None) == 191
+    assert paper_successes("random", 50.0, None) == 20
+    assert paper_successes("random", 40.0, None) is None
+    assert paper_successes("nac", 0.001, 100.0) == 1
+    assert paper_successes("nac", 0.01, 50.0) == 2
+    assert paper_successes("nac", 0.1, 1.0) == 0
+    assert paper_successes("nac", 0.2, 1.0) is None
+    assert paper_successes("nac", 0.1, 2.0) is None
+
+
+# ----------------------------------------------------------------------------- the sweep
+
+
+def test_run_doublepole_summaries_agree_with_the_trials_and_reuse_done_ones() -> None:
+    config = DoublePoleConfig(
+        optimizers=("cma", "random"), sigma0=(1.0,), theta_max=(5.0, 1.0), trials=3, seed=1,
+        budget=10000,
+    )  # fmt: skip
+    result = run_doublepole(config, workers=1)
+    assert len(result.trials) == 9 and result.resumed_trials == 0
+    assert [s.label for s in result.settings] == [
+        "cma sigma0=1",
+        "random theta_max=5",
+        "random theta_max=1",
+    ]
+    for row in result.settings:
+        mine = [t for t in result.trials if t.setting.label == row.label]
+        assert row.trials == 3 and row.successes == sum(t.solved for t in mine)
+        assert row.success_rate == row.successes / 3
+        assert (row.ci_low, row.ci_high) == wilson_interval(row.successes, 3)
+        assert row.paper_successes == paper_successes(row.optimizer, row.value, None)
+        assert row.paper_rate == row.paper_successes / 500
+        assert row.paper_p_value == pytest.approx(
+            stats.fisher_exact([[row.successes, 3 - row.successes],
+                                [row.paper_successes, 500 - row.paper_successes]])[1]
+        )  # fmt: skip
+        assert row.best_steps_median == np.median([t.best_steps for t in mine])
+    assert [s.successes for s in result.settings] == [3, 1, 0]
+    assert [(c.cma_value, c.other, c.other_value) for c in result.comparisons] == [
+        (1.0, "random", 5.0),
+        (1.0, "random", 1.0),
+    ]
+    first = result.comparisons[0]
+    assert first.fisher_p_value == pytest.approx(stats.fisher_exact([[3, 0], [1, 2]])[1])
+    assert first.better == "neither"  # 3 trials cannot tell them apart
+    curve = result.curves[0]
+    assert curve.episodes[-1] == 10000 and curve.median[-1] == 1000.0
+    # trials already done are taken as they are and not rerun
+    done = {t.key: t for t in result.trials[:4]}
+    marked = {k: dataclasses.replace(t, wall_s=-1.0) for k, t in done.items()}
+    again = run_doublepole(config, workers=1, done=marked)
+    assert again.resumed_trials == 4
+    assert [t.wall_s for t in again.trials[:4]] == [-1.0] * 4
+    assert [timeless(t) for t in again.trials] == [timeless(t) for t in result.trials]
+    assert again.settings == result.settings
