@@ -233,7 +233,7 @@ class BoxedCMAES(CMAES):
     A candidate outside the box is discarded and redrawn (pycma's documented
     resampling: ``ask(1)``), so it is never evaluated and costs no episode. The
     search distribution can drift out of the box, so redrawing is bounded: after
-    ``max_redraws`` outside draws for one candidate, the last draw is clipped into
+    ``max_redraws`` redraws of one candidate that all land outside, the last is clipped into
     the box instead (a *fallback*, counted). ``honour_stop=False`` ignores pycma's
     termination criteria, so a trial runs until solved or out of budget.
     ``flat_sigma_increase`` multiplies sigma by exp(0.2 + c_sigma/d_sigma) after a
@@ -256,12 +256,12 @@ class BoxedCMAES(CMAES):
     ) -> None:
         super().__init__(x0, sigma0, seed, popsize=popsize, options=options)
         self.flat_sigma_increase = flat_sigma_increase
-        self.flat_generations = 0  # generations whose candidates all had the same fitness
+        self.flat_generations = 0  # generations whose best equals their ceil(0.7 lambda)-th best
         self.bound = float(bound)
         self.max_redraws = int(max_redraws)
         self.honour_stop = honour_stop
         self.redraws = 0  # candidates discarded for lying outside the box
-        self.fallbacks = 0  # candidates clipped after max_redraws outside draws
+        self.fallbacks = 0  # candidates clipped after max_redraws redraws all outside
 
     def _inside(self, x: np.ndarray) -> bool:
         return bool(np.all(np.abs(x) <= self.bound))

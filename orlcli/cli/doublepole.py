@@ -9,7 +9,6 @@ architecture there). The engine is ``orlcli.experiments.doublepole``.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated
 
@@ -26,6 +25,7 @@ from orlcli.cli.options import (
     SeedOption,
     WorkersOption,
     parse_count,
+    parse_float_list,
     resolve_workers,
 )
 from orlcli.cli.resume import open_resume, resume_seed, start_log
@@ -38,20 +38,12 @@ def _numbers(text: str | None, field: str) -> tuple[float, ...] | None:
     """A comma-separated list of finite numbers, or None when the option was not given."""
     if text is None:
         return None
-    accepts = "a non-empty comma-separated list of numbers > 0"
-    parts = [p.strip() for p in text.split(",")]
-    if all(p == "" for p in parts):
-        raise ConfigError(field, accepts, "an empty list")
-    values = []
-    for part in parts:
-        try:
-            value = float(part)
-        except ValueError:
-            raise ConfigError(field, accepts, text) from None
-        if not math.isfinite(value):
-            raise ConfigError(field, accepts, text)
-        values.append(value)
-    return tuple(values)
+    if text.strip(" ,") == "":
+        raise ConfigError(field, "a non-empty comma-separated list of numbers > 0", "an empty list")
+    try:
+        return tuple(parse_float_list(text))
+    except typer.BadParameter:
+        raise ConfigError(field, "a comma-separated list of numbers > 0", text) from None
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -318,13 +310,14 @@ def _render(console, result) -> None:
         ]
         for s in result.settings
     ]
-    console.print(
-        table(
-            "Table 1 (rate with Wilson 95% CI; p: Fisher's exact test, ours vs the paper)",
-            ["setting", "successes", "rate [95% CI]", "paper", "p", "median episodes"],
-            rows,
-        )
+    out = table(
+        "Table 1 (rate with Wilson 95% CI; p: Fisher's exact test, ours vs the paper)",
+        ["setting", "successes", "rate [95% CI]", "paper", "p", "median episodes"],
+        rows,
     )
+    # Fold, never cut, a long label: "theta_max=0.001" and "theta_max=0.01" must stay apart.
+    out.columns[0].overflow = "fold"
+    console.print(out)
     fallbacks = sum(s.fallbacks for s in result.settings)
     redraws = sum(s.redraws for s in result.settings)
     if redraws or fallbacks:

@@ -118,7 +118,7 @@ class DoublePoleEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(dp.N_STATE,), dtype=np.float64)
         self.action_space = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64)
         self.max_steps = dp.MAX_STEPS
-        # (5, 6) like the kernel's episode scratch; control_step uses rows 0-3.
+        # Scratch argument of control_step, which no longer uses it (kept for its signature).
         self._work = np.empty((5, dp.N_STATE))
         self._state = np.array(dp.START_STATE, dtype=np.float64)
         self._steps = 0

@@ -15,7 +15,7 @@ Protocol (Heidrich-Meisner & Igel 2008; SPEC.md "Double-pole balancing"):
   every trial at sigma0 <= 0.01 after one generation (all six candidates
   balance the same 5 steps), where the paper solves 151 and 172 of 500;
   ``flat_escape`` adds the flat-fitness step-size increase of Hansen's reference
-  code, without which pycma never leaves that plateau (see docs/paper.md);
+  code, without which pycma rarely leaves that plateau (see docs/paper.md);
 - random search draws theta uniformly from [-theta_max, theta_max]^6;
 - eNAC (``orlcli.algos.enac``) starts at theta = 0, or uniformly in the ball of
   radius ``start_radius`` around the paper's theta* (Fig. 1d); each update runs
@@ -135,8 +135,14 @@ def _positive_list(name: str, values: Sequence[float], most: float) -> tuple[flo
         if not (math.isfinite(v) and 0 < v <= most):
             raise ConfigError(name, accepts, v)
         out.append(float(v))
-    if len(set(out)) != len(out):
-        raise ConfigError(name, accepts + ", each value once", ",".join(f"{v:g}" for v in out))
+    # A setting's label (and so its seed stream and resume key) prints the value with
+    # :g, so two values equal to 6 significant digits would share trials; refuse them.
+    if len({f"{v:g}" for v in out}) != len(out):
+        raise ConfigError(
+            name,
+            accepts + ", each value once (to 6 significant digits)",
+            ",".join(f"{v:g}" for v in out),
+        )
     return tuple(out)
 
 
@@ -269,6 +275,16 @@ class TrialSpec:
     nac_episodes: int
     start_radius: float | None
 
+    @property
+    def key(self) -> str:
+        """The trial's resume-log key, the same as its ``TrialResult.key``."""
+        return trial_key(self.setting, self.trial)
+
+
+def trial_key(setting: Setting, trial: int) -> str:
+    """The resume-log key of trial ``trial`` of ``setting``."""
+    return f"{setting.label} #{trial}"
+
 
 @dataclass(frozen=True)
 class TrialResult:
@@ -286,7 +302,7 @@ class TrialResult:
     stop_reason: str
     redraws: int  # CMA-ES candidates discarded outside the box (cost no episode)
     fallbacks: int  # CMA-ES candidates clipped into the box after max_redraws
-    flat_generations: int  # CMA-ES generations with a flat fitness (best = 70th percentile)
+    flat_generations: int  # CMA-ES generations with best fitness = ceil(0.7 lambda)-th best
     skipped_updates: int  # eNAC updates skipped because the regression was not finite
     curve: tuple[tuple[int, int], ...]  # (episode, best steps so far) where the best rose
     wall_s: float  # timing only: differs between runs
@@ -297,7 +313,7 @@ class TrialResult:
 
     @property
     def key(self) -> str:
-        return f"{self.setting.label} #{self.trial}"
+        return trial_key(self.setting, self.trial)
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -483,11 +499,16 @@ class Comparison:
     better: str  # "cma", the other optimizer's name, or "neither" (p >= 0.05)
 
 
-def summarise_setting(setting: Setting, trials: Sequence[TrialResult]) -> SettingSummary:
+def summarise_setting(
+    setting: Setting, trials: Sequence[TrialResult], start_radius: float | None = None
+) -> SettingSummary:
+    """One row of Table 1; ``start_radius`` is the eNAC start ball of the run (None: theta = 0)."""
     n = len(trials)
     successes = sum(t.solved for t in trials)
     low, high = wilson_interval(successes, n)
     paper = paper_successes(setting.optimizer, setting.value, setting.nac_sigma)
+    if setting.optimizer == OptimizerName.NAC and start_radius is not None:
+        paper = None  # the paper's eNAC counts start at theta = 0; Fig. 1d's start has none
     paper_p = None
     if paper is not None:
         paper_p = two_proportions(successes, n, paper, PAPER_TRIALS)[2]
@@ -598,16 +619,13 @@ def run_doublepole(
     done = dict(done or {})
     specs = trial_specs(config)
 
-    def key(spec: TrialSpec) -> str:
-        return f"{spec.setting.label} #{spec.trial}"
-
-    todo = [s for s in specs if key(s) not in done]
+    todo = [s for s in specs if s.key not in done]
     warm_up()
     callback = None if on_trial is None else (lambda _i, r: on_trial(r))
     extra = {} if dask_address is None else {"dask_address": dask_address}
     fresh = run_tasks(run_trial, todo, workers, on_result=callback, **extra)
     by_key = {**done, **{r.key: r for r in fresh}}
-    trials = tuple(by_key[key(s)] for s in specs)
+    trials = tuple(by_key[s.key] for s in specs)
     by_setting: dict[Setting, list[TrialResult]] = {s: [] for s in config.settings}
     for t in trials:
         by_setting[t.setting].append(t)
@@ -615,7 +633,7 @@ def run_doublepole(
     curves = []
     for setting in config.settings:
         mine = by_setting[setting]
-        rows.append(summarise_setting(setting, mine))
+        rows.append(summarise_setting(setting, mine, config.start_radius))
         curves.append(summarise_curves(setting, mine, config.budget))
     return DoublePoleResult(
         config,

@@ -11,10 +11,10 @@ theta_1..theta_6), which run over a G x G grid:
 
 For odd G the middle offset is exactly 0.0, so the middle cell *is* the center,
 bit for bit; that matters because the landscape is chaotic near theta* (a change
-of 1e-6 already changes the count). The paper's slices are (2, 6) and (2, 5) around
-its theta*. Every cell is one episode of the compiled kernel, evaluated in chunks
-of ``CHUNK`` policies; there is no randomness anywhere, so two runs with the same
-config give identical arrays.
+of a few 1e-9 already changes the count; docs/landscape.md). The paper's slices
+are (2, 6) and (2, 5) around its theta*. Every cell is one episode of the compiled
+kernel, evaluated in chunks of ``CHUNK`` policies; there is no randomness anywhere,
+so two runs with the same config give identical arrays.
 """
 
 from __future__ import annotations

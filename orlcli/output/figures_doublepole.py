@@ -64,7 +64,7 @@ def figure1(result: DoublePoleResult) -> Any:
             title = f"episodic NAC from within r = {radius:g} of theta* (Fig. 1d)"
         ax.set_title(title + cut, fontsize=10)
         ax.set_xscale("log")
-        ax.set_xlim(1, result.config.budget)
+        ax.set_xlim(1, max(2, result.config.budget))  # a budget of 1 would be a singular axis
         plain_log_ticks(ax)
         ax.set_ylim(0, 1050)
         ax.set_xlabel("episodes")

@@ -251,6 +251,7 @@ def test_resume_refuses_a_different_run(sweep, runner, tmp_path: Path) -> None:
         (["--sigma0", "0"], "--sigma0"),
         (["--sigma0", "-1"], "--sigma0"),
         (["--sigma0", "1,1"], "--sigma0"),
+        (["--sigma0", "1.0000001,1.0000002"], "--sigma0"),  # one label: would share trials
         (["--sigma0", "nan"], "--sigma0"),
         (["--theta-max", "0"], "--theta-max"),
         (["--theta-max", "5,abc"], "--theta-max"),
@@ -298,3 +299,17 @@ def test_help_names_every_option(runner) -> None:
         "--plots",
     ):
         assert option in result.stdout, option
+
+
+def test_the_table_never_cuts_a_setting_label(runner, tmp_path: Path) -> None:
+    """In a narrow terminal the labels wrap or fold, but every character stays (no "…")."""
+    argv = ["doublepole", "--optimizer", "random,nac", "--theta-max", "0.001,0.01"]
+    argv += ["--alpha", "0.0001", "--nac-sigma", "100", "--trials", "1", "--budget", "9"]
+    out = ["--no-plots", "--quiet", "--out", str(tmp_path / "r")]
+    result = runner.invoke(app, [*argv, *out], env={"COLUMNS": "60"})  # a narrow terminal
+    assert result.exit_code == 0, result.output
+    cells = [line.split("│")[1].strip() for line in result.stdout.splitlines() if "│" in line]
+    first_column = "".join(cells).replace(" ", "")
+    assert "…" not in first_column
+    expected = "randomtheta_max=0.001randomtheta_max=0.01nacalpha=0.0001nac_sigma=100"
+    assert first_column == expected

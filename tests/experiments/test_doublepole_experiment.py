@@ -57,6 +57,9 @@ def spec_of(optimizer: str, value: float, seed: int, trial: int = 1, **kw):
         ({"theta_max": (0.0,)}, "theta_max"),
         ({"theta_max": (-5.0,)}, "theta_max"),
         ({"theta_max": (5.0, 10.0, 5.0)}, "theta_max"),
+        # equal to 6 significant digits: they would share one label, seed stream and resume key
+        ({"sigma0": (1.0000001, 1.0000002)}, "sigma0"),
+        ({"nac_sigma": (0.1, 0.10000001)}, "nac_sigma"),
         ({"alpha": ()}, "alpha"),
         ({"alpha": (0.0,)}, "alpha"),
         ({"alpha": (0.1, 0.1)}, "alpha"),
@@ -377,3 +380,15 @@ def test_run_doublepole_summaries_agree_with_the_trials_and_reuse_done_ones() ->
     assert [t.wall_s for t in again.trials[:4]] == [-1.0] * 4
     assert [timeless(t) for t in again.trials] == [timeless(t) for t in result.trials]
     assert again.settings == result.settings
+
+
+def test_a_start_radius_run_has_no_paper_count() -> None:
+    """The paper's eNAC counts start at theta = 0; Fig. 1d's start near theta* has none."""
+    config = DoublePoleConfig(
+        optimizers=("nac",), alpha=(0.01,), nac_sigma=(1.0,), trials=2, budget=18, seed=3
+    )
+    plain = run_doublepole(config, workers=1).settings[0]
+    assert plain.paper_successes == 0 and plain.paper_p_value is not None
+    near = dataclasses.replace(config, start_radius=0.1)
+    row = run_doublepole(near, workers=1).settings[0]
+    assert (row.paper_successes, row.paper_rate, row.paper_p_value) == (None, None, None)

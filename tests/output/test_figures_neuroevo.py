@@ -11,6 +11,7 @@ import pytest
 
 from orlcli.experiments import neuroevo as ne
 from orlcli.output import figures_neuroevo as figures
+from orlcli.output.plotting import plain_log_ticks
 
 
 def _label_boxes(ax, axis: str = "x"):
@@ -45,7 +46,7 @@ def test_log_ticks_do_not_overlap(low: float, high: float) -> None:
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.step([low, high], [10, 500], where="post")
     ax.set_xscale("log")
-    figures._plain_log_ticks(ax, "x")
+    plain_log_ticks(ax, "x")
     boxes = _label_boxes(ax)
     plt.close(fig)
     assert boxes, "at least one labelled tick"
