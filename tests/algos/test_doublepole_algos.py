@@ -390,3 +390,49 @@ def test_enac_sigma_is_floored() -> None:
     assert nac.sigma == 1e-3 and nac.updates == 1
     np.testing.assert_allclose(nac.theta, np.zeros(6), atol=1e-9)  # v_theta = 0 here
     assert np.all(nac.ask()[1:, 6] == 1e-3)
+
+
+def _boxed(flat: bool) -> BoxedCMAES:
+    return BoxedCMAES(
+        np.zeros(6),
+        0.001,
+        np.random.SeedSequence(11),
+        bound=50.0,
+        max_redraws=10,
+        popsize=6,
+        honour_stop=False,
+        flat_sigma_increase=flat,
+    )
+
+
+def test_flat_escape_multiplies_sigma_after_a_flat_generation_only() -> None:
+    """purecmaes.m: best == ceil(0.7 lambda)-th best -> sigma *= exp(0.2 + cs/damps)."""
+    # the 5th best of six (ceil(4.2)) ties the best in the first and third cases only
+    cases = (
+        ([-5.0] * 6, True),
+        ([-9.0, -5, -5, -5, -5, -3], False),
+        ([-9.0, -9, -9, -9, -9, -3], True),
+    )
+    for fitness, flat in cases:
+        plain, escaping = _boxed(False), _boxed(True)
+        for es in (plain, escaping):
+            es.tell(es.ask(), np.array(fitness))
+        adapt = plain.es.adapt_sigma
+        factor = math.exp(0.2 + adapt.cs / adapt.damps)
+        expected = factor if flat else 1.0
+        assert escaping.step_size == pytest.approx(plain.step_size * expected, rel=1e-12)
+        assert plain.flat_generations == escaping.flat_generations == int(flat)
+    assert 1.5 < factor < 1.7  # 1.596 for n = 6, lambda = 6
+
+
+def test_flat_escape_leaves_the_plateau_around_zero() -> None:
+    """At sigma0 = 0.001 every candidate balances 5 steps; only the escape grows sigma."""
+    from orlcli.experiments.doublepole import LinearPolicyEvaluator
+
+    sigmas = {}
+    for flat in (False, True):
+        es = _boxed(flat)
+        run_search(es, LinearPolicyEvaluator(), budget=120)
+        sigmas[flat] = es.step_size
+        assert es.flat_generations > 0
+    assert sigmas[True] > 100 * sigmas[False]
