@@ -9,7 +9,6 @@ architecture there). The engine is ``orlcli.experiments.doublepole``.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -22,6 +21,7 @@ from orlcli.cli.options import (
     OutOption,
     PlotsOption,
     QuietOption,
+    ResumeOption,
     SeedOption,
     WorkersOption,
     parse_count,
@@ -135,13 +135,7 @@ def doublepole(
             show_default=False,
         ),
     ] = None,
-    resume: Annotated[
-        Path | None,
-        typer.Option(
-            help="Finish an interrupted sweep in DIR (same options), reusing its finished trials.",
-            show_default=False,
-        ),
-    ] = None,
+    resume: ResumeOption = None,
     seed: SeedOption = None,
     out: OutOption = None,
     force: ForceOption = False,
@@ -158,9 +152,7 @@ def doublepole(
 
     options = CommonOptions(out, force, json_out, quiet, plots, seed)
     n_workers = resolve_workers(workers)
-    if resume is not None and out is not None:
-        raise ConfigError("out", "nothing together with --resume (the run directory is DIR)", out)
-    run_seed = resume_seed(resume, seed) if resume is not None else seed_of(options)
+    run_seed = resume_seed(resume, seed, out) if resume is not None else seed_of(options)
     lists = {
         name: value
         for name, value in (

@@ -24,6 +24,7 @@ from orlcli.cli.options import (
     OutOption,
     PlotsOption,
     QuietOption,
+    ResumeOption,
     SeedOption,
     WorkersOption,
     parse_count,
@@ -97,13 +98,7 @@ def neuroevo(
         ),
     ] = 100,
     workers: WorkersOption = None,
-    resume: Annotated[
-        Path | None,
-        typer.Option(
-            help="Finish an interrupted run in DIR (same options), reusing its finished trials.",
-            show_default=False,
-        ),
-    ] = None,
+    resume: ResumeOption = None,
     evaluate: Annotated[
         Path | None,
         typer.Option(
@@ -130,9 +125,7 @@ def neuroevo(
     if evaluate is not None:
         _refuse_training_options(ctx)
         raise typer.Exit(_evaluate(evaluate, test_episodes, options))
-    if resume is not None and out is not None:
-        raise ConfigError("out", "nothing together with --resume (the run directory is DIR)", out)
-    log_seed = resume_seed(resume, seed) if resume is not None else None
+    log_seed = resume_seed(resume, seed, out) if resume is not None else None
     run_seed = log_seed if log_seed is not None else seed_of(options)
     config = NeuroevoConfig(
         bias=bias,

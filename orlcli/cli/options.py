@@ -111,6 +111,16 @@ WorkersOption = Annotated[
 ]
 
 
+ResumeOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--resume",
+        help="Finish an interrupted run in DIR (same options), reusing its finished trials.",
+        show_default=False,
+    ),
+]
+
+
 def resolve_workers(workers: int | None) -> int:
     """``--workers``: all cores when omitted; at least 1."""
     from orlcli.errors import ConfigError

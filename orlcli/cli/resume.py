@@ -23,10 +23,12 @@ def log_header(command: str, config: Any) -> dict:
     return TrialLog.header_of(command, config.seed, jsonable(config))
 
 
-def resume_seed(directory: Path, seed: int | None) -> int:
-    """The interrupted run's seed; a different ``--seed`` is refused."""
+def resume_seed(directory: Path, seed: int | None, out: Path | None = None) -> int:
+    """The interrupted run's seed; a different ``--seed``, or any ``--out``, is refused."""
     from orlcli.output.trial_log import LOG_NAME, read_log
 
+    if out is not None:
+        raise ConfigError("out", "nothing together with --resume (the run directory is DIR)", out)
     if not directory.is_dir():
         raise ConfigError("resume", "an existing run directory", str(directory))
     header, _ = read_log(directory / LOG_NAME)
