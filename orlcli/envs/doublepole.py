@@ -181,16 +181,16 @@ def _step(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y
 
 
 @njit(cache=True)
-def rk4_step(force: float, y: np.ndarray, work: np.ndarray) -> None:
-    """One classical RK4 step of length TAU, in place on ``y`` (``work`` is unused scratch)."""
+def rk4_step(force: float, y: np.ndarray) -> None:
+    """One classical RK4 step of length TAU, in place on ``y``."""
     y[0], y[1], y[2], y[3], y[4], y[5] = _rk4(force, y[0], y[1], y[2], y[3], y[4], y[5])
 
 
 @njit(cache=True)
-def control_step(force: float, y: np.ndarray, work: np.ndarray) -> bool:
+def control_step(force: float, y: np.ndarray) -> bool:
     """One 0.02 s control step (two RK4 steps) in place; True if the state has failed.
 
-    A non-finite state fails. ``work`` is unused scratch, kept for callers.
+    A non-finite state fails.
     """
     y[0], y[1], y[2], y[3], y[4], y[5], failed = _step(force, y[0], y[1], y[2], y[3], y[4], y[5])
     return failed
@@ -244,9 +244,8 @@ def _trajectory(theta: np.ndarray, start: np.ndarray, max_steps: int) -> np.ndar
     states = np.empty((max_steps + 1, N_STATE))
     y = start.copy()
     states[0] = y
-    work = np.empty((5, N_STATE))
     for t in range(1, max_steps + 1):
-        failed = control_step(force_of(policy_output(theta, y)), y, work)
+        failed = control_step(force_of(policy_output(theta, y)), y)
         states[t] = y
         if failed:
             return states[: t + 1]
@@ -261,7 +260,6 @@ def _stochastic_batch(
     lengths = np.empty(n_episodes, dtype=np.int64)
     grads = np.zeros((n_episodes, N_STATE + 1))
     y = np.empty(N_STATE)
-    work = np.empty((5, N_STATE))
     for e in range(n_episodes):
         theta = thetas[e]
         sigma = sigmas[e]
@@ -275,7 +273,7 @@ def _stochastic_batch(
                 grads[e, i] += eps / sigma * (y[i] / _SCALE[i])
             grads[e, N_STATE] += (eps * eps - 1.0) / sigma
             a = policy_output(theta, y) + sigma * eps
-            if control_step(force_of(a), y, work):
+            if control_step(force_of(a), y):
                 length = t + 1
                 break
         lengths[e] = length

@@ -119,7 +119,6 @@ class DoublePoleEnv(gym.Env):
         self.action_space = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64)
         self.max_steps = dp.MAX_STEPS
         # Scratch argument of control_step, which no longer uses it (kept for its signature).
-        self._work = np.empty((5, dp.N_STATE))
         self._state = np.array(dp.START_STATE, dtype=np.float64)
         self._steps = 0
         self._done = True
@@ -146,7 +145,7 @@ class DoublePoleEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.size != 1:
             raise ValueError(f"action must be one force in newtons, shape (1,), got {a.shape}")
-        failed = bool(dp.control_step(float(a.reshape(-1)[0]), self._state, self._work))
+        failed = bool(dp.control_step(float(a.reshape(-1)[0]), self._state))
         self._steps += 1
         truncated = self._steps >= self.max_steps
         self._done = failed or truncated

@@ -239,7 +239,11 @@ class LinearPolicyEvaluator:
         steps = np.empty(k, dtype=np.int64)
         grads: list[np.ndarray | None] = [None] * k
         thetas = candidates[:, : doublepole.N_STATE]
-        sigmas = candidates[:, doublepole.N_STATE] if candidates.shape[1] > 6 else np.zeros(k)
+        sigmas = (
+            candidates[:, doublepole.N_STATE]
+            if candidates.shape[1] > doublepole.N_STATE
+            else np.zeros(k)
+        )
         deterministic = np.flatnonzero(sigmas == 0)
         if deterministic.size:
             steps[deterministic] = doublepole.rollout_linear(thetas[deterministic])

@@ -131,7 +131,7 @@ def test_derivatives_match_the_spec_equations(state: list[float], force: float) 
 @pytest.mark.parametrize("force", FORCES)
 def test_control_step_is_two_textbook_rk4_steps(state: list[float], force: float) -> None:
     y = np.array(state)
-    failed = dp.control_step(force, y, np.empty((5, 6)))
+    failed = dp.control_step(force, y)
     expected, expected_failed = ref_control_step(force, state)
     np.testing.assert_allclose(y, expected, rtol=1e-12, atol=1e-12)
     assert failed == expected_failed
@@ -139,17 +139,16 @@ def test_control_step_is_two_textbook_rk4_steps(state: list[float], force: float
 
 def test_rk4_step_is_one_textbook_step() -> None:
     y = np.array(STATES[1])
-    dp.rk4_step(3.0, y, np.empty((4, 6)))
+    dp.rk4_step(3.0, y)
     np.testing.assert_allclose(y, ref_rk4(3.0, STATES[1]), rtol=1e-13, atol=1e-15)
 
 
 def test_failure_test_is_strict_and_counts_nan() -> None:
-    work = np.empty((5, 6))
     # A state exactly on the boundary after the step is still inside; just past it fails.
-    assert dp.control_step(0.0, np.array([2.4, 0, 0, 0, 0, 0.0]), work) is False
-    assert dp.control_step(0.0, np.array([2.41, 0, 0, 0, 0, 0.0]), work) is True
-    assert dp.control_step(0.0, np.array([0, 0, 0, 0, -0.63, 0.0]), work) is True
-    assert dp.control_step(float("nan"), np.array(START), work) is True
+    assert dp.control_step(0.0, np.array([2.4, 0, 0, 0, 0, 0.0])) is False
+    assert dp.control_step(0.0, np.array([2.41, 0, 0, 0, 0, 0.0])) is True
+    assert dp.control_step(0.0, np.array([0, 0, 0, 0, -0.63, 0.0])) is True
+    assert dp.control_step(float("nan"), np.array(START)) is True
 
 
 # --- episodes ----------------------------------------------------------------------------

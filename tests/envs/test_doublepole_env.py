@@ -140,7 +140,7 @@ def test_force_is_not_clipped_and_overflow_terminates() -> None:
         env.reset()
         _, _, terminated, _, info = env.step(np.array([force]))
         y = np.array(dp.START_STATE)
-        assert terminated == dp.control_step(force, y, np.empty((5, 6)))
+        assert terminated == dp.control_step(force, y)
         np.testing.assert_array_equal(info["state"], y)
         seen.append(info["state"][1])
     assert seen[0] < seen[1]  # not clipped: a harder push moves the cart faster
