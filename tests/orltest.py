@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 
@@ -29,3 +30,26 @@ def run_orl(
 
 def load_summary(directory: Path) -> dict:
     return json.loads((directory / "summary.json").read_text())
+
+
+# ----------------------------------------------------------------------------- sweep fixtures
+# Module-level, so spawned worker processes can import them by name.
+
+
+@dataclass(frozen=True)
+class SquareSpec:
+    index: int
+
+    @property
+    def key(self) -> str:
+        return f"t-{self.index}"
+
+
+@dataclass(frozen=True)
+class Square:
+    index: int
+    square: int
+
+
+def square(spec: SquareSpec) -> Square:
+    return Square(spec.index, spec.index**2)

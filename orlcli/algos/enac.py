@@ -12,7 +12,7 @@ over E >= len(w) + 1 episodes (least squares, which is the paper's
 (Phi^T Phi)^-1 Phi^T R when Phi has full column rank, and the minimum-norm
 solution when it has not); the update is w <- w + alpha * v.
 
-As an ``Optimizer`` (``orlcli.algos.cmaes_loop``) one ``ask`` is one update's
+As an ``Optimizer`` (``orlcli.algos.search``) one ``ask`` is one update's
 episodes: row 0 is the current deterministic policy (theta, sigma = 0), which is
 how the learned policy's fitness is measured, and rows 1..E are the stochastic
 policy (theta, sigma). ``tell`` reads each stochastic episode's length (its

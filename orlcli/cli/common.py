@@ -1,16 +1,18 @@
-"""The one path every command takes: validate, check --out, compute, write, report.
+"""The one path every command takes: check --out, run the engine, write, report.
 
-A command builds its frozen engine config (which validates itself) and calls
-``execute`` with three small functions: ``compute`` runs the engine, ``write``
-hands the result to writers, ``render`` prints the human-readable table. This
-module owns the run directory, summary.json, ``--json`` and the exit code.
+A command builds its frozen engine config (which validates itself, so bad input
+leaves nothing behind) and calls ``execute`` with ``run``, a function of the
+``RunContext`` that calls ``run_<cmd>``. The result hands its tables, documents
+and ``results()`` to the writers; ``figures`` (optional) turns it into PNGs, and
+``render`` prints the human-readable tables. This module owns the run directory,
+the trial log of sweep commands, ``--resume``, summary.json, ``--json`` and the
+exit code.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from contextlib import AbstractContextManager
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,81 +20,107 @@ from typing import Any
 from orlcli.cli.options import CommonOptions
 from orlcli.errors import ConfigError
 from orlcli.output import atomic
-from orlcli.output.console import (
-    ProgressFn,
-    progress_bar,
-    progress_enabled,
-    stderr_console,
-    stdout_console,
-)
+from orlcli.output.console import ConsoleProgress, stdout_console
 from orlcli.output.rundir import RunDir, check_run_dir, default_run_dir
-from orlcli.output.summary import build_summary
+from orlcli.output.summary import build_summary, jsonable
+from orlcli.output.writers import write_result
 from orlcli.seeding import resolve_seed
 
 
 @dataclass
 class RunContext:
-    """What ``compute`` and ``write`` may use: the run directory, the options, progress."""
+    """What ``run`` may use: the run directory, the options, the progress bar, the trial log."""
 
     command: str
     run_dir: RunDir
     options: CommonOptions
     config: Any
+    progress: ConsoleProgress
+    resume_dir: Path | None = None
 
-    def progress(self, description: str, total: int) -> AbstractContextManager[ProgressFn]:
-        enabled = progress_enabled(self.options.quiet or self.options.json)
-        return progress_bar(description, total, enabled)
+    def trial_log(self) -> Any:
+        """The run's trial log: the interrupted run's (``--resume``), or a new one."""
+        from orlcli.output.trial_log import LOG_NAME, TrialLog
 
-    def note(self, text: str) -> None:
-        """A diagnostic line on stderr (suppressed by --quiet and --json)."""
-        if not (self.options.quiet or self.options.json):
-            stderr_console().print(text, highlight=False)
+        header = TrialLog.header_of(self.command, self.config.seed, jsonable(self.config))
+        if self.resume_dir is not None:
+            log = TrialLog.resume(self.run_dir.path, header)
+        else:
+            log = TrialLog.start(self.run_dir.path, header)
+        if LOG_NAME not in self.run_dir.files:
+            self.run_dir.files.append(LOG_NAME)
+        return log
 
 
-def seed_of(options: CommonOptions) -> int:
-    """The run's seed: the user's, or a fresh one that the summary records."""
-    return resolve_seed(options.seed)
+def run_seed(common: CommonOptions, resume: Path | None = None) -> int:
+    """The run's seed: the interrupted run's with ``--resume``, else ``--seed`` or a fresh one."""
+    if resume is None:
+        return resolve_seed(common.seed)
+    from orlcli.output.trial_log import LOG_NAME, read_log
+
+    if common.out is not None:
+        raise ConfigError(
+            "out", "nothing together with --resume (the run directory is DIR)", common.out
+        )
+    if not resume.is_dir():
+        raise ConfigError("resume", "an existing run directory", str(resume))
+    header, _ = read_log(resume / LOG_NAME)
+    if header is None or not isinstance(header.get("seed"), int):
+        raise ConfigError("resume", f"a run directory holding {LOG_NAME}", str(resume))
+    if common.seed is not None and common.seed != header["seed"]:
+        raise ConfigError(
+            "resume", f"the interrupted run's seed {header['seed']}", f"--seed {common.seed}"
+        )
+    return int(header["seed"])
+
+
+def check_dask(address: str | None) -> None:
+    """Refuse an unusable ``--dask`` before anything is written."""
+    if address is not None:
+        from orlcli.parallel import check_dask_address
+
+        check_dask_address(address)
 
 
 def execute(
     command: str,
-    options: CommonOptions,
+    common: CommonOptions,
     config: Any,
-    compute: Callable[[RunContext], Any],
-    results_of: Callable[[Any], Any],
-    write: Callable[[RunContext, Any], None] | None = None,
+    run: Callable[[RunContext], Any],
+    *,
+    figures: Callable[[Any], Iterable[tuple[str, Any]]] | None = None,
     render: Callable[[Any, Any], None] | None = None,
     exit_code_of: Callable[[Any], int] | None = None,
-    seed: int | None = None,
     resume_dir: Path | None = None,
 ) -> int:
-    """Run one command end to end and return its exit code.
-
-    ``config`` must already be validated (construct it before calling, so a
-    ``ConfigError`` leaves nothing behind). ``write`` may write CSV and, when
-    ``ctx.options.plots``, PNG files; ``summary.json`` is always written last.
-    """
-    out = resume_dir if resume_dir is not None else (options.out or default_run_dir(command))
-    check_run_dir(out, options.force, resume=resume_dir is not None)
-    ctx = RunContext(command, RunDir(Path(out)), options, config)
+    """Run one command end to end and return its exit code; summary.json is written last."""
+    out = resume_dir if resume_dir is not None else (common.out or default_run_dir(command))
+    check_run_dir(out, common.force, resume=resume_dir is not None)
+    run_dir = RunDir(Path(out))
     started = time.perf_counter()
     try:
-        ctx.run_dir.create()
+        run_dir.create()
     except OSError as error:
         raise ConfigError(
             "out", "a directory that can be created", f"{out}: {error.strerror}"
         ) from None
-    result = compute(ctx)
-    if write is not None:
-        write(ctx, result)
+    quiet = common.quiet or common.json
+    with ConsoleProgress(enabled=not quiet) as progress:
+        ctx = RunContext(command, run_dir, common, config, progress, resume_dir)
+        result = run(ctx)
+    write_result(run_dir, result, figures if common.plots else None)
     wall = time.perf_counter() - started
-    files = [*ctx.run_dir.files, "summary.json"]
-    summary = build_summary(command, config, seed, results_of(result), files, wall)
-    atomic.write_json(ctx.run_dir.path / "summary.json", summary)
-    if options.json:
+    files = [*run_dir.files, "summary.json"]
+    summary = build_summary(command, config, config.seed, result.results(), files, wall)
+    atomic.write_json(run_dir.path / "summary.json", summary)
+    if common.json:
         print(atomic.json_text(summary), end="")
     else:
         if render is not None:
             render(stdout_console(), result)
-        ctx.note(f"wrote {len(files)} files to {ctx.run_dir.path}")
+        progress.note(f"wrote {len(files)} files to {run_dir.path}")
     return 0 if exit_code_of is None else exit_code_of(result)
+
+
+def seed_of(options: CommonOptions) -> int:  # TEMPORARY while commands move to run_seed
+    return resolve_seed(options.seed)

@@ -7,10 +7,13 @@ live in the engines' config dataclasses, so the rules hold outside the CLI too.
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -143,3 +146,37 @@ class CommonOptions:
     quiet: bool = False
     plots: bool = True
     seed: int | None = None
+
+
+#: The shared options in the order ``--help`` lists them, after a command's own.
+_COMMON = (
+    ("seed", SeedOption, None),
+    ("out", OutOption, None),
+    ("force", ForceOption, False),
+    ("json", JsonOption, False),
+    ("quiet", QuietOption, False),
+    ("plots", PlotsOption, True),
+)
+
+
+def common_options(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Give ``command`` the six shared options, delivered as one ``common: CommonOptions``.
+
+    The options are declared once, here; Typer sees them appended to the command's own
+    parameters, and the command receives them by keyword as ``common``.
+    """
+    own = inspect.signature(command, eval_str=True)
+    parameters = [p for name, p in own.parameters.items() if name != "common"]
+    shared = [
+        inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=hint)
+        for name, hint, default in _COMMON
+    ]
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        common = CommonOptions(**{name: kwargs.pop(name) for name, _, _ in _COMMON})
+        return command(*args, common=common, **kwargs)
+
+    wrapper.__signature__ = own.replace(parameters=[*parameters, *shared])  # type: ignore[attr-defined]
+    wrapper.__annotations__ = {p.name: p.annotation for p in [*parameters, *shared]}
+    return wrapper

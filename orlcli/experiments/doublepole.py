@@ -40,7 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from orlcli.algos.cmaes_loop import BoxedCMAES, Evaluation, run_search
+from orlcli.algos.cmaes import BoxedCMAES
+from orlcli.algos.search import Evaluation, run_search
 from orlcli.algos.enac import EpisodicNAC
 from orlcli.algos.random_search import RandomSearch
 from orlcli.envs import doublepole
@@ -233,7 +234,7 @@ class LinearPolicyEvaluator:
     def __init__(self, noise_rng: np.random.Generator | None = None) -> None:
         self.noise_rng = noise_rng
 
-    def evaluate(self, candidates: np.ndarray, first_evaluation: int) -> Evaluation:
+    def evaluate(self, candidates: np.ndarray) -> Evaluation:
         candidates = np.asarray(candidates, dtype=np.float64)
         k = len(candidates)
         steps = np.empty(k, dtype=np.int64)

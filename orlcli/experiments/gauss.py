@@ -17,11 +17,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from orlcli.errors import ConfigError
+from orlcli.progress import SILENT, Progress
+from orlcli.records import Table, to_json
 from orlcli.seeding import child_sequences, generator
 
 #: Allowed deviation of a sample moment, in standard errors.
@@ -188,6 +190,26 @@ class SumSamples:
 
 
 @dataclass(frozen=True)
+class RankPoint:
+    """Row of rank_by_m.csv: the rank of sum_{i<=m} x_i x_i^T, beside min(m, n)."""
+
+    m: int
+    rank: int
+    min_m_n: int
+
+
+@dataclass(frozen=True)
+class CovarianceEntry:
+    """Row of covariance_zw.csv: one entry (1-based row, col) of Cov(z_w), observed and theory."""
+
+    m: int
+    row: int
+    col: int
+    empirical: float
+    theory: float
+
+
+@dataclass(frozen=True)
 class GaussResult:
     config: GaussConfig
     claims: list[Claim]
@@ -199,6 +221,46 @@ class GaussResult:
     @property
     def all_passed(self) -> bool:
         return all(c.passed for c in self.claims)
+
+    def rank_points(self) -> list[RankPoint]:
+        n = self.config.dim
+        return [RankPoint(m, r, min(m, n)) for m, r in self.rank_curve]
+
+    def covariance_entries(self) -> list[CovarianceEntry]:
+        n = self.config.dim
+        return [
+            CovarianceEntry(
+                s.m,
+                i + 1,
+                j + 1,
+                float(self.empirical_cov_zw[s.m][i, j]),
+                float(s.weights @ s.weights) if i == j else 0.0,
+            )
+            for s in self.sums
+            for i in range(n)
+            for j in range(n)
+        ]
+
+    def tables(self) -> tuple[Table, ...]:
+        return (
+            Table("claims.csv", Claim, self.claims),
+            Table("rank_by_m.csv", RankPoint, self.rank_points()),
+            Table("covariance_zw.csv", CovarianceEntry, self.covariance_entries()),
+        )
+
+    def results(self) -> dict[str, Any]:
+        """The ``results`` block of summary.json."""
+        return {
+            "claims": [to_json(c) for c in self.claims],
+            "all_passed": self.all_passed,
+            "dim": self.config.dim,
+            "m": list(self.config.m_values),
+            "weights": {str(s.m): s.weights.tolist() for s in self.sums},
+            "rank_by_m": [to_json(p) for p in self.rank_points()],
+            "false_alarm_bound": false_alarm_bound(self.config),
+            "tolerance_rule": f"{K_SE:g} standard errors per moment; KS at level {KS_ALPHA:g}; "
+            "SVD rank threshold max(shape)*eps*s_max",
+        }
 
 
 def draw_sums(
@@ -282,8 +344,11 @@ def _rank_claim(rng: np.random.Generator, n: int, m: int) -> Claim:
     )
 
 
-def run_gauss(config: GaussConfig) -> GaussResult:
-    """Check every claim; the same config (seed included) gives the same numbers."""
+def run_gauss(config: GaussConfig, *, workers: int = 1, progress: Progress = SILENT) -> GaussResult:
+    """Check every claim; the same config (seed included) gives the same numbers.
+
+    One process does it all (``workers`` is accepted for the common engine signature).
+    """
     n = config.dim
     m_values = config.m_values
     vector_seq, rank_seq, *m_seqs = child_sequences(config.seed, 2 + len(m_values))
@@ -326,30 +391,3 @@ def false_alarm_bound(config: GaussConfig) -> float:
     per_entry = 2.0 * stats.norm.sf(K_SE)
     samples_checked = 2 * len(config.m_values)  # z and z_w per m
     return samples_checked * (entries_per_sample * per_entry + KS_ALPHA)
-
-
-def results_dict(result: GaussResult) -> dict:
-    """The ``results`` block of summary.json."""
-    return {
-        "claims": [
-            {
-                "id": c.id,
-                "statement": c.statement,
-                "theory": c.theory,
-                "observed": c.observed,
-                "tolerance": c.tolerance,
-                "passed": c.passed,
-            }
-            for c in result.claims
-        ],
-        "all_passed": result.all_passed,
-        "dim": result.config.dim,
-        "m": list(result.config.m_values),
-        "weights": {str(s.m): s.weights.tolist() for s in result.sums},
-        "rank_by_m": [
-            {"m": m, "rank": r, "min_m_n": min(m, result.config.dim)} for m, r in result.rank_curve
-        ],
-        "false_alarm_bound": false_alarm_bound(result.config),
-        "tolerance_rule": f"{K_SE:g} standard errors per moment; KS at level {KS_ALPHA:g}; "
-        "SVD rank threshold max(shape)*eps*s_max",
-    }

@@ -31,7 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from orlcli.algos.cmaes_loop import CMAES, Evaluation, SearchResult, default_popsize, run_search
+from orlcli.algos.cmaes import CMAES, default_popsize
+from orlcli.algos.search import Evaluation, SearchResult, run_search
 from orlcli.envs import cartpole
 from orlcli.errors import ConfigError
 from orlcli.policies.layout import n_params
@@ -136,7 +137,7 @@ class CartPoleMLPEvaluator:
         self.rng = reset_rng
         self.fixed_seed = draw_reset_seeds(reset_rng, 1, 0)[0] if fixed else None
 
-    def evaluate(self, candidates: np.ndarray, first_evaluation: int) -> Evaluation:
+    def evaluate(self, candidates: np.ndarray) -> Evaluation:
         k = len(candidates)
         if self.fixed_seed is None:
             seeds = draw_reset_seeds(self.rng, k, 0)

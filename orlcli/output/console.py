@@ -1,20 +1,18 @@
 """Two consoles: results to stdout, progress and diagnostics to stderr.
 
 Progress is shown only when stderr is a terminal and ``--quiet`` was not given.
-Engines receive a plain ``progress(advance)`` callable, never a Rich object.
+Engines receive an ``orlcli.progress.Progress``, never a Rich object; ``ConsoleProgress``
+is the one the CLI passes.
 """
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from typing import Any
 
 from rich.console import Console
 from rich.table import Table
-
-ProgressFn = Callable[[int], None]
 
 
 def stdout_console() -> Console:
@@ -29,32 +27,67 @@ def progress_enabled(quiet: bool) -> bool:
     return not quiet and sys.stderr.isatty()
 
 
-@contextmanager
-def progress_bar(description: str, total: int, enabled: bool) -> Iterator[ProgressFn]:
-    """Yield an ``advance(n)`` callable driving a stderr progress bar (a no-op when disabled)."""
-    if not enabled:
-        yield lambda n=1: None
-        return
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
+class ConsoleProgress:
+    """A ``orlcli.progress.Progress`` on stderr: a Rich bar per phase, and diagnostic notes.
 
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=stderr_console(),
-        transient=True,
-    ) as progress:
-        task = progress.add_task(description, total=total)
-        yield lambda n=1: progress.advance(task, n)
+    ``enabled=False`` (``--quiet``, ``--json``) shows nothing; bars also need stderr to be
+    a terminal. Use it as a context manager, so the bar is removed when the run ends.
+    """
+
+    def __init__(self, enabled: bool = True) -> None:
+        self.enabled = enabled
+        self._bars = progress_enabled(not enabled)
+        self._live: Any = None
+        self._task: Any = None
+
+    def __enter__(self) -> ConsoleProgress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def start(self, description: str, total: int) -> None:
+        if not self._bars:
+            return
+        if self._live is None:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self._live = Progress(
+                TextColumn("{task.description}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                TimeRemainingColumn(),
+                console=stderr_console(),
+                transient=True,
+            )
+            self._live.start()
+        elif self._task is not None:
+            self._live.remove_task(self._task)
+        self._task = self._live.add_task(description, total=total)
+
+    def advance(self, n: int = 1) -> None:
+        if self._live is not None and self._task is not None:
+            self._live.advance(self._task, n)
+
+    def note(self, text: str) -> None:
+        if not self.enabled:
+            return
+        console = self._live.console if self._live is not None else stderr_console()
+        console.print(text, highlight=False)
+
+    def close(self) -> None:
+        if self._live is not None:
+            self._live.stop()
+            self._live = None
+            self._task = None
 
 
 def table(title: str, columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> Table:

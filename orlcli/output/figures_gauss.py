@@ -8,16 +8,15 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.gauss import GaussResult
-from orlcli.output.plotting import pyplot
+from orlcli.output.plotting import subplots
 
 
 def likelihood_figure(result: GaussResult) -> Any:
     """L(s^2) of the observation a = a_1, with its maximum at s^2 = a^2 marked."""
-    plt = pyplot()
     a = float(result.a[0])
     variances = np.geomspace(a * a / 50.0, a * a * 50.0, 400)
     likelihood = np.exp(-(a * a) / (2 * variances)) / np.sqrt(2 * math.pi * variances)
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = subplots(figsize=(6, 4))
     ax.plot(variances, likelihood, label=r"$L(\sigma^2)$")
     ax.axvline(a * a, color="C3", linestyle="--", label=rf"$\sigma^2 = a^2 = {a * a:.3g}$")
     ax.set_xscale("log")
@@ -30,9 +29,8 @@ def likelihood_figure(result: GaussResult) -> Any:
 
 def projections_figure(result: GaussResult) -> Any:
     """Histograms of u^T z and u^T z_w against their theoretical normal densities."""
-    plt = pyplot()
     rows = len(result.sums)
-    fig, axes = plt.subplots(rows, 2, figsize=(9, 2.8 * rows), squeeze=False)
+    fig, axes = subplots(rows, 2, figsize=(9, 2.8 * rows), squeeze=False)
     for row, sums in enumerate(result.sums):
         for col, (name, data, var) in enumerate(
             (
@@ -53,9 +51,8 @@ def projections_figure(result: GaussResult) -> Any:
 
 def covariance_figure(result: GaussResult) -> Any:
     """Empirical covariance of z_w beside (sum w_i^2) I, per m."""
-    plt = pyplot()
     rows = len(result.sums)
-    fig, axes = plt.subplots(rows, 2, figsize=(8, 3.6 * rows), squeeze=False)
+    fig, axes = subplots(rows, 2, figsize=(8, 3.6 * rows), squeeze=False)
     for row, sums in enumerate(result.sums):
         theory = float(sums.weights @ sums.weights) * np.eye(result.config.dim)
         empirical = result.empirical_cov_zw[sums.m]
@@ -71,11 +68,10 @@ def covariance_figure(result: GaussResult) -> Any:
 
 def rank_figure(result: GaussResult) -> Any:
     """Rank of sum_{i<=m} x_i x_i^T against m, with the line min(m, n)."""
-    plt = pyplot()
     ms = [m for m, _ in result.rank_curve]
     ranks = [r for _, r in result.rank_curve]
     n = result.config.dim
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = subplots(figsize=(6, 4))
     ax.plot(ms, [min(m, n) for m in ms], color="C3", label="min(m, n)")
     ax.plot(ms, ranks, "o", label="SVD rank")
     ax.set_xlabel("m (number of vectors)")
@@ -83,3 +79,13 @@ def rank_figure(result: GaussResult) -> Any:
     ax.set_title(f"n = {n}")
     ax.legend()
     return fig
+
+
+def figures(result: GaussResult) -> list[tuple[str, Any]]:
+    """Every figure of a run, with its file name."""
+    return [
+        ("likelihood.png", likelihood_figure(result)),
+        ("projections.png", projections_figure(result)),
+        ("covariance_zw.png", covariance_figure(result)),
+        ("rank.png", rank_figure(result)),
+    ]

@@ -1,5 +1,7 @@
-"""Shared matplotlib plumbing of the figure modules: the headless backend, log ticks, closing.
+"""Shared matplotlib plumbing of the figure modules: figures without pyplot, log ticks.
 
+Figures are plain ``matplotlib.figure.Figure`` objects, never pyplot's, so no state is
+shared between the figures of one process (``orl assignment`` makes them all in one).
 matplotlib is imported inside these functions (never at module import), so commands
 that write no figure never load it.
 """
@@ -11,19 +13,17 @@ from typing import Any
 import numpy as np
 
 
-def pyplot() -> Any:
-    """``matplotlib.pyplot`` on the headless Agg backend."""
-    import matplotlib
+def new_figure(figsize: tuple[float, float]) -> Any:
+    """A ``matplotlib.figure.Figure`` outside pyplot: no global registry, nothing to close."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return Figure(figsize=figsize)
 
 
-def close(fig: Any) -> None:
-    """Release a pyplot figure's memory."""
-    pyplot().close(fig)
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs: Any):
+    """``(figure, axes)`` like ``pyplot.subplots``, but on a figure of ``new_figure``."""
+    fig = new_figure(figsize)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
 def plain_log_ticks(ax: Any, axis: str = "x") -> None:

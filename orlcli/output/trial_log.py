@@ -13,7 +13,6 @@ are independent and keyed (trials, grid cells) can use this log.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -54,8 +53,13 @@ def read_log(path: Path) -> tuple[dict[str, Any] | None, dict[str, Any]]:
 class TrialLog:
     """The log of one run directory: open it with ``start`` (new run) or ``resume``."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, finished: dict[str, Any] | None = None) -> None:
         self.path = Path(path)
+        self._finished = dict(finished or {})
+
+    def finished(self) -> dict[str, Any]:
+        """The results the log held when it was opened, by key (raw JSON values)."""
+        return dict(self._finished)
 
     @staticmethod
     def header_of(command: str, seed: int | None, config: Any) -> dict[str, Any]:
@@ -69,12 +73,10 @@ class TrialLog:
         return log
 
     @classmethod
-    def resume(
-        cls, directory: Path, header: dict[str, Any], name: str = LOG_NAME
-    ) -> tuple[TrialLog, dict[str, Any]]:
-        """The existing log of ``directory`` and its finished results; refuses a different run."""
-        log = cls(Path(directory) / name)
-        old, done = read_log(log.path)
+    def resume(cls, directory: Path, header: dict[str, Any], name: str = LOG_NAME) -> TrialLog:
+        """The existing log of ``directory``, with its finished results; refuses a different run."""
+        path = Path(directory) / name
+        old, done = read_log(path)
         if old is None:
             raise ConfigError(
                 "resume", f"a run directory holding {name} from an earlier run", str(directory)
@@ -87,8 +89,9 @@ class TrialLog:
                     f"the options of the interrupted run ({differing} differs)",
                     str(directory),
                 )
+        log = cls(path, done)
         log._end_torn_line()
-        return log, done
+        return log
 
     def _end_torn_line(self) -> None:
         # An append cut short leaves no final newline; end that line so the next
@@ -105,14 +108,6 @@ class TrialLog:
 
     def append(self, key: str, result: Any) -> None:
         atomic.append_line(self.path, _line({"kind": "trial", "key": key, "result": result}))
-
-    def appender(self, key_of: Callable[[Any], str], to_json: Callable[[Any], Any]):
-        """A callback ``(index, result)`` for ``run_tasks(on_result=...)`` that logs each result."""
-
-        def on_result(_index: int, result: Any) -> None:
-            self.append(key_of(result), to_json(result))
-
-        return on_result
 
 
 def _differences(old: Any, new: Any, key: str) -> str:

@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from orlcli.algos.cmaes_loop import BoxedCMAES, Evaluation, run_search
+from orlcli.algos.cmaes import BoxedCMAES
 from orlcli.algos.enac import EpisodicNAC, natural_gradient
 from orlcli.algos.random_search import RandomSearch
+from orlcli.algos.search import Evaluation, run_search
 
 BOUND = 50.0
 
@@ -23,9 +24,9 @@ class RecordingEvaluator:
         self.seen: list[np.ndarray] = []
         self.firsts: list[int] = []
 
-    def evaluate(self, candidates: np.ndarray, first_evaluation: int) -> Evaluation:
+    def evaluate(self, candidates: np.ndarray) -> Evaluation:
+        self.firsts.append(sum(len(c) for c in self.seen))
         self.seen.append(np.array(candidates, copy=True))
-        self.firsts.append(first_evaluation)
         distance = np.sum((candidates - self.target) ** 2, axis=1)
         return Evaluation(
             fitness=distance,
@@ -202,11 +203,13 @@ def test_batch_size_does_not_change_the_random_search(budget: int, threshold: fl
     class FirstCoordinate:
         """Solved when x[0] > threshold * theta_max (0.985: probability 0.0075 per candidate)."""
 
-        def evaluate(self, candidates, first_evaluation):
+        def __init__(self) -> None:
+            self.seen = 0
+
+        def evaluate(self, candidates):
             x0 = candidates[:, 0]
-            return Evaluation(
-                -x0, x0 > threshold, list(range(first_evaluation, first_evaluation + len(x0)))
-            )
+            first, self.seen = self.seen, self.seen + len(x0)
+            return Evaluation(-x0, x0 > threshold, list(range(first, first + len(x0))))
 
     results = []
     for batch in (100, 1, 7):

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orlcli.algos.cmaes_loop import CMAES, Evaluation, default_popsize, run_search
+from orlcli.algos.cmaes import CMAES, default_popsize
+from orlcli.algos.search import Evaluation, run_search
 
 
 class ScriptedOptimizer:
@@ -38,12 +39,15 @@ class ScriptedOptimizer:
 
 
 class SumEvaluator:
-    """Fitness = -sum(x); solved when sum(x) >= 10; records (first_evaluation, index)."""
+    """Fitness = -sum(x); solved when sum(x) >= 10; records (evaluations before, index)."""
 
     def __init__(self):
         self.calls = []
+        self.seen = 0
 
-    def evaluate(self, candidates, first_evaluation):
+    def evaluate(self, candidates):
+        first_evaluation = self.seen
+        self.seen += len(candidates)
         self.calls.append((first_evaluation, len(candidates)))
         s = candidates.sum(axis=1)
         return Evaluation(-s, s >= 10, [(first_evaluation, i) for i in range(len(candidates))])
@@ -120,7 +124,7 @@ def test_cmaes_is_seeded_and_writes_no_files(tmp_path: Path, monkeypatch) -> Non
 
 def test_cmaes_solves_a_sphere_through_the_loop() -> None:
     class Sphere:
-        def evaluate(self, candidates, first_evaluation):
+        def evaluate(self, candidates):
             f = (candidates**2).sum(axis=1)
             return Evaluation(f, f < 1e-6, [None] * len(candidates))
 

@@ -1,0 +1,78 @@
+"""One sweep runner for every trial-based command: trial specs in, trial results out.
+
+``run_sweep`` owns the three things a sweep needs beyond its trial function:
+- the executor: serial, local processes or a Dask scheduler (``orlcli.parallel``);
+- the trial log: each finished result is appended to it at once (``TrialLog``);
+- resume: results already in the log are decoded with ``orlcli.records.from_json``
+  and not run again, so an interrupted sweep finishes with the same results.
+
+A spec is any picklable object with a ``key`` (unique within the sweep); the trial
+function is a module-level function of one spec. Results come back in spec order
+whatever the number of workers, so outputs do not depend on it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol, TypeVar
+
+from orlcli.progress import SILENT, Progress
+from orlcli.records import from_json, to_json
+
+S = TypeVar("S", bound="Keyed")
+R = TypeVar("R")
+
+
+class Keyed(Protocol):
+    @property
+    def key(self) -> str: ...
+
+
+class TrialSink(Protocol):
+    """Where finished trials go and come back from: ``orlcli.output.trial_log.TrialLog``."""
+
+    def finished(self) -> dict[str, Any]: ...
+
+    def append(self, key: str, result: Any) -> None: ...
+
+
+def run_sweep(
+    run_trial: Callable[[S], R],
+    specs: Sequence[S],
+    result_type: type[R],
+    *,
+    workers: int = 1,
+    progress: Progress = SILENT,
+    log: TrialSink | None = None,
+    dask_address: str | None = None,
+    description: str = "trials",
+) -> list[R]:
+    """``run_trial`` of every spec not finished in ``log``; all results in spec order."""
+    from orlcli.parallel import run_tasks
+
+    keys = [s.key for s in specs]
+    if len(set(keys)) != len(keys):
+        raise ValueError("trial keys must be unique within a sweep")
+    done: dict[str, R] = {}
+    if log is not None:
+        for key, raw in log.finished().items():
+            if key not in keys:
+                continue
+            try:
+                done[key] = from_json(result_type, raw)
+            except (KeyError, TypeError, ValueError):
+                continue  # a damaged entry: run that trial again
+    todo = [s for s in specs if s.key not in done]
+    progress.start(description, len(specs))
+    if done:
+        progress.note(f"resuming: {len(done)} of {len(specs)} {description} already finished")
+        progress.advance(len(done))
+
+    def on_result(index: int, result: R) -> None:
+        if log is not None:
+            log.append(todo[index].key, to_json(result))
+        progress.advance(1)
+
+    fresh = run_tasks(run_trial, todo, workers, on_result=on_result, dask_address=dask_address)
+    done.update({s.key: r for s, r in zip(todo, fresh, strict=True)})
+    return [done[k] for k in keys]
