@@ -1,7 +1,13 @@
 """The root ``orl`` app: composes the command modules and maps errors to exit codes.
 
-Exit codes: 0 success; 1 a run-time failure or a failed check; 2 bad input (one
-line naming the option and what it accepts, no traceback); 130 Ctrl-C.
+Exit codes, one meaning each, so a CI script can tell them apart:
+
+- 0: success;
+- 1: a check failed (``gauss``, ``shape`` verdicts) or a run failed (``RunError``);
+- 2: bad usage or input (one line naming the option and what it accepts);
+- 70 (EX_SOFTWARE): an internal error, a bug; ``ORL_DEBUG=1`` shows its traceback;
+- 130 / 143: interrupted by SIGINT (Ctrl-C) / SIGTERM; finished work is kept.
+
 Command modules are imported here, but each imports its heavy libraries inside
 the command body, so ``orl --help`` stays fast.
 """
@@ -9,7 +15,9 @@ the command body, so ``orl --help`` stays fast.
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 from typing import Any
 
 import typer
@@ -32,8 +40,36 @@ def _error_line(prefix: str, text: str) -> None:
     print(f"{prefix}: error: {' '.join(str(text).split())}", file=sys.stderr)
 
 
-def _interrupted(prefix: str) -> None:
-    print(f"{prefix}: interrupted; finished work was kept", file=sys.stderr)
+#: Exit codes (see the module docstring).
+EXIT_INTERNAL = 70
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so it unwinds like Ctrl-C (finished work is kept)."""
+
+
+def _on_sigterm(_signum: int, _frame: Any) -> None:
+    raise Terminated()
+
+
+def _interruption(error: BaseException | None) -> BaseException | None:
+    """The KeyboardInterrupt behind ``error`` (click wraps it in Abort), if any."""
+    while error is not None and not isinstance(error, KeyboardInterrupt):
+        error = error.__cause__ or error.__context__
+    return error
+
+
+def _interrupted(prefix: str, error: BaseException | None) -> int:
+    cause = _interruption(error)
+    how = "terminated (SIGTERM)" if isinstance(cause, Terminated) else "interrupted"
+    line = f"{prefix}: {how}; finished work was kept"
+    resume = getattr(cause, "resume_command", None)
+    if resume:
+        line += f"; resume with: {resume}"
+    print(line, file=sys.stderr)
+    return EXIT_SIGTERM if isinstance(cause, Terminated) else EXIT_SIGINT
 
 
 class OrlGroup(TyperGroup):
@@ -45,10 +81,12 @@ class OrlGroup(TyperGroup):
         subcommand = next((a for a in argv if not a.startswith("-")), None)
         program = prog_name or "orl"
         prefix = f"{program} {subcommand}" if subcommand in self.commands else program
+        in_main_thread = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
         try:
             code = super().main(args=args, prog_name=program, standalone_mode=False, **extra)
-            if code == 130:  # Typer turns Ctrl-C into this exit code without a word
-                _interrupted(prefix)
+            if code == EXIT_SIGINT:  # Typer turns Ctrl-C into this exit code without a word
+                code = _interrupted(prefix, None)
         except UsageError as error:
             message = error.format_message()
             if not message:  # bare `orl`: the help was printed, which is not an error
@@ -65,14 +103,20 @@ class OrlGroup(TyperGroup):
         except OrlError as error:
             _error_line(prefix, str(error))
             code = 1
-        except (KeyboardInterrupt, typer.Abort):
-            _interrupted(prefix)
-            code = 130
+        except (KeyboardInterrupt, typer.Abort) as error:
+            code = _interrupted(prefix, error)
         except Exception as error:  # a bug: say so in one line; ORL_DEBUG=1 shows the traceback
             if os.environ.get("ORL_DEBUG"):
                 raise
-            _error_line(prefix, f"internal error: {type(error).__name__}: {error}")
-            code = 1
+            _error_line(
+                prefix,
+                f"internal error: {type(error).__name__}: {error} "
+                "(run again with ORL_DEBUG=1 for the traceback)",
+            )
+            code = EXIT_INTERNAL
+        finally:
+            if in_main_thread:
+                signal.signal(signal.SIGTERM, previous)
         sys.exit(code if isinstance(code, int) else 0)
 
 
@@ -87,7 +131,8 @@ app = typer.Typer(
     name="orl",
     help="Reproducible RL experiments: the course assignment and the CMA-ES double-pole paper.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
+    rich_markup_mode=None,
     pretty_exceptions_enable=False,
     context_settings={"help_option_names": ["-h", "--help"]},
 )

@@ -11,6 +11,7 @@ exit code.
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ from orlcli.output import atomic
 from orlcli.output.console import ConsoleProgress, stdout_console
 from orlcli.output.rundir import RunDir, check_run_dir, default_run_dir
 from orlcli.output.summary import build_summary, jsonable
+from orlcli.output.trial_log import LOG_NAME
 from orlcli.output.writers import write_result
 from orlcli.seeding import resolve_seed
 
@@ -55,7 +57,10 @@ class RunContext:
 def run_seed(common: CommonOptions, resume: Path | None = None) -> int:
     """The run's seed: the interrupted run's with ``--resume``, else ``--seed`` or a fresh one."""
     if resume is None:
-        return resolve_seed(common.seed)
+        seed = resolve_seed(common.seed)
+        if common.seed is None and not (common.quiet or common.json):
+            print(f"seed {seed}, drawn; pass --seed {seed} to repeat", file=sys.stderr)
+        return seed
     from orlcli.output.trial_log import LOG_NAME, read_log
 
     if common.out is not None:
@@ -107,7 +112,12 @@ def execute(
     quiet = common.quiet or common.json
     with ConsoleProgress(enabled=not quiet) as progress:
         ctx = RunContext(command, run_dir, common, config, progress, resume_dir)
-        result = run(ctx)
+        try:
+            result = run(ctx)
+        except KeyboardInterrupt as interruption:
+            if LOG_NAME in run_dir.files:  # a sweep: its finished trials are in the log
+                interruption.resume_command = f"orl {command} --resume {run_dir.path}"  # type: ignore[attr-defined]
+            raise
     write_result(run_dir, result, figures if common.plots else None)
     wall = time.perf_counter() - started
     files = [*run_dir.files, "summary.json"]

@@ -124,15 +124,19 @@ ResumeOption = Annotated[
 ]
 
 
+#: Most worker processes any command starts.
+MAX_WORKERS = 256
+
+
 def resolve_workers(workers: int | None) -> int:
-    """``--workers``: all cores when omitted; at least 1."""
+    """``--workers``: all cores when omitted; 1 to ``MAX_WORKERS``."""
     from orlcli.errors import ConfigError
     from orlcli.parallel import default_workers
 
     if workers is None:
-        return default_workers()
-    if workers < 1:
-        raise ConfigError("workers", "an integer >= 1", workers)
+        return min(default_workers(), MAX_WORKERS)
+    if not 1 <= workers <= MAX_WORKERS:
+        raise ConfigError("workers", f"an integer from 1 to {MAX_WORKERS}", workers)
     return workers
 
 

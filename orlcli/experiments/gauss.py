@@ -60,6 +60,9 @@ class GaussConfig:
         for m in self.m:
             if not 1 <= m <= 1000:
                 raise ConfigError("m", "integers from 1 to 1000", m)
+        if len(set(self.m)) != len(self.m):
+            listed = ",".join(map(str, self.m))
+            raise ConfigError("m", "distinct integers (each m is checked once)", listed)
         if self.weights:
             if not all(math.isfinite(w) for w in self.weights) or not any(self.weights):
                 raise ConfigError("weights", "finite numbers, not all zero", list(self.weights))
@@ -264,7 +267,12 @@ class GaussResult:
 
 
 def draw_sums(
-    rng: np.random.Generator, n: int, m: int, samples: int, weights: np.ndarray
+    rng: np.random.Generator,
+    n: int,
+    m: int,
+    samples: int,
+    weights: np.ndarray,
+    progress: Progress = SILENT,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``samples`` draws of z and z_w, generated in chunks so memory stays flat."""
     z = np.empty((samples, n))
@@ -274,6 +282,7 @@ def draw_sums(
         x = rng.standard_normal((stop - start, m, n))
         z[start:stop] = x.sum(axis=1)
         z_w[start:stop] = np.einsum("i,kij->kj", weights, x)
+        progress.advance(stop - start)
     return z, z_w
 
 
@@ -352,6 +361,7 @@ def run_gauss(config: GaussConfig, *, workers: int = 1, progress: Progress = SIL
     n = config.dim
     m_values = config.m_values
     vector_seq, rank_seq, *m_seqs = child_sequences(config.seed, 2 + len(m_values))
+    progress.start(f"samples of z and z_w, n = {n}", config.samples * len(m_values))
     claims, a = _vector_claims(generator(vector_seq), n)
     sums: list[SumSamples] = []
     empirical_cov: dict[int, np.ndarray] = {}
@@ -364,7 +374,7 @@ def run_gauss(config: GaussConfig, *, workers: int = 1, progress: Progress = SIL
         )
         direction = rng.standard_normal(n)
         direction /= np.linalg.norm(direction)
-        z, z_w = draw_sums(rng, n, m, config.samples, weights)
+        z, z_w = draw_sums(rng, n, m, config.samples, weights, progress)
         identity = np.eye(n)
         claims += check_gaussian_sample(f"z[m={m}]", z, m * identity, direction)
         claims += check_gaussian_sample(

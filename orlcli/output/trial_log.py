@@ -27,26 +27,42 @@ def _line(obj: Any) -> str:
 
 
 def read_log(path: Path) -> tuple[dict[str, Any] | None, dict[str, Any]]:
-    """The header (None if absent) and the finished results by key (last one wins)."""
+    """The header (None if absent) and the finished results by key (last one wins).
+
+    A log that is not a regular UTF-8 file is refused (``ConfigError`` on ``resume``);
+    a line that is not JSON (a torn append, or nested too deeply to parse) is skipped.
+    """
     header: dict[str, Any] | None = None
     done: dict[str, Any] = {}
     if not path.exists():
         return header, done
-    with open(path, encoding="utf-8") as handle:
-        for raw in handle:
-            raw = raw.strip()
-            if not raw:
-                continue
-            try:
-                entry = json.loads(raw)
-            except json.JSONDecodeError:
-                continue  # a torn line from an interrupted append
-            if not isinstance(entry, dict):
-                continue
-            if entry.get("kind") == "header" and header is None:
-                header = entry
-            elif entry.get("kind") == "trial" and isinstance(entry.get("key"), str):
-                done[entry["key"]] = entry.get("result")
+    if not path.is_file():
+        raise ConfigError("resume", f"a run directory whose {path.name} is a file", str(path))
+    try:
+        with open(path, encoding="utf-8") as handle:
+            lines = handle.readlines()
+    except UnicodeDecodeError:
+        raise ConfigError(
+            "resume", f"a run directory whose {path.name} is UTF-8", str(path)
+        ) from None
+    except OSError as error:
+        raise ConfigError(
+            "resume", f"a readable {path.name}", f"{path}: {error.strerror}"
+        ) from None
+    for raw in lines:
+        raw = raw.strip()
+        if not raw:
+            continue
+        try:
+            entry = json.loads(raw)
+        except (json.JSONDecodeError, RecursionError, ValueError):
+            continue  # a torn line from an interrupted append, or not a log line at all
+        if not isinstance(entry, dict):
+            continue
+        if entry.get("kind") == "header" and header is None:
+            header = entry
+        elif entry.get("kind") == "trial" and isinstance(entry.get("key"), str):
+            done[entry["key"]] = entry.get("result")
     return header, done
 
 
