@@ -99,30 +99,39 @@ def execute(
     resume_dir: Path | None = None,
 ) -> int:
     """Run one command end to end and return its exit code; summary.json is written last."""
-    out = resume_dir if resume_dir is not None else (common.out or default_run_dir(command))
+    if resume_dir is not None:
+        out, created = resume_dir, False
+    elif common.out is not None:
+        out, created = common.out, False
+    else:
+        out, created = default_run_dir(command), True
     check_run_dir(out, common.force, resume=resume_dir is not None)
     run_dir = RunDir(Path(out))
     started = time.perf_counter()
+    run_dir.open(command, force=common.force, resume=resume_dir is not None, created=created)
     try:
-        run_dir.create()
-    except OSError as error:
-        raise ConfigError(
-            "out", "a directory that can be created", f"{out}: {error.strerror}"
-        ) from None
-    quiet = common.quiet or common.json
-    with ConsoleProgress(enabled=not quiet) as progress:
-        ctx = RunContext(command, run_dir, common, config, progress, resume_dir)
-        try:
-            result = run(ctx)
-        except KeyboardInterrupt as interruption:
-            if LOG_NAME in run_dir.files:  # a sweep: its finished trials are in the log
-                interruption.resume_command = f"orl {command} --resume {run_dir.path}"  # type: ignore[attr-defined]
-            raise
-    write_result(run_dir, result, figures if common.plots else None)
-    wall = time.perf_counter() - started
-    files = [*run_dir.files, "summary.json"]
-    summary = build_summary(command, config, config.seed, result.results(), files, wall)
-    atomic.write_json(run_dir.path / "summary.json", summary)
+        quiet = common.quiet or common.json
+        with ConsoleProgress(enabled=not quiet) as progress:
+            ctx = RunContext(command, run_dir, common, config, progress, resume_dir)
+            try:
+                result = run(ctx)
+            except KeyboardInterrupt as interruption:
+                if LOG_NAME in run_dir.files:  # a sweep: its finished trials are in the log
+                    interruption.resume_command = (  # type: ignore[attr-defined]
+                        f"orl {command} --resume {run_dir.path}"
+                    )
+                raise
+        write_result(run_dir, result, figures if common.plots else None)
+        files = [*run_dir.files, "summary.json"]
+        wall = time.perf_counter() - started
+        summary = build_summary(command, config, config.seed, result.results(), files, wall)
+        run_dir.commit(force=common.force)
+        atomic.write_json(run_dir.path / "summary.json", summary)
+    except BaseException:
+        run_dir.abandon()
+        raise
+    finally:
+        run_dir.close()
     if common.json:
         print(atomic.json_text(summary), end="")
     else:

@@ -76,10 +76,31 @@ def parse_float_list(text: object) -> list[float]:
     return values
 
 
+#: Longest path, and longest path component, that Linux file systems take.
+MAX_PATH, MAX_NAME = 4096, 255
+
+
+def parse_path(text: object) -> Path:
+    """A non-empty path whose length and component lengths the file system can hold."""
+    raw = str(text)
+    if raw.strip() == "":
+        raise typer.BadParameter("an empty path is not a directory (give e.g. runs/x)")
+    if "\0" in raw:
+        raise typer.BadParameter("a path cannot contain a NUL character")
+    if len(raw.encode()) > MAX_PATH:
+        raise typer.BadParameter(f"a path of at most {MAX_PATH} bytes")
+    long = next((part for part in Path(raw).parts if len(part.encode()) > MAX_NAME), None)
+    if long is not None:
+        raise typer.BadParameter(f"path components of at most {MAX_NAME} bytes ({long[:20]}...)")
+    return Path(raw)
+
+
 OutOption = Annotated[
     Path | None,
     typer.Option(
         "--out",
+        parser=parse_path,
+        metavar="<path>",
         help="Run directory (default runs/<command>-<timestamp>); must be new or empty.",
         show_default=False,
     ),
@@ -118,6 +139,8 @@ ResumeOption = Annotated[
     Path | None,
     typer.Option(
         "--resume",
+        parser=parse_path,
+        metavar="<path>",
         help="Finish an interrupted run in DIR (same options), reusing its finished trials.",
         show_default=False,
     ),
