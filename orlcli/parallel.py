@@ -20,7 +20,9 @@ import logging
 import multiprocessing
 import os
 import re
+import signal
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -62,6 +64,31 @@ def _single_threaded_children() -> Iterator[None]:
                 os.environ.pop(name, None)
             else:
                 os.environ[name] = value
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while True:
+        if os.getppid() != parent_pid:
+            os._exit(1)
+        time.sleep(0.5)
+
+
+def _worker_start(parent_pid: int) -> None:
+    """First code of every worker: leave Ctrl-C to the parent, and never outlive it.
+
+    The parent stops its workers on Ctrl-C or SIGTERM; if the parent is killed outright
+    (SIGKILL), the kernel's parent-death signal, or else a watcher thread, ends the worker.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux
+        pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
@@ -107,7 +134,9 @@ def run_tasks(
     context = multiprocessing.get_context("spawn")
     n_proc = min(workers, len(payloads))
     with _single_threaded_children():
-        pool = ProcessPoolExecutor(n_proc, mp_context=context)
+        pool = ProcessPoolExecutor(
+            n_proc, mp_context=context, initializer=_worker_start, initargs=(os.getpid(),)
+        )
         pending: dict[Future, int] = {pool.submit(fn, p): i for i, p in enumerate(payloads)}
 
     def collect(future: Future) -> None:
