@@ -24,6 +24,7 @@ import typer
 from typer.core import TyperGroup
 
 from orlcli import __version__
+from orlcli.cli.options import record_invocation
 from orlcli.errors import ConfigError, OrlError
 
 
@@ -81,6 +82,8 @@ class OrlGroup(TyperGroup):
         subcommand = next((a for a in argv if not a.startswith("-")), None)
         program = prog_name or "orl"
         prefix = f"{program} {subcommand}" if subcommand in self.commands else program
+        if subcommand in self.commands:
+            record_invocation(argv[argv.index(subcommand) + 1 :])
         in_main_thread = threading.current_thread() is threading.main_thread()
         previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
         try:

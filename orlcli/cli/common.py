@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from orlcli.cli.options import CommonOptions
+from orlcli.cli.options import CommonOptions, invocation
 from orlcli.errors import ConfigError
 from orlcli.output import atomic
 from orlcli.output.console import ConsoleProgress, stdout_console
@@ -45,6 +45,7 @@ class RunContext:
         from orlcli.output.trial_log import LOG_NAME, TrialLog
 
         header = TrialLog.header_of(self.command, self.config.seed, jsonable(self.config))
+        header["arguments"] = invocation()
         if self.resume_dir is not None:
             log = TrialLog.resume(self.run_dir.path, header)
         else:

@@ -201,9 +201,78 @@ def common_options(command: Callable[..., Any]) -> Callable[..., Any]:
 
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        if kwargs.get("resume") is not None:
+            kwargs = recorded_options(kwargs["resume"], kwargs)
         common = CommonOptions(**{name: kwargs.pop(name) for name, _, _ in _COMMON})
         return command(*args, common=common, **kwargs)
 
     wrapper.__signature__ = own.replace(parameters=[*parameters, *shared])  # type: ignore[attr-defined]
     wrapper.__annotations__ = {p.name: p.annotation for p in [*parameters, *shared]}
     return wrapper
+
+
+#: Options that say how or where a run goes, not what it computes: never taken from the
+#: interrupted run, and free to differ from it (the seed is checked on its own).
+RUN_OPTIONS = frozenset(
+    {"resume", "out", "force", "json", "quiet", "plots", "workers", "dask", "seed", "ctx"}
+)
+#: The arguments of the command being run (after its name), for the trial log's header.
+_INVOCATION: list[list[str]] = []
+
+
+def record_invocation(arguments: list[str]) -> None:
+    """Remember the command line of this run (``OrlGroup`` calls it before parsing)."""
+    _INVOCATION[:] = [list(arguments)]
+
+
+def invocation() -> list[str]:
+    return list(_INVOCATION[0]) if _INVOCATION else []
+
+
+def recorded_options(directory: Path, given: dict[str, Any]) -> dict[str, Any]:
+    """``given`` with every option not typed now taken from the interrupted run in ``directory``.
+
+    An option typed now that differs from the interrupted run's value is refused, naming
+    each such option with both values.
+    """
+    import click
+
+    from orlcli.errors import ConfigError
+    from orlcli.output.trial_log import LOG_NAME, read_log
+
+    try:
+        header, _ = read_log(Path(directory) / LOG_NAME)
+    except ConfigError:
+        return given  # run_seed refuses the directory with the precise reason
+    arguments = header.get("arguments") if isinstance(header, dict) else None
+    if not isinstance(arguments, list) or not all(isinstance(a, str) for a in arguments):
+        return given
+    ctx = click.get_current_context()
+    try:
+        recorded = ctx.command.make_context(ctx.info_name, list(arguments), parent=ctx.parent)
+    except Exception:  # the log's arguments no longer parse: the config check decides
+        return given
+    merged = dict(given)
+    differing = []
+    for name, value in given.items():
+        if name in RUN_OPTIONS or name not in recorded.params:
+            continue
+        source = getattr(ctx.get_parameter_source(name), "name", "DEFAULT")
+        if source in ("DEFAULT", "DEFAULT_MAP"):
+            merged[name] = recorded.params[name]
+        elif value != recorded.params[name]:
+            option = "--" + name.replace("_", "-")
+            differing.append(
+                f"{option} {_shown(value)} (the run used {_shown(recorded.params[name])})"
+            )
+    if differing:
+        raise ConfigError(
+            "resume", "the options of the interrupted run, or none", "; ".join(differing)
+        )
+    return merged
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, (list, tuple)):
+        return ",".join(map(str, value)) if value else "(none)"
+    return "(default)" if value is None else str(getattr(value, "value", value))
