@@ -42,7 +42,7 @@ def gauss(
     *,
     common: CommonOptions,
 ) -> None:
-    """Check every Gaussian fact of SPEC.md: claim, theory, observed, tolerance, verdict.
+    """Check the Gaussian facts of assignment part 1.1: claim, theory, observed, tolerance, verdict.
 
     Exit 0 when every claim holds, 1 when one fails.
     """

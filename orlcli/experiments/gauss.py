@@ -1,6 +1,6 @@
 """Monte Carlo and exact checks of the Gaussian facts of assignment part 1.1.
 
-Every claim in SPEC.md "Gaussian facts" becomes one or more ``Claim`` rows:
+Every fact of the assignment's part 1.1 (see docs/gauss.md) becomes one or more ``Claim`` rows:
 what theory says, what was observed, the tolerance, and the verdict.
 
 Tolerances are statistical, not fixed epsilons: a sample mean or covariance

@@ -44,7 +44,10 @@ def projections_figure(result: GaussResult) -> Any:
             density = np.exp(-grid * grid / (2 * var)) / math.sqrt(2 * math.pi * var)
             ax.plot(grid, density, color="C3", label=f"N(0, {var:.3g})")
             ax.set_title(f"u·{name}, m = {sums.m}")
+            ax.set_xlabel(f"u·{name}")
+            ax.set_ylabel("density")
             ax.legend(fontsize=8)
+    fig.suptitle("Projections on a random unit vector u: u·z ~ N(0, m), u·z_w ~ N(0, Σw²)")
     fig.tight_layout()
     return fig
 
@@ -67,7 +70,9 @@ def covariance_figure(result: GaussResult) -> Any:
 
 
 def rank_figure(result: GaussResult) -> Any:
-    """Rank of sum_{i<=m} x_i x_i^T against m, with the line min(m, n)."""
+    """Rank of sum_{i<=m} x_i x_i^T against m, with the line min(m, n); integer ticks."""
+    from matplotlib.ticker import MaxNLocator
+
     ms = [m for m, _ in result.rank_curve]
     ranks = [r for _, r in result.rank_curve]
     n = result.config.dim
@@ -75,6 +80,8 @@ def rank_figure(result: GaussResult) -> Any:
     ax.plot(ms, [min(m, n) for m in ms], color="C3", label="min(m, n)")
     ax.plot(ms, ranks, "o", label="SVD rank")
     ax.set_xlabel("m (number of vectors)")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel(r"rank of $\sum_i x_i x_i^T$")
     ax.set_title(f"n = {n}")
     ax.legend()
