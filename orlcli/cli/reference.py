@@ -34,6 +34,20 @@ def _names(param: Any) -> str:
     return ", ".join(f"`{n}`" for n in names)
 
 
+#: Width the help is rendered at in the reference (and in its test).
+HELP_WIDTH = 80
+
+
+def rendered_help(group: Any, name: str) -> str:
+    """Exactly what ``orl NAME --help`` prints on a terminal ``HELP_WIDTH`` columns wide."""
+    import click
+
+    width = {"terminal_width": HELP_WIDTH, "max_content_width": HELP_WIDTH}
+    root = click.Context(group, info_name="orl", **group.context_settings, **width)
+    ctx = click.Context(group.commands[name], info_name=name, parent=root, **width)
+    return group.commands[name].get_help(ctx)
+
+
 def reference_markdown(app: typer.Typer) -> str:
     group = typer.main.get_command(app)
     lines = [
@@ -42,8 +56,19 @@ def reference_markdown(app: typer.Typer) -> str:
         "Generated from the commands' help by `python -m orlcli.cli.reference > docs/cli.md`;",
         "a test keeps it in step with `orl COMMAND --help`.",
         "",
-        "Exit codes: 0 success; 1 a failed check or run-time failure; 2 bad input;",
-        "130 interrupted.",
+        "## Exit codes",
+        "",
+        "| code | meaning |",
+        "|---|---|",
+        "| 0 | success |",
+        "| 1 | a check failed (`gauss`, `shape` verdicts) or a run failed |",
+        "| 2 | bad usage or input: one line names the option and what it accepts |",
+        "| 70 | an internal error (a bug); `ORL_DEBUG=1` shows the traceback |",
+        "| 130 | interrupted by Ctrl-C (SIGINT); finished work is kept |",
+        "| 143 | terminated (SIGTERM); finished work is kept |",
+        "",
+        "Shell completion: `orl --install-completion` (bash, zsh, fish), or",
+        "`orl --show-completion` to print the script.",
         "",
     ]
     for name in sorted(group.commands):
@@ -55,7 +80,7 @@ def reference_markdown(app: typer.Typer) -> str:
                 continue
             help_text = " ".join((getattr(param, "help", "") or "").split()).replace("|", "\\|")
             lines.append(f"| {_names(param)} | {_default_text(param)} | {help_text} |")
-        lines.append("")
+        lines += ["", "```text", rendered_help(group, name).rstrip(), "```", ""]
     return "\n".join(lines)
 
 
