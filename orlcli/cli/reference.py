@@ -34,8 +34,8 @@ def _names(param: Any) -> str:
     return ", ".join(f"`{n}`" for n in names)
 
 
-#: Width the help is rendered at in the reference (and in its test).
-HELP_WIDTH = 80
+#: Width of the help text in a terminal of 80 or more columns (click's cap of 80, less 2).
+HELP_WIDTH = 78
 
 
 def rendered_help(group: Any, name: str) -> str:
