@@ -17,7 +17,7 @@ episode lengths are identical.
 ``--setting cma:1`` (or ``random:5``, ``nac:0.1:1`` for alpha and nac_sigma) then times
 one Table-1 setting end to end through the engine: ``--trials`` trials (500) with the
 paper's 10000-episode budget on ``--workers`` processes (all cores), against the
-issue's target of 5 minutes per setting on this 2-core machine.
+target of 5 minutes per setting on this 2-core machine (docs/paper.md).
 
 Usage: ``python bench/bench_doublepole.py [--episodes 2000] [--repeats 5] [--seed 0]
 [--setting cma:1 --trials 500 --workers 2]``
@@ -32,7 +32,8 @@ import time
 
 import numpy as np
 
-# The SPEC.md constants (the baseline must not call the kernel).
+# The constants of the authors' simulator, Shark's DoublePole with gravity -9.81 (the paper's);
+# the baseline must not call the kernel.
 GRAVITY = -9.81
 MASSCART = 1.0
 MASSPOLE_1, LENGTH_1 = 0.1, 0.5
@@ -169,7 +170,7 @@ def main() -> None:
         time_setting(args.setting, args.trials, args.workers, args.seed, args.flat_escape)
 
 
-#: The issue's target for one Table-1 setting (500 trials, 10000 episodes each).
+#: The target for one Table-1 setting (500 trials, 10000 episodes each; docs/paper.md).
 TARGET_S = 300.0
 
 

@@ -86,7 +86,10 @@ def _digest(data: bytes) -> str:
 def fingerprint(run_dir: Path) -> dict[str, str]:
     """SHA-256 of each file below ``run_dir`` (summary.json: its results only)."""
     out: dict[str, str] = {}
+    hidden = (".orl.lock", ".orl-staging")  # the run's lock and staging area, not outputs
     for path in sorted(p for p in run_dir.rglob("*") if p.is_file()):
+        if any(part in hidden for part in path.relative_to(run_dir).parts):
+            continue
         relative = path.relative_to(run_dir).as_posix()
         if path.name == "summary.json":
             results = _strip_wall_clock(json.loads(path.read_text())["results"])
@@ -144,6 +147,9 @@ def main() -> int:
                 continue
             changed += 1
             state = "missing" if file not in new else "new" if file not in old else "changed"
+            if state == "new" and file.endswith("trials.jsonl#trials"):
+                print(f"note  {name}/{file}: new resume log (the command gained --resume)")
+                continue
             print(f"FAIL  {name}/{file}: {state}")
     total = sum(len(p) for p in prints.values())
     print(f"{total} files compared, {changed} differ")

@@ -1,7 +1,8 @@
-"""The Dask path of the trial executor, on a real ``distributed.LocalCluster`` on loopback.
+"""The Dask path of the trial executor, on the session's real ``LocalCluster`` on loopback.
 
 Task functions come from importable modules (``orlcli`` or the standard library):
 functions of this test module cannot be pickled under ``--import-mode=importlib``.
+Every test here that talks to a cluster or a subprocess is ``slow``.
 """
 
 from __future__ import annotations
@@ -11,39 +12,22 @@ import math
 import socket
 import sys
 import time
-from collections.abc import Iterator
 
 import pytest
 
 from orlcli.errors import ConfigError
-from orlcli.experiments.neuroevo import NeuroevoConfig, run_trial, trial_specs
+from orlcli.experiments.doublepole import DoublePoleConfig, run_trial, trial_specs
 from orlcli.parallel import check_dask_address, run_tasks
 
 distributed = pytest.importorskip("distributed")
 
 
-@pytest.fixture(scope="module")
-def cluster() -> Iterator[distributed.LocalCluster]:
-    """Two worker processes and a scheduler on loopback, shut down after the module."""
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as local:
-        yield local
+def _scheduler_tasks(address: str) -> dict:
+    """The tasks the scheduler at ``address`` knows; the session's LocalCluster runs it here."""
+    from distributed.scheduler import Scheduler
 
-
-@pytest.fixture
-def scheduler(cluster: distributed.LocalCluster) -> str:
-    return cluster.scheduler_address
-
-
-def _closed_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    (scheduler,) = [s for s in Scheduler._instances if s.address == address]
+    return scheduler.tasks
 
 
 def _timeless(results: list) -> list:
@@ -51,22 +35,34 @@ def _timeless(results: list) -> list:
     return [dataclasses.replace(r, wall_s=0.0) for r in results]
 
 
-def test_real_trials_through_dask_equal_a_serial_run(scheduler: str) -> None:
-    config = NeuroevoConfig(trials=3, compare=True, budget=200, test_episodes=5, seed=11)
+@pytest.mark.slow
+def test_real_trials_through_dask_equal_a_serial_run(dask_scheduler: str) -> None:
+    config = DoublePoleConfig(
+        optimizers=("cma", "random", "nac"),
+        sigma0=(1.0,),
+        theta_max=(5.0,),
+        alpha=(0.1,),
+        nac_sigma=(1.0,),
+        trials=2,
+        budget=200,
+        seed=11,
+    )
     specs = trial_specs(config)
     serial = run_tasks(run_trial, specs, workers=1)
     seen: list[int] = []
     remote = run_tasks(
-        run_trial, specs, on_result=lambda i, r: seen.append(i), dask_address=scheduler
+        run_trial, specs, on_result=lambda i, r: seen.append(i), dask_address=dask_scheduler
     )
     assert _timeless(remote) == _timeless(serial)
-    assert [(r.bias, r.trial) for r in remote] == [(s.bias, s.trial) for s in specs]
+    assert [r.key for r in remote] == [s.key for s in specs]
     assert sorted(seen) == list(range(len(specs)))
     # and again: the deterministic task keys do not hand back stale or mixed-up results
-    assert _timeless(run_tasks(run_trial, specs, dask_address=scheduler)) == _timeless(serial)
+    again = run_tasks(run_trial, specs, dask_address=dask_scheduler)
+    assert _timeless(again) == _timeless(serial)
 
 
-def test_results_in_payload_order_and_on_result_sees_each_once(scheduler: str) -> None:
+@pytest.mark.slow
+def test_results_in_payload_order_and_on_result_sees_each_once(dask_scheduler: str) -> None:
     payloads = [float(x) for x in range(20)]
     seen: dict[int, float] = {}
 
@@ -74,20 +70,20 @@ def test_results_in_payload_order_and_on_result_sees_each_once(scheduler: str) -
         assert i not in seen
         seen[i] = r
 
-    out = run_tasks(math.sqrt, payloads, on_result=record, dask_address=scheduler)
+    out = run_tasks(math.sqrt, payloads, on_result=record, dask_address=dask_scheduler)
     assert out == [math.sqrt(x) for x in payloads]
     assert seen == dict(enumerate(out))
-    assert run_tasks(math.sqrt, [], dask_address=scheduler) == []
+    assert run_tasks(math.sqrt, [], dask_address=dask_scheduler) == []
 
 
-def test_a_failing_task_raises_in_the_caller(scheduler: str) -> None:
+@pytest.mark.slow
+def test_a_failing_task_raises_in_the_caller(dask_scheduler: str) -> None:
     with pytest.raises(ValueError, match="math domain error"):
-        run_tasks(math.sqrt, [4.0, -1.0, 9.0], dask_address=scheduler)
+        run_tasks(math.sqrt, [4.0, -1.0, 9.0], dask_address=dask_scheduler)
 
 
-def test_interrupt_cancels_outstanding_tasks_and_keeps_delivered_ones(
-    cluster: distributed.LocalCluster, scheduler: str
-) -> None:
+@pytest.mark.slow
+def test_interrupt_cancels_outstanding_tasks_and_keeps_delivered_ones(dask_scheduler: str) -> None:
     delivered: list[int] = []
 
     def interrupt(i: int, _r: object) -> None:
@@ -95,22 +91,23 @@ def test_interrupt_cancels_outstanding_tasks_and_keeps_delivered_ones(
         raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_tasks(time.sleep, [0.3] * 12, on_result=interrupt, dask_address=scheduler)
+        run_tasks(time.sleep, [0.3] * 12, on_result=interrupt, dask_address=dask_scheduler)
     assert len(delivered) == 1
-    # The scheduler (in this process) forgets every task once the client cancelled them.
+    # The scheduler forgets every task once the client cancelled them.
     deadline = time.monotonic() + 10
-    while cluster.scheduler.tasks and time.monotonic() < deadline:
+    while _scheduler_tasks(dask_scheduler) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not cluster.scheduler.tasks
-    assert run_tasks(math.sqrt, [1.0, 4.0], dask_address=scheduler) == [1.0, 2.0]
+    assert not _scheduler_tasks(dask_scheduler)
+    assert run_tasks(math.sqrt, [1.0, 4.0], dask_address=dask_scheduler) == [1.0, 2.0]
 
 
-def test_a_running_scheduler_is_accepted(scheduler: str) -> None:
-    check_dask_address(scheduler, timeout_s=5)
+@pytest.mark.slow
+def test_a_running_scheduler_is_accepted(dask_scheduler: str) -> None:
+    check_dask_address(dask_scheduler, timeout_s=5)
 
 
-def test_an_unreachable_address_is_refused_quickly() -> None:
-    address = f"tcp://127.0.0.1:{_closed_port()}"
+def test_an_unreachable_address_is_refused_quickly(closed_port: int) -> None:
+    address = f"tcp://127.0.0.1:{closed_port}"
     started = time.monotonic()
     with pytest.raises(ConfigError) as info:
         check_dask_address(address, timeout_s=3)
@@ -125,6 +122,7 @@ def test_an_unreachable_address_is_refused_quickly() -> None:
     assert info.value.field == "dask"
 
 
+@pytest.mark.slow
 def test_a_silent_listener_is_refused_within_the_timeout() -> None:
     # Accepts the TCP connection but never speaks the Dask protocol.
     with socket.socket() as listener:
@@ -173,7 +171,8 @@ def test_missing_distributed_names_the_extra(monkeypatch: pytest.MonkeyPatch) ->
     assert 'pip install -e ".[dask]"' in info.value.message()
 
 
-def test_ctrl_c_in_a_real_process_stops_promptly(scheduler: str) -> None:
+@pytest.mark.slow
+def test_ctrl_c_in_a_real_process_stops_promptly(dask_scheduler: str) -> None:
     import signal
     import subprocess
 
@@ -183,7 +182,7 @@ def test_ctrl_c_in_a_real_process_stops_promptly(scheduler: str) -> None:
         "def show(i, r):\n"
         "    print('done', i, flush=True)\n"
         "try:\n"
-        f"    run_tasks(time.sleep, [0.5] * 40, on_result=show, dask_address={scheduler!r})\n"
+        f"    run_tasks(time.sleep, [0.5] * 40, on_result=show, dask_address={dask_scheduler!r})\n"
         "except KeyboardInterrupt:\n"
         "    print('interrupted', flush=True)\n"
         "    sys.exit(130)\n"

@@ -11,7 +11,6 @@ exit code.
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -58,10 +57,7 @@ class RunContext:
 def run_seed(common: CommonOptions, resume: Path | None = None) -> int:
     """The run's seed: the interrupted run's with ``--resume``, else ``--seed`` or a fresh one."""
     if resume is None:
-        seed = resolve_seed(common.seed)
-        if common.seed is None and not (common.quiet or common.json):
-            print(f"seed {seed}, drawn; pass --seed {seed} to repeat", file=sys.stderr)
-        return seed
+        return resolve_seed(common.seed)
     from orlcli.output.trial_log import LOG_NAME, read_log
 
     if common.out is not None:
@@ -113,6 +109,8 @@ def execute(
     try:
         quiet = common.quiet or common.json
         with ConsoleProgress(enabled=not quiet) as progress:
+            if common.seed is None and resume_dir is None:
+                progress.note(f"seed {config.seed}, drawn; pass --seed {config.seed} to repeat")
             ctx = RunContext(command, run_dir, common, config, progress, resume_dir)
             try:
                 result = run(ctx)

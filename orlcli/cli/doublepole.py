@@ -1,10 +1,7 @@
-"""``orl doublepole``: the paper's double-pole sweep (Table 1 and Fig. 1).
+"""``orl doublepole``: CMA-ES, random search and eNAC on double-pole balancing (the paper).
 
-CMA-ES, random weight guessing and episodic NAC on double-pole balancing with
-linear policies (Heidrich-Meisner & Igel 2008). A sibling of ``orl neuroevo``
-rather than an ``--env`` of it: the two share the trial loop, executor, resume log
-and writers, but their options differ (a sweep over lists here, one CartPole
-architecture there). The engine is ``orlcli.experiments.doublepole``.
+A sibling of ``orl neuroevo``, not an ``--env`` of it: their options differ (a sweep over
+lists here, one CartPole architecture there). The engine is ``orlcli.experiments.doublepole``.
 """
 
 from __future__ import annotations
@@ -13,37 +10,34 @@ from typing import Annotated
 
 import typer
 
-from orlcli.cli.common import RunContext, execute, seed_of
+from orlcli.cli.common import check_dask, execute, run_seed
 from orlcli.cli.options import (
     CommonOptions,
-    ForceOption,
-    JsonOption,
-    OutOption,
-    PlotsOption,
-    QuietOption,
     ResumeOption,
-    SeedOption,
     WorkersOption,
+    common_options,
     parse_count,
     parse_float_list,
     resolve_workers,
 )
-from orlcli.cli.resume import open_resume, resume_seed, start_log
 from orlcli.errors import ConfigError
 
 COMMAND = "doublepole"
 
 
-def _numbers(text: str | None, field: str) -> tuple[float, ...] | None:
-    """A comma-separated list of finite numbers, or None when the option was not given."""
-    if text is None:
-        return None
+def _numbers(text: str, field: str) -> tuple[float, ...]:
+    """A comma-separated list of finite numbers (the config checks that they are > 0)."""
     if text.strip(" ,") == "":
         raise ConfigError(field, "a non-empty comma-separated list of numbers > 0", "an empty list")
     try:
         return tuple(parse_float_list(text))
     except typer.BadParameter:
         raise ConfigError(field, "a comma-separated list of numbers > 0", text) from None
+
+
+def _listed(text: str) -> typer.models.OptionInfo:
+    """A list option whose default (the paper's grid) the help states."""
+    return typer.Option(help=text, show_default=False)
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -53,6 +47,7 @@ def _names(text: str) -> tuple[str, ...]:
     return parts
 
 
+@common_options
 def doublepole(
     optimizer: Annotated[
         str,
@@ -62,30 +57,17 @@ def doublepole(
     ] = "cma,random",
     sigma0: Annotated[
         str | None,
-        typer.Option(
-            help="CMA-ES initial step sizes (default: 0.001,0.01,0.1,1,5,10,15,20,25,50).",
-            show_default=False,
-        ),
+        _listed("CMA-ES initial step sizes (default: 0.001,0.01,0.1,1,5,10,15,20,25,50)."),
     ] = None,
     theta_max: Annotated[
         str | None,
-        typer.Option(
-            help="Random-search box half-widths (default: 0.001,0.01,0.1,1,5,...,35,50).",
-            show_default=False,
-        ),
+        _listed("Random-search box half-widths (default: 0.001,0.01,0.1,1,5,...,35,50)."),
     ] = None,
     alpha: Annotated[
-        str | None,
-        typer.Option(
-            help="eNAC step sizes (default: 0.0001,0.001,0.01,0.1,0.3).", show_default=False
-        ),
+        str | None, _listed("eNAC step sizes (default: 0.0001,0.001,0.01,0.1,0.3).")
     ] = None,
     nac_sigma: Annotated[
-        str | None,
-        typer.Option(
-            help="eNAC initial exploration sigmas (default: 0.1,1,5,10,15,25,50,100).",
-            show_default=False,
-        ),
+        str | None, _listed("eNAC initial exploration sigmas (default: 0.1,1,5,10,15,25,50,100).")
     ] = None,
     nac_episodes: Annotated[
         int,
@@ -136,33 +118,20 @@ def doublepole(
         ),
     ] = None,
     resume: ResumeOption = None,
-    seed: SeedOption = None,
-    out: OutOption = None,
-    force: ForceOption = False,
-    json_out: JsonOption = False,
-    quiet: QuietOption = False,
-    plots: PlotsOption = True,
+    *,
+    common: CommonOptions,
 ) -> None:
     """Double-pole balancing: CMA-ES vs random search vs eNAC (Table 1 and Figure 1 of the paper).
 
     Writes table1.csv, comparisons.csv, trials.csv, curves.csv, trials.jsonl (the
     resume log) and figure1.png.
     """
-    from orlcli.experiments.doublepole import DoublePoleConfig
+    from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
+    from orlcli.output.figures_doublepole import figures
 
-    options = CommonOptions(out, force, json_out, quiet, plots, seed)
     n_workers = resolve_workers(workers)
-    run_seed = resume_seed(resume, seed, out) if resume is not None else seed_of(options)
-    lists = {
-        name: value
-        for name, value in (
-            ("sigma0", _numbers(sigma0, "sigma0")),
-            ("theta_max", _numbers(theta_max, "theta_max")),
-            ("alpha", _numbers(alpha, "alpha")),
-            ("nac_sigma", _numbers(nac_sigma, "nac_sigma")),
-        )
-        if value is not None
-    }
+    given = {"sigma0": sigma0, "theta_max": theta_max, "alpha": alpha, "nac_sigma": nac_sigma}
+    lists = {name: _numbers(text, name) for name, text in given.items() if text is not None}
     config = DoublePoleConfig(
         optimizers=_names(optimizer),
         nac_episodes=nac_episodes,
@@ -172,120 +141,26 @@ def doublepole(
         max_redraws=max_redraws,
         cma_stop=cma_stop,
         flat_escape=flat_escape,
-        seed=run_seed,
+        seed=run_seed(common, resume),
         **lists,
     )
-    if dask is not None:
-        from orlcli.parallel import check_dask_address
-
-        check_dask_address(dask)
-    done, log = ({}, None)
-    if resume is not None:
-        from orlcli.experiments.doublepole import TrialResult
-
-        done, log = open_resume(resume, COMMAND, config, TrialResult.from_json)
+    check_dask(dask)
     code = execute(
         COMMAND,
-        options,
+        common,
         config,
-        compute=lambda ctx: _compute(ctx, n_workers, dask, done, log),
-        results_of=_results,
-        write=_write,
+        lambda ctx: run_doublepole(
+            config,
+            workers=n_workers,
+            progress=ctx.progress,
+            log=ctx.trial_log(),
+            dask_address=dask,
+        ),
+        figures=figures,
         render=_render,
-        seed=run_seed,
         resume_dir=resume,
     )
     raise typer.Exit(code)
-
-
-def _compute(ctx: RunContext, workers: int, dask: str | None, done: dict, log):
-    from orlcli.experiments.doublepole import run_doublepole, trial_specs
-
-    log = start_log(ctx, COMMAND, log)
-    total = len(trial_specs(ctx.config))
-    if done:
-        ctx.note(f"resuming: {len(done)} of {total} trials already finished")
-    with ctx.progress("trials", total) as advance:
-        advance(len(done))
-
-        def on_trial(result) -> None:
-            log.append(result.key, result.to_json())
-            advance(1)
-
-        return run_doublepole(
-            ctx.config, workers=workers, done=done, on_trial=on_trial, dask_address=dask
-        )
-
-
-def _results(result) -> dict:
-    from orlcli.experiments.doublepole import results_dict
-
-    return results_dict(result)
-
-
-def _write(ctx: RunContext, result) -> None:
-    from orlcli.output.summary import jsonable
-
-    rows = [jsonable(s) for s in result.settings]
-    ctx.run_dir.write_csv("table1.csv", list(rows[0]), [list(r.values()) for r in rows])
-    comparisons = [jsonable(c) for c in result.comparisons]
-    if comparisons:
-        ctx.run_dir.write_csv(
-            "comparisons.csv", list(comparisons[0]), [list(c.values()) for c in comparisons]
-        )
-    ctx.run_dir.write_csv(
-        "trials.csv",
-        [
-            "optimizer",
-            "value",
-            "nac_sigma",
-            "trial",
-            "seed",
-            "solved",
-            "episodes",
-            "best_steps",
-            "stop_reason",
-            "redraws",
-            "fallbacks",
-            "flat_generations",
-            "skipped_updates",
-            *[f"theta_{i}" for i in range(1, 7)],
-        ],
-        [
-            [
-                t.optimizer,
-                t.value,
-                t.nac_sigma,
-                t.trial,
-                t.seed,
-                t.solved,
-                t.episodes,
-                t.best_steps,
-                t.stop_reason,
-                t.redraws,
-                t.fallbacks,
-                t.flat_generations,
-                t.skipped_updates,
-                *t.theta_best,
-            ]
-            for t in result.trials
-        ],
-    )
-    ctx.run_dir.write_csv(
-        "curves.csv",
-        ["optimizer", "parameter", "value", "nac_sigma", "episode", "median", "q25", "q75"],
-        [
-            [c.setting.optimizer, c.setting.parameter, c.setting.value, c.setting.nac_sigma, *p]
-            for c in result.curves
-            for p in zip(c.episodes, c.median, c.q25, c.q75, strict=True)
-        ],
-    )
-    if ctx.options.plots:
-        from orlcli.output import figures_doublepole as figures
-
-        fig = figures.figure1(result)
-        ctx.run_dir.save_figure("figure1.png", fig)
-        figures.close(fig)
 
 
 def _render(console, result) -> None:

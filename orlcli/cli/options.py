@@ -235,7 +235,10 @@ def recorded_options(directory: Path, given: dict[str, Any]) -> dict[str, Any]:
     An option typed now that differs from the interrupted run's value is refused, naming
     each such option with both values.
     """
-    import click
+    try:  # typer >= 0.20 vendors click, with a context stack of its own
+        from typer._click.globals import get_current_context
+    except ImportError:
+        from click import get_current_context
 
     from orlcli.errors import ConfigError
     from orlcli.output.trial_log import LOG_NAME, read_log
@@ -247,7 +250,7 @@ def recorded_options(directory: Path, given: dict[str, Any]) -> dict[str, Any]:
     arguments = header.get("arguments") if isinstance(header, dict) else None
     if not isinstance(arguments, list) or not all(isinstance(a, str) for a in arguments):
         return given
-    ctx = click.get_current_context()
+    ctx = get_current_context()
     try:
         recorded = ctx.command.make_context(ctx.info_name, list(arguments), parent=ctx.parent)
     except Exception:  # the log's arguments no longer parse: the config check decides

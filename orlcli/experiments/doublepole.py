@@ -1,6 +1,6 @@
 """Double-pole balancing with CMA-ES, random weight guessing and eNAC (the paper's Table 1, Fig. 1).
 
-Protocol (Heidrich-Meisner & Igel 2008; SPEC.md "Double-pole balancing"):
+Protocol (Heidrich-Meisner & Igel 2008; docs/doublepole.md "What runs"):
 
 - a *setting* is one optimizer with one value of its swept parameter: CMA-ES with
   an initial step size ``sigma0``, random search with a box ``theta_max``, or eNAC
@@ -34,20 +34,23 @@ import enum
 import math
 import time
 import zlib
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from orlcli.algos.cmaes import BoxedCMAES
-from orlcli.algos.search import Evaluation, run_search
 from orlcli.algos.enac import EpisodicNAC
 from orlcli.algos.random_search import RandomSearch
+from orlcli.algos.search import Evaluation, run_search
 from orlcli.envs import doublepole
 from orlcli.errors import ConfigError
+from orlcli.progress import SILENT, Progress
+from orlcli.records import Table, to_json
 from orlcli.seeding import generator, int_seed
 from orlcli.stats import two_proportions, wilson_interval
+from orlcli.sweep import TrialSink, run_sweep
 
 
 class OptimizerName(enum.StrEnum):
@@ -67,8 +70,8 @@ PAPER_SIGMA0 = (0.001, 0.01, 0.1, 1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 50.0)
 PAPER_THETA_MAX = (0.001, 0.01, 0.1, 1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 50.0)
 PAPER_ALPHA = (0.0001, 0.001, 0.01, 0.1, 0.3)
 PAPER_NAC_SIGMA = (0.1, 1.0, 5.0, 10.0, 15.0, 25.0, 50.0, 100.0)
-#: The paper's Table 1 success counts out of 500 (SPEC.md; the CMA-ES row was damaged
-#: in extraction: sigma0 = 1 reads "~224", 5 and 25 are illegible).
+#: The paper's Table 1 success counts out of 500 (the CMA-ES row of the paper's table is
+#: damaged: sigma0 = 1 reads "~224", 5 and 25 are illegible; docs/paper.md).
 PAPER_CMA = {0.001: 151, 0.01: 172, 0.1: 201, 1.0: 224, 10.0: 144, 15.0: 145, 20.0: 141, 50.0: 161}
 PAPER_RANDOM = {
     0.001: 0,
@@ -293,7 +296,7 @@ def trial_key(setting: Setting, trial: int) -> str:
 
 @dataclass(frozen=True)
 class TrialResult:
-    """One trial; JSON round-trips via to_json/from_json."""
+    """One trial, as the trial log holds it (``orlcli.records.to_json`` / ``from_json``)."""
 
     optimizer: str
     value: float
@@ -320,29 +323,48 @@ class TrialResult:
     def key(self) -> str:
         return trial_key(self.setting, self.trial)
 
-    def to_json(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_json(cls, d: Mapping[str, Any]) -> TrialResult:
-        return cls(
-            optimizer=str(d["optimizer"]),
-            value=float(d["value"]),
-            nac_sigma=None if d["nac_sigma"] is None else float(d["nac_sigma"]),
-            trial=int(d["trial"]),
-            seed=int(d["seed"]),
-            solved=bool(d["solved"]),
-            episodes=int(d["episodes"]),
-            best_steps=int(d["best_steps"]),
-            theta_best=tuple(float(v) for v in d["theta_best"]),
-            stop_reason=str(d["stop_reason"]),
-            redraws=int(d["redraws"]),
-            fallbacks=int(d["fallbacks"]),
-            flat_generations=int(d["flat_generations"]),
-            skipped_updates=int(d["skipped_updates"]),
-            curve=tuple((int(e), int(b)) for e, b in d["curve"]),
-            wall_s=float(d["wall_s"]),
+    def row(self) -> TrialRow:
+        return TrialRow(
+            self.optimizer,
+            self.value,
+            self.nac_sigma,
+            self.trial,
+            self.seed,
+            self.solved,
+            self.episodes,
+            self.best_steps,
+            self.stop_reason,
+            self.redraws,
+            self.fallbacks,
+            self.flat_generations,
+            self.skipped_updates,
+            *self.theta_best,
         )
+
+
+@dataclass(frozen=True)
+class TrialRow:
+    """Row of trials.csv: a trial without its curve and timing, theta_best spread out."""
+
+    optimizer: str
+    value: float
+    nac_sigma: float | None
+    trial: int
+    seed: int
+    solved: bool
+    episodes: int
+    best_steps: int
+    stop_reason: str
+    redraws: int
+    fallbacks: int
+    flat_generations: int
+    skipped_updates: int
+    theta_1: float
+    theta_2: float
+    theta_3: float
+    theta_4: float
+    theta_5: float
+    theta_6: float
 
 
 def setting_stream(setting: Setting) -> tuple[int, int]:
@@ -581,6 +603,27 @@ class CurveSummary:
     q25: tuple[float, ...]
     q75: tuple[float, ...]
 
+    def points(self) -> list[CurvePoint]:
+        s = self.setting
+        return [
+            CurvePoint(s.optimizer, s.parameter, s.value, s.nac_sigma, *p)
+            for p in zip(self.episodes, self.median, self.q25, self.q75, strict=True)
+        ]
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """Row of curves.csv: one setting's quartiles of the best steps so far at one episode."""
+
+    optimizer: str
+    parameter: str
+    value: float
+    nac_sigma: float | None
+    episode: int
+    median: float
+    q25: float
+    q75: float
+
 
 def summarise_curves(setting: Setting, trials: Sequence[TrialResult], budget: int) -> CurveSummary:
     grid = episode_grid(budget)
@@ -602,7 +645,33 @@ class DoublePoleResult:
     settings: tuple[SettingSummary, ...]
     comparisons: tuple[Comparison, ...]
     curves: tuple[CurveSummary, ...]
-    resumed_trials: int  # trials taken from the log instead of being run
+
+    def tables(self) -> tuple[Table, ...]:
+        """table1.csv, comparisons.csv (when CMA-ES ran beside another), trials.csv, curves.csv."""
+        comparisons = (Table("comparisons.csv", Comparison, self.comparisons),)
+        return (
+            Table("table1.csv", SettingSummary, self.settings),
+            *(comparisons if self.comparisons else ()),
+            Table("trials.csv", TrialRow, [t.row() for t in self.trials]),
+            Table("curves.csv", CurvePoint, [p for c in self.curves for p in c.points()]),
+        )
+
+    def results(self) -> dict[str, Any]:
+        """summary.json ``results`` (timings excluded, so identical runs give identical results)."""
+        trials = self.trials
+        return {
+            "settings": [to_json(s) for s in self.settings],
+            "comparisons": [to_json(c) for c in self.comparisons],
+            "totals": {
+                "trials": len(trials),
+                "successes": sum(t.solved for t in trials),
+                "episodes": sum(t.episodes for t in trials),
+                "redraws": sum(t.redraws for t in trials),
+                "fallbacks": sum(t.fallbacks for t in trials),
+                "flat_generations": sum(t.flat_generations for t in trials),
+                "skipped_updates": sum(t.skipped_updates for t in trials),
+            },
+        }
 
 
 def warm_up() -> None:
@@ -613,24 +682,25 @@ def warm_up() -> None:
 
 def run_doublepole(
     config: DoublePoleConfig,
+    *,
     workers: int = 1,
-    done: Mapping[str, TrialResult] | None = None,
-    on_trial: Callable[[TrialResult], None] | None = None,
+    progress: Progress = SILENT,
+    log: TrialSink | None = None,
     dask_address: str | None = None,
 ) -> DoublePoleResult:
-    """Run every trial not in ``done`` (keyed by ``TrialResult.key``), then summarise."""
-    from orlcli.parallel import run_tasks
-
-    done = dict(done or {})
-    specs = trial_specs(config)
-
-    todo = [s for s in specs if s.key not in done]
+    """Every trial (those finished in ``log`` are reused, not rerun), then Table 1 and Fig. 1."""
     warm_up()
-    callback = None if on_trial is None else (lambda _i, r: on_trial(r))
-    extra = {} if dask_address is None else {"dask_address": dask_address}
-    fresh = run_tasks(run_trial, todo, workers, on_result=callback, **extra)
-    by_key = {**done, **{r.key: r for r in fresh}}
-    trials = tuple(by_key[s.key] for s in specs)
+    trials = tuple(
+        run_sweep(
+            run_trial,
+            trial_specs(config),
+            TrialResult,
+            workers=workers,
+            progress=progress,
+            log=log,
+            dask_address=dask_address,
+        )
+    )
     by_setting: dict[Setting, list[TrialResult]] = {s: [] for s in config.settings}
     for t in trials:
         by_setting[t.setting].append(t)
@@ -640,30 +710,4 @@ def run_doublepole(
         mine = by_setting[setting]
         rows.append(summarise_setting(setting, mine, config.start_radius))
         curves.append(summarise_curves(setting, mine, config.budget))
-    return DoublePoleResult(
-        config,
-        trials,
-        tuple(rows),
-        compare_with_cma(rows),
-        tuple(curves),
-        len(specs) - len(todo),
-    )
-
-
-def results_dict(result: DoublePoleResult) -> dict[str, Any]:
-    """summary.json ``results`` (timings excluded, so identical runs give identical results)."""
-    from orlcli.output.summary import jsonable
-
-    return {
-        "settings": [jsonable(s) for s in result.settings],
-        "comparisons": [jsonable(c) for c in result.comparisons],
-        "totals": {
-            "trials": len(result.trials),
-            "successes": sum(t.solved for t in result.trials),
-            "episodes": sum(t.episodes for t in result.trials),
-            "redraws": sum(t.redraws for t in result.trials),
-            "fallbacks": sum(t.fallbacks for t in result.trials),
-            "flat_generations": sum(t.flat_generations for t in result.trials),
-            "skipped_updates": sum(t.skipped_updates for t in result.trials),
-        },
-    }
+    return DoublePoleResult(config, trials, tuple(rows), compare_with_cma(rows), tuple(curves))

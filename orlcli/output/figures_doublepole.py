@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 from orlcli.experiments.doublepole import CurveSummary, DoublePoleResult
-from orlcli.output.plotting import close, plain_log_ticks, pyplot
+from orlcli.output.plotting import plain_log_ticks, subplots
 
 #: Lines per panel at most; eNAC's 40-setting grid is cut to one step size.
 MAX_LINES = 12
@@ -24,8 +24,6 @@ TITLES = {
     "random": "random weight guessing (Fig. 1b)",
     "nac": "episodic NAC (Fig. 1c)",
 }
-
-__all__ = ["close", "figure1"]
 
 
 def _panel_curves(curves: list[CurveSummary]) -> tuple[list[CurveSummary], str]:
@@ -46,12 +44,14 @@ def _legend(curve: CurveSummary) -> str:
 
 
 def figure1(result: DoublePoleResult) -> Any:
-    plt = pyplot()
+    """Fig. 1: one panel per optimizer, one line (median) and band (quartiles) per setting."""
+    from matplotlib import colormaps
+
     optimizers = list(dict.fromkeys(c.setting.optimizer for c in result.curves))
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         1, len(optimizers), figsize=(5.2 * len(optimizers), 4.2), squeeze=False, sharey=True
     )
-    cmap = plt.get_cmap("viridis")
+    cmap = colormaps["viridis"]
     for ax, name in zip(axes[0], optimizers, strict=True):
         curves, cut = _panel_curves([c for c in result.curves if c.setting.optimizer == name])
         for i, c in enumerate(curves):
@@ -75,3 +75,8 @@ def figure1(result: DoublePoleResult) -> Any:
     fig.suptitle(f"Double-pole balancing, {trials} trials per setting", fontsize=11)
     fig.tight_layout()
     return fig
+
+
+def figures(result: DoublePoleResult) -> list[tuple[str, Any]]:
+    """Every figure of a run, with its file name."""
+    return [("figure1.png", figure1(result))]

@@ -169,6 +169,7 @@ def test_boxed_cmaes_same_seed_same_candidates() -> None:
 # ----------------------------------------------------------------------------- RandomSearch
 
 
+@pytest.mark.slow
 def test_random_search_draws_inside_the_box_and_is_seeded() -> None:
     for theta_max in (0.001, 5.0, 50.0):
         opt = RandomSearch(6, theta_max, np.random.default_rng(4), batch=100)
@@ -253,6 +254,7 @@ def test_natural_gradient_quadratic_bandit_is_exact() -> None:
     assert baseline == pytest.approx(-((theta - c) ** 2 + s**2), rel=1e-10)
 
 
+@pytest.mark.slow
 def test_natural_gradient_recovers_a_nonlinear_bandit_within_standard_errors() -> None:
     # r(a) = exp(-(a - c)^2 / 2) is not linear in the features; the regression is then
     # an estimate of F^-1 grad J with J = exp(-d^2 / (2 (1 + s^2))) / sqrt(1 + s^2).

@@ -1,13 +1,12 @@
-"""``orl doublepole`` end to end: files, numbers, workers, Dask, resume and bad input."""
+"""``orl doublepole`` end to end: files, numbers, workers, Dask, resume, bad input, the docs."""
 
 from __future__ import annotations
 
 import csv
 import json
+import re
 import shutil
-import socket
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +15,7 @@ from orltest import load_summary, run_orl
 
 from orlcli.cli.app import app
 from orlcli.experiments.doublepole import paper_successes
+from orlcli.output.rundir import LOCK_NAME
 from orlcli.stats import wilson_interval
 
 SWEEP = [
@@ -72,7 +72,7 @@ def test_sweep_writes_its_files_and_the_numbers_agree(sweep) -> None:
     assert summary["command"] == "doublepole" and summary["seed"] == 5
     expected = {*CSVS, "trials.jsonl", "summary.json"}
     assert set(summary["files"]) == expected
-    assert sorted(p.name for p in out.iterdir()) == sorted(expected)
+    assert sorted(p.name for p in out.iterdir() if p.name != LOCK_NAME) == sorted(expected)
     settings = summary["results"]["settings"]
     assert [(s["optimizer"], s["parameter"], s["value"]) for s in settings] == [
         ("cma", "sigma0", 1.0),
@@ -133,6 +133,7 @@ def test_sweep_writes_its_files_and_the_numbers_agree(sweep) -> None:
     )
 
 
+@pytest.mark.slow
 def test_workers_do_not_change_results_in_a_real_process(sweep, tmp_path: Path) -> None:
     out, summary = sweep
     two = tmp_path / "w2"
@@ -152,30 +153,14 @@ def test_workers_do_not_change_results_in_a_real_process(sweep, tmp_path: Path) 
 # ----------------------------------------------------------------------------- Dask
 
 
-@pytest.fixture(scope="module")
-def scheduler() -> Iterator[str]:
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as local:
-        yield local.scheduler_address
-
-
-def _closed_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def test_a_sweep_through_dask_equals_a_local_run(sweep, scheduler: str, runner, tmp_path) -> None:
+@pytest.mark.slow
+def test_a_sweep_through_dask_equals_a_local_run(
+    sweep, dask_scheduler: str, runner, tmp_path
+) -> None:
     out, summary = sweep
     remote = tmp_path / "dask"
     result = runner.invoke(
-        app, [*SWEEP, *SEED, "--dask", scheduler, "--json", "--out", str(remote)]
+        app, [*SWEEP, *SEED, "--dask", dask_scheduler, "--json", "--out", str(remote)]
     )
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["results"] == summary["results"]
@@ -183,11 +168,13 @@ def test_a_sweep_through_dask_equals_a_local_run(sweep, scheduler: str, runner, 
         assert (out / name).read_bytes() == (remote / name).read_bytes(), name
 
 
-def test_an_unreachable_dask_address_exits_2_quickly(runner, tmp_path: Path) -> None:
-    address = f"tcp://127.0.0.1:{_closed_port()}"
+def test_an_unreachable_dask_address_exits_2_quickly(
+    runner, tmp_path: Path, closed_port: int
+) -> None:
+    address = f"tcp://127.0.0.1:{closed_port}"
     out = tmp_path / "never"
     started = time.monotonic()
-    result = runner.invoke(app, [*SWEEP, "--dask", address, "--out", str(out)])
+    result = runner.invoke(app, [*SWEEP, *SEED, "--dask", address, "--out", str(out)])
     assert time.monotonic() - started < 15
     assert result.exit_code == 2, result.output
     line = result.stderr.strip()
@@ -218,6 +205,21 @@ def test_resume_finishes_an_interrupted_sweep(sweep, runner, tmp_path: Path) -> 
     redone = [json.loads(x)["key"] for x in log[6:]]
     assert sorted(redone) == sorted(json.loads(x)["key"] for x in lines[5:])
     assert load_summary(cut)["seed"] == 5
+
+
+def test_resume_alone_reuses_the_interrupted_runs_options(sweep, runner, tmp_path: Path) -> None:
+    out, summary = sweep
+    cut = tmp_path / "cut"
+    shutil.copytree(out, cut)
+    lines = (out / "trials.jsonl").read_text().splitlines()
+    (cut / "trials.jsonl").write_text("\n".join(lines[:3]) + "\n")
+    for name in (*CSVS, "summary.json"):
+        (cut / name).unlink()
+    result = runner.invoke(app, ["doublepole", "--no-plots", "--json", "--resume", str(cut)])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["results"] == summary["results"]
+    for name in CSVS:
+        assert (out / name).read_bytes() == (cut / name).read_bytes(), name
 
 
 def test_resume_refuses_a_different_run(sweep, runner, tmp_path: Path) -> None:
@@ -269,7 +271,8 @@ def test_resume_refuses_a_different_run(sweep, runner, tmp_path: Path) -> None:
 )
 def test_bad_options_exit_2_and_leave_nothing(runner, tmp_path: Path, argv, option) -> None:
     out = tmp_path / "never"
-    result = runner.invoke(app, ["doublepole", *argv, "--out", str(out)])
+    # with --seed, so the only line on stderr is the error (a drawn seed is announced)
+    result = runner.invoke(app, ["doublepole", *argv, *SEED, "--out", str(out)])
     assert result.exit_code == 2, result.output
     assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
@@ -313,3 +316,26 @@ def test_the_table_never_cuts_a_setting_label(runner, tmp_path: Path) -> None:
     assert "…" not in first_column
     expected = "randomtheta_max=0.001randomtheta_max=0.01nacalpha=0.0001nac_sigma=100"
     assert first_column == expected
+
+
+# ----------------------------------------------------------------------------- docs
+
+
+def test_the_from_python_snippet_of_the_docs_runs_and_matches_the_cli(
+    runner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    page = (Path(__file__).resolve().parents[2] / "docs" / "doublepole.md").read_text()
+    section = page.split("## From Python", 1)[1]
+    snippet = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(snippet, "docs/doublepole.md", "exec"), {})
+    assert capsys.readouterr().out == "3\n"
+    argv = ["doublepole", "--optimizer", "cma", "--sigma0", "1", "--trials", "3", "--seed", "1"]
+    cli = tmp_path / "cli"
+    result = runner.invoke(app, [*argv, "--workers", "1", "--no-plots", "--out", str(cli)])
+    assert result.exit_code == 0, result.output
+    library = tmp_path / "runs" / "doublepole-py"
+    names = ("table1.csv", "trials.csv", "curves.csv")
+    assert sorted(p.name for p in library.iterdir()) == sorted(names)  # no comparisons: CMA alone
+    for name in names:
+        assert (library / name).read_bytes() == (cli / name).read_bytes(), name

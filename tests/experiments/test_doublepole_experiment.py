@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -15,6 +16,7 @@ from orlcli.experiments.doublepole import (
     DoublePoleConfig,
     LinearPolicyEvaluator,
     Setting,
+    TrialResult,
     best_so_far_curve,
     curve_values,
     episode_grid,
@@ -23,11 +25,26 @@ from orlcli.experiments.doublepole import (
     run_trial,
     trial_specs,
 )
+from orlcli.records import from_json, to_json
 from orlcli.stats import two_proportions, wilson_interval
 
 
 def timeless(result):
     return dataclasses.replace(result, wall_s=0.0)
+
+
+class MemoryLog:
+    """A trial log in memory: ``finished`` as it was opened, ``appended`` since."""
+
+    def __init__(self, finished: dict | None = None) -> None:
+        self._finished = dict(finished or {})
+        self.appended: dict[str, object] = {}
+
+    def finished(self) -> dict:
+        return dict(self._finished)
+
+    def append(self, key: str, result: object) -> None:
+        self.appended[key] = result
 
 
 def spec_of(optimizer: str, value: float, seed: int, trial: int = 1, **kw):
@@ -216,7 +233,7 @@ def test_linear_policy_evaluator_matches_the_kernel() -> None:
     rng = np.random.default_rng(0)
     thetas = rng.uniform(-20, 20, size=(8, 6))
     thetas[3] = doublepole.THETA_STAR
-    result = LinearPolicyEvaluator().evaluate(thetas, 0)
+    result = LinearPolicyEvaluator().evaluate(thetas)
     steps = doublepole.rollout_linear(thetas)
     np.testing.assert_array_equal(result.fitness, -steps.astype(float))
     np.testing.assert_array_equal(result.solved, steps >= 1000)
@@ -226,7 +243,7 @@ def test_linear_policy_evaluator_matches_the_kernel() -> None:
     # 7 columns: sigma 0 rows are the deterministic policy, others stochastic
     sigmas = np.array([0.0, 1.0, 0.0, 5.0, 0.0, 0.5, 2.0, 0.0])
     candidates = np.column_stack([thetas, sigmas])
-    mixed = LinearPolicyEvaluator(np.random.default_rng(5)).evaluate(candidates, 10)
+    mixed = LinearPolicyEvaluator(np.random.default_rng(5)).evaluate(candidates)
     zero = sigmas == 0
     np.testing.assert_array_equal(-mixed.fitness[zero], steps[zero])
     assert all(mixed.records[i][1] is None for i in np.flatnonzero(zero))
@@ -343,8 +360,12 @@ def test_run_doublepole_summaries_agree_with_the_trials_and_reuse_done_ones() ->
         optimizers=("cma", "random"), sigma0=(1.0,), theta_max=(5.0, 1.0), trials=3, seed=1,
         budget=10000,
     )  # fmt: skip
-    result = run_doublepole(config, workers=1)
-    assert len(result.trials) == 9 and result.resumed_trials == 0
+    log = MemoryLog()
+    result = run_doublepole(config, workers=1, log=log)
+    assert len(result.trials) == 9
+    # every trial went to the log as it finished, keyed as the specs are
+    assert sorted(log.appended) == sorted(s.key for s in trial_specs(config))
+    assert all(log.appended[t.key] == to_json(t) for t in result.trials)
     assert [s.label for s in result.settings] == [
         "cma sigma0=1",
         "random theta_max=5",
@@ -372,11 +393,11 @@ def test_run_doublepole_summaries_agree_with_the_trials_and_reuse_done_ones() ->
     assert first.better == "neither"  # 3 trials cannot tell them apart
     curve = result.curves[0]
     assert curve.episodes[-1] == 10000 and curve.median[-1] == 1000.0
-    # trials already done are taken as they are and not rerun
-    done = {t.key: t for t in result.trials[:4]}
-    marked = {k: dataclasses.replace(t, wall_s=-1.0) for k, t in done.items()}
-    again = run_doublepole(config, workers=1, done=marked)
-    assert again.resumed_trials == 4
+    # trials already in the log are taken as they are and not rerun
+    marked = {t.key: to_json(dataclasses.replace(t, wall_s=-1.0)) for t in result.trials[:4]}
+    resumed = MemoryLog(marked)
+    again = run_doublepole(config, workers=1, log=resumed)
+    assert sorted(resumed.appended) == sorted(t.key for t in result.trials[4:])
     assert [t.wall_s for t in again.trials[:4]] == [-1.0] * 4
     assert [timeless(t) for t in again.trials] == [timeless(t) for t in result.trials]
     assert again.settings == result.settings
@@ -392,3 +413,59 @@ def test_a_start_radius_run_has_no_paper_count() -> None:
     near = dataclasses.replace(config, start_radius=0.1)
     row = run_doublepole(near, workers=1).settings[0]
     assert (row.paper_successes, row.paper_rate, row.paper_p_value) == (None, None, None)
+
+
+# ----------------------------------------------------------------------------- records
+
+
+def test_a_trial_round_trips_through_the_log_json() -> None:
+    for spec in trial_specs(
+        DoublePoleConfig(
+            optimizers=("cma", "nac"), sigma0=(1.0,), alpha=(0.1,), nac_sigma=(1.0,), trials=1,
+            budget=60, seed=2,
+        )
+    ):  # fmt: skip
+        trial = run_trial(spec)
+        back = from_json(TrialResult, json.loads(json.dumps(to_json(trial))))
+        assert back == trial and back.key == spec.key
+        assert isinstance(back.theta_best, tuple) and isinstance(back.curve[0], tuple)
+    with pytest.raises((KeyError, TypeError, ValueError)):
+        from_json(TrialResult, {**to_json(trial), "episodes": "many"})
+
+
+def test_tables_have_the_columns_of_the_csv_files() -> None:
+    config = DoublePoleConfig(
+        optimizers=("cma", "nac"), sigma0=(1.0,), alpha=(0.1,), nac_sigma=(1.0,), trials=2,
+        budget=30, seed=2,
+    )  # fmt: skip
+    result = run_doublepole(config)
+    tables = {t.file: t for t in result.tables()}
+    assert list(tables) == ["table1.csv", "comparisons.csv", "trials.csv", "curves.csv"]
+    assert tables["table1.csv"].header[:6] == (
+        "optimizer", "parameter", "value", "nac_sigma", "label", "trials",
+    )  # fmt: skip
+    assert tables["trials.csv"].header == (
+        "optimizer", "value", "nac_sigma", "trial", "seed", "solved", "episodes", "best_steps",
+        "stop_reason", "redraws", "fallbacks", "flat_generations", "skipped_updates",
+        *[f"theta_{i}" for i in range(1, 7)],
+    )  # fmt: skip
+    assert tables["curves.csv"].header == (
+        "optimizer", "parameter", "value", "nac_sigma", "episode", "median", "q25", "q75",
+    )  # fmt: skip
+    first = result.trials[0]
+    row = next(tables["trials.csv"].rows())
+    assert row == (
+        first.optimizer, first.value, first.nac_sigma, first.trial, first.seed, first.solved,
+        first.episodes, first.best_steps, first.stop_reason, first.redraws, first.fallbacks,
+        first.flat_generations, first.skipped_updates, *first.theta_best,
+    )  # fmt: skip
+    curve = result.curves[1]
+    points = [r for r in tables["curves.csv"].rows() if r[0] == "nac"]
+    assert [p[4:] for p in points] == list(
+        zip(curve.episodes, curve.median, curve.q25, curve.q75, strict=True)
+    )
+    assert all(p[:4] == ("nac", "alpha", 0.1, 1.0) for p in points)
+    # CMA-ES alone has nothing to be compared with: no comparisons.csv
+    alone = run_doublepole(dataclasses.replace(config, optimizers=("cma",)))
+    assert [t.file for t in alone.tables()] == ["table1.csv", "trials.csv", "curves.csv"]
+    assert alone.results()["comparisons"] == []

@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 
 import pytest
+from matplotlib.figure import Figure
 
 from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
 from orlcli.output import figures_doublepole as figures
@@ -25,15 +26,15 @@ def test_figure1_draws_every_optimizer_without_warnings(budget: int) -> None:
     result = run_doublepole(config, workers=1)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # e.g. a singular log axis at budget 1
-        fig = figures.figure1(result)
-    try:
-        axes = fig.axes
-        assert [ax.get_title().split(" (")[0] for ax in axes] == [
-            "CMA-ES",
-            "random weight guessing",
-            "episodic NAC",
-        ]
-        assert [len(ax.get_lines()) for ax in axes] == [1, 2, 1]
-        assert axes[0].get_xlim()[0] == 1
-    finally:
-        figures.close(fig)
+        drawn = figures.figures(result)
+    assert [name for name, _ in drawn] == ["figure1.png"]
+    fig = drawn[0][1]
+    assert isinstance(fig, Figure) and fig.canvas.manager is None  # not pyplot's
+    axes = fig.axes
+    assert [ax.get_title().split(" (")[0] for ax in axes] == [
+        "CMA-ES",
+        "random weight guessing",
+        "episodic NAC",
+    ]
+    assert [len(ax.get_lines()) for ax in axes] == [1, 2, 1]
+    assert axes[0].get_xlim()[0] == 1
