@@ -53,3 +53,62 @@ class Square:
 
 def square(spec: SquareSpec) -> Square:
     return Square(spec.index, spec.index**2)
+
+
+# ----------------------------------------------------------------------------- gymnasium replays
+# The independent check of the compiled CartPole kernel: the plain gymnasium loop.
+
+
+@dataclass(frozen=True)
+class GymEpisode:
+    """One episode of a 4-5-1 network in gymnasium's own ``CartPole-v1``, step by step."""
+
+    states: object  # (steps + 1, 4) float64 array of ``env.unwrapped.state``, the start first
+    observations: object  # (steps + 1, 4) float32 array: what reset and step returned
+    actions: object  # (steps,) int array: the policy's actions
+    rewards: list[float]
+    truncated: bool  # ended by the 500-step limit, not by a fall
+
+    @property
+    def steps(self) -> int:
+        return len(self.rewards)
+
+
+def gymnasium_episode(
+    vector: object, bias: bool, seed: int, *, mirrored: bool = False
+) -> GymEpisode:
+    """Run the network ``vector`` in ``gymnasium.make("CartPole-v1")`` from ``reset(seed=seed)``.
+
+    One torch forward per step (``MLPPolicy.act``), as the course notebook does it, so it
+    never touches the compiled kernel. ``mirrored`` negates the start state first (the
+    reflected start of the mirror-symmetry test).
+    """
+    import gymnasium
+    import numpy as np
+
+    from orlcli.policies.mlp import MLPPolicy
+
+    policy = MLPPolicy.from_vector(np.asarray(vector, dtype=np.float64), bias)
+    env = gymnasium.make("CartPole-v1")
+    try:
+        obs, _ = env.reset(seed=seed)
+        if mirrored:
+            env.unwrapped.state = -np.array(env.unwrapped.state)
+            obs = np.array(env.unwrapped.state, dtype=np.float32)
+        states = [np.array(env.unwrapped.state, dtype=np.float64)]
+        observations, actions, rewards = [obs], [], []
+        truncated = False
+        while True:
+            action = policy.act(obs)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            actions.append(action)
+            rewards.append(float(reward))
+            observations.append(obs)
+            states.append(np.array(env.unwrapped.state, dtype=np.float64))
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    return GymEpisode(
+        np.array(states), np.array(observations), np.array(actions), rewards, bool(truncated)
+    )

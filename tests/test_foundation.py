@@ -93,6 +93,7 @@ def test_child_sequences_are_stable_and_distinct() -> None:
     assert a != c
 
 
+@pytest.mark.slow
 def test_executor_order_and_workers_agree() -> None:
     import math
 
@@ -114,6 +115,7 @@ def test_root_help_and_version(runner) -> None:
     assert result.output.strip().startswith("orl ")
 
 
+@pytest.mark.slow
 def test_help_does_not_import_heavy_libraries() -> None:
     import subprocess
     import sys
@@ -129,7 +131,8 @@ def test_help_does_not_import_heavy_libraries() -> None:
     assert out.stdout.strip() == ""
 
 
-def test_ctrl_c_exits_130_and_keeps_finished_files(tmp_path: Path) -> None:
+@pytest.mark.slow
+def test_ctrl_c_exits_130_and_leaves_nothing_half_written(tmp_path: Path) -> None:
     import signal
     import subprocess
     import sys
@@ -138,7 +141,7 @@ def test_ctrl_c_exits_130_and_keeps_finished_files(tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     code = (
         "import time, orlcli.experiments.gauss as g\n"
-        "def slow(config):\n"
+        "def slow(config, **options):\n"
         "    open({!r}, 'w').close()\n"
         "    time.sleep(60)\n"
         "g.run_gauss = slow\n"
@@ -158,8 +161,9 @@ def test_ctrl_c_exits_130_and_keeps_finished_files(tmp_path: Path) -> None:
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130
     assert "Traceback" not in stderr
-    assert out.is_dir()  # the run directory (and anything finished) is kept
-    assert not any(p.name.endswith(".tmp") for p in out.iterdir())
+    # An interrupted run leaves the directory as it was: this one was new and gauss had
+    # finished nothing, so it is gone (a sweep keeps its trial log; the sweep tests check it).
+    assert not out.exists()
 
 
 def test_written_files_have_normal_permissions(tmp_path: Path) -> None:
@@ -169,6 +173,7 @@ def test_written_files_have_normal_permissions(tmp_path: Path) -> None:
     assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # as open() would, not mkstemp's 0600
 
 
+@pytest.mark.slow
 def test_executor_stops_promptly_and_keeps_finished_results() -> None:
     import time
 

@@ -27,6 +27,7 @@ def test_t_band_is_per_column() -> None:
     assert np.array_equal(single_low, single_mean) and np.array_equal(single_high, single_mean)
 
 
+@pytest.mark.slow
 def test_median_interval_covers_at_least_the_level() -> None:
     rng = np.random.default_rng(1)
     hits = 0

@@ -6,21 +6,14 @@ from typing import Annotated
 
 import typer
 
-from orlcli.cli.common import RunContext, execute, seed_of
-from orlcli.cli.options import (
-    CommonOptions,
-    ForceOption,
-    JsonOption,
-    OutOption,
-    PlotsOption,
-    QuietOption,
-    SeedOption,
-    parse_count,
-    parse_float_list,
-)
+from orlcli.cli.common import execute, run_seed
+from orlcli.cli.options import CommonOptions, common_options, parse_count, parse_float_list
 from orlcli.errors import ConfigError
 
+COMMAND = "landscape"
 
+
+@common_options
 def landscape(
     slice_: Annotated[
         list[str] | None,
@@ -58,12 +51,8 @@ def landscape(
         int,
         typer.Option(parser=parse_count, help="Episode cap (1 to 100000); the paper's is 1000."),
     ] = 1000,
-    seed: SeedOption = None,
-    out: OutOption = None,
-    force: ForceOption = False,
-    json: JsonOption = False,
-    quiet: QuietOption = False,
-    plots: PlotsOption = True,
+    *,
+    common: CommonOptions,
 ) -> None:
     """Map steps balanced over 2-D slices of the linear-policy space (paper Fig. 2).
 
@@ -72,28 +61,22 @@ def landscape(
     steps), landscape.png and summary.json. Deterministic: --seed is recorded but
     changes nothing (there is no randomness).
     """
-    from orlcli.experiments.landscape import LandscapeConfig
+    from orlcli.experiments.landscape import LandscapeConfig, run_landscape
+    from orlcli.output.figures_landscape import figures
 
-    options = CommonOptions(out, force, json, quiet, plots, seed)
-    fields = {
-        "span": _span(span),
-        "grid": grid,
-        "max_steps": max_steps,
-    }
+    fields = {"span": _span(span), "grid": grid, "max_steps": max_steps}
     if slice_:
         fields["slices"] = tuple(_slice(text) for text in slice_)
     if center is not None:
         fields["center"] = tuple(_floats(center, "--center"))
-    config = LandscapeConfig(**fields)
+    config = LandscapeConfig(**fields, seed=run_seed(common))
     code = execute(
-        "landscape",
-        options,
+        COMMAND,
+        common,
         config,
-        compute=_compute,
-        results_of=lambda result: result.results(),
-        write=_write,
+        lambda ctx: run_landscape(config, progress=ctx.progress),
+        figures=figures,
         render=_render,
-        seed=seed_of(options),
     )
     raise typer.Exit(code)
 
@@ -119,33 +102,6 @@ def _slice(text: str) -> tuple[int, int]:
     if len(parts) != 2 or not all(p.isdigit() for p in parts):
         raise ConfigError("slice", "two coordinates i,j in 1..6, e.g. 2,6", text)
     return (int(parts[0]), int(parts[1]))
-
-
-def _compute(ctx: RunContext):
-    from orlcli.experiments.landscape import run_landscape
-
-    config = ctx.config
-    description = f"{len(config.slices)} slices of {config.grid}x{config.grid} episodes"
-    with ctx.progress(description, config.episodes) as advance:
-        return run_landscape(config, progress=advance)
-
-
-def _write(ctx: RunContext, result) -> None:
-    from orlcli.experiments.landscape import csv_rows
-
-    for piece in result.slices:
-        ctx.run_dir.write_csv(
-            f"{piece.name}.csv",
-            [f"theta_{piece.i}", f"theta_{piece.j}", "steps"],
-            csv_rows(piece),
-        )
-    if ctx.options.plots:
-        from orlcli.output.figures_landscape import landscape_figure
-        from orlcli.output.plotting import close
-
-        figure = landscape_figure(result)
-        ctx.run_dir.save_figure("landscape.png", figure)
-        close(figure)
 
 
 def _render(console, result) -> None:
@@ -181,7 +137,7 @@ def _render(console, result) -> None:
         ("neighbour change", [fmt(s["neighbour_change_fraction"], 3) for s in slices]),
         ("center cell", ["n/a" if s["center_cell"] is None else s["center_cell"] for s in slices]),
     ]
-    where = "theta*" if res["center_is_theta_star"] else "the center"
+    where = "theta*" if cfg.center_is_theta_star else "the center"
     console.print(
         table(
             f"Steps balanced on {cfg.grid}x{cfg.grid} grids around {where} "
@@ -193,4 +149,4 @@ def _render(console, result) -> None:
 
 
 def register(app: typer.Typer) -> None:
-    app.command("landscape")(landscape)
+    app.command(COMMAND)(landscape)

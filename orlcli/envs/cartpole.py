@@ -118,16 +118,6 @@ def mlp_output(params: np.ndarray, bias: bool, obs: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def mlp_outputs(params: np.ndarray, bias: bool, obs: np.ndarray) -> np.ndarray:
-    """Outputs of N networks (rows of ``params``) on N observations (rows of ``obs``)."""
-    n = params.shape[0]
-    out = np.empty(n)
-    for i in range(n):
-        out[i] = mlp_output(params[i], bias, obs[i])
-    return out
-
-
-@njit(cache=True)
 def _episode(params, bias, start, max_steps, trace_states, trace_act, record):
     x, x_dot, theta, theta_dot = start[0], start[1], start[2], start[3]
     obs = np.empty(4, dtype=np.float32)

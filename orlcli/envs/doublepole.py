@@ -5,7 +5,7 @@ Two poles of different length hinged side by side on one cart that moves on a
 track with friction; the agent pushes the cart with a continuous force and must
 keep both poles up. The set-up is the authors' own simulator, later published in
 the Shark library as ``DoublePole`` ("based on code written by Verena
-Heidrich-Meisner"); SPEC.md "Double-pole balancing" explains why it, and not the
+Heidrich-Meisner"); docs/paper.md ("What was set up") explains why it, and not the
 paper's garbled footnote, is the definition. The Gymnasium registration of the
 same dynamics is ``orl/DoublePole-v0`` (``orlcli.envs.doublepole_env``).
 
@@ -40,7 +40,8 @@ mu_c = 5e-4 and pole friction mu_p = 2e-6. With l_i the half-length:
 with sgn(0) = 0. Classical RK4 with step tau = 0.01 s, two RK4 steps per control
 step (0.02 s) with the force held across both; the RK4 arithmetic follows the
 simulator's order of operations, because the landscape is chaotic near the optimum
-(SPEC.md: perturbations of 1e-9 change the count) and rounding order is part of it.
+(perturbations of 1e-9 change the count: docs/paper.md, "How sensitive theta* is") and
+rounding order is part of it.
 
 ## Start, reward, end
 Every episode starts at ``[0, 0, 1 degree, 0, 0, 0]`` (deterministic). The reward
@@ -122,12 +123,6 @@ def accelerations(force: float, y1: float, y2: float, y3: float, y4: float, y5: 
 
 
 @njit(cache=True)
-def derivatives(force: float, y: np.ndarray, dydx: np.ndarray) -> None:
-    """The accelerations of state ``y`` under ``force`` into dydx[1], dydx[3], dydx[5]."""
-    dydx[1], dydx[3], dydx[5] = accelerations(force, y[1], y[2], y[3], y[4], y[5])
-
-
-@njit(cache=True)
 def _rk4(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
     """One classical RK4 step of length TAU on scalars, in the simulator's order of operations.
 
@@ -178,12 +173,6 @@ def _step(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y
         and -ANGLE_LIMIT <= y4 <= ANGLE_LIMIT
     )
     return y0, y1, y2, y3, y4, y5, not inside
-
-
-@njit(cache=True)
-def rk4_step(force: float, y: np.ndarray) -> None:
-    """One classical RK4 step of length TAU, in place on ``y``."""
-    y[0], y[1], y[2], y[3], y[4], y[5] = _rk4(force, y[0], y[1], y[2], y[3], y[4], y[5])
 
 
 @njit(cache=True)

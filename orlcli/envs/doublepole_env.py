@@ -14,7 +14,6 @@ import numpy as np
 from gymnasium import spaces
 
 from orlcli.envs import doublepole as dp
-from orlcli.errors import ConfigError
 
 
 class DoublePoleEnv(gym.Env):
@@ -25,8 +24,8 @@ class DoublePoleEnv(gym.Env):
     keep both poles up for 20 s. This is the benchmark of Heidrich-Meisner & Igel,
     "Evolution Strategies for Direct Policy Search" (PPSN 2008), in the set-up of the
     authors' own simulator, later published in the Shark library as ``DoublePole``
-    ("based on code written by Verena Heidrich-Meisner"). ``SPEC.md`` ("Double-pole
-    balancing") is the definition; the dynamics are those of the compiled kernel
+    ("based on code written by Verena Heidrich-Meisner"), which is the definition
+    (docs/paper.md, "What was set up"); the dynamics are those of the compiled kernel
     ``orlcli.envs.doublepole`` (one function, shared with the batched evaluation).
 
     ## Action Space
@@ -113,12 +112,13 @@ class DoublePoleEnv(gym.Env):
 
     def __init__(self, render_mode: str | None = None) -> None:
         if render_mode is not None:
-            raise ConfigError("render_mode", "None (DoublePole does not render)", render_mode)
+            raise ValueError(
+                f"render_mode must be None (DoublePole does not render), got {render_mode!r}"
+            )
         self.render_mode = render_mode
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(dp.N_STATE,), dtype=np.float64)
         self.action_space = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64)
         self.max_steps = dp.MAX_STEPS
-        # Scratch argument of control_step, which no longer uses it (kept for its signature).
         self._state = np.array(dp.START_STATE, dtype=np.float64)
         self._steps = 0
         self._done = True
@@ -133,7 +133,9 @@ class DoublePoleEnv(gym.Env):
         else:
             s = np.array(start, dtype=np.float64)
             if s.shape != (dp.N_STATE,) or not np.all(np.isfinite(s)):
-                raise ConfigError("state", f"{dp.N_STATE} finite numbers", start)
+                raise ValueError(
+                    f"options['state'] must be {dp.N_STATE} finite numbers, got {start!r}"
+                )
             self._state = s
         self._steps = 0
         self._done = False
@@ -152,7 +154,6 @@ class DoublePoleEnv(gym.Env):
         return self._obs(), 1.0, failed, truncated, self._info()
 
     def _obs(self) -> np.ndarray:
-        # The same division as the kernel's policy input (state / scale, elementwise).
         return dp.normalise(self._state)
 
     def _info(self) -> dict[str, Any]:

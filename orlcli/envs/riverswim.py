@@ -11,13 +11,17 @@ States are 0..S-1 in code and 1..S for users; state 0 is the left bank and S-1
 No episodes and no resets; interaction starts at state 0 (the slides' state 1).
 Variant ``uniform-reward`` draws the (L, right) reward from Unif[0, 2] each time;
 its mean is unchanged, so the mean model (and Q*, pi*) is the same.
+
+>>> P, R = riverswim_model(4)
+>>> P.shape, P[1, RIGHT].tolist(), float(R[3, RIGHT])
+((4, 2, 4), [0.05, 0.55, 0.4, 0.0], 1.0)
+>>> noisy_pair(4, "uniform-reward")
+(3, 1)
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from orlcli.errors import ConfigError
 
 LEFT, RIGHT = 0, 1
 ACTION_NAMES = ("left", "right")
@@ -27,7 +31,7 @@ VARIANTS = ("standard", "uniform-reward")
 def riverswim_model(n_states: int) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(P, R)`` of S-state RiverSwim: P is S x 2 x S, R is S x 2 (mean rewards)."""
     if n_states < 2:
-        raise ConfigError("states", "an integer >= 2", n_states)
+        raise ValueError(f"n_states must be an integer >= 2, got {n_states!r}")
     S = n_states
     P = np.zeros((S, 2, S))
     R = np.zeros((S, 2))
@@ -56,7 +60,7 @@ def noisy_pair(n_states: int, variant: str) -> tuple[int, int] | None:
         return None
     if variant == "uniform-reward":
         return (n_states - 1, RIGHT)
-    raise ConfigError("variant", f"one of {', '.join(VARIANTS)}", variant)
+    raise ValueError(f"variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
 
 
 def sample_reward(R: np.ndarray, noisy: tuple[int, int] | None, s: int, a: int, u: float) -> float:

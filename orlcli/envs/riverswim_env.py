@@ -9,7 +9,6 @@ import numpy as np
 from gymnasium import spaces
 
 from orlcli.envs.riverswim import ACTION_NAMES, VARIANTS, noisy_pair, riverswim_model, sample_reward
-from orlcli.errors import ConfigError
 
 
 class RiverSwimEnv(gym.Env):
@@ -19,7 +18,7 @@ class RiverSwimEnv(gym.Env):
     (observations are 0..S-1). Swimming left (downstream) always works; swimming right
     (upstream) often fails. The left bank pays a little, the right bank ("state L")
     pays a lot, so exploration matters. Definition: the course's code and slides
-    (``SPEC.md``, "RiverSwim"); the model is ``orlcli.envs.riverswim.riverswim_model``.
+    (docs/riverswim.md, "The MDP"); the model is ``orlcli.envs.riverswim.riverswim_model``.
 
     ## Action Space
     ``Discrete(2)``: 0 = left, 1 = right.
@@ -76,9 +75,9 @@ class RiverSwimEnv(gym.Env):
         self, n_states: int = 4, variant: str = "standard", render_mode: str | None = None
     ) -> None:
         if variant not in VARIANTS:
-            raise ConfigError("variant", f"one of {', '.join(VARIANTS)}", variant)
+            raise ValueError(f"variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError("render_mode", "None or 'ansi'", render_mode)
+            raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
         self.P, self.R = riverswim_model(n_states)
         self.n_states = n_states
         self.variant = variant

@@ -1,8 +1,9 @@
 """2-D slices of the double-pole fitness landscape (Figure 2 of Heidrich-Meisner & Igel 2008).
 
 The fitness of a linear policy theta in R^6 is its episode length T (steps balanced,
-at most ``max_steps``) in the deterministic double-pole task of SPEC.md
-"Double-pole balancing" (``orlcli.envs.doublepole``). A slice (i, j) fixes every
+at most ``max_steps``) in the deterministic double-pole task of the paper, in the
+set-up of the authors' simulator (Shark's ``DoublePole``; ``orlcli.envs.doublepole``,
+docs/paper.md "What was set up"). A slice (i, j) fixes every
 coordinate at ``center`` except theta_i and theta_j (1-based, as the paper writes
 theta_1..theta_6), which run over a G x G grid:
 
@@ -14,20 +15,25 @@ bit for bit; that matters because the landscape is chaotic near theta* (a change
 of a few 1e-9 already changes the count; docs/landscape.md). The paper's slices
 are (2, 6) and (2, 5) around its theta*. Every cell is one episode of the compiled
 kernel, evaluated in chunks of ``CHUNK`` policies; there is no randomness anywhere,
-so two runs with the same config give identical arrays.
+so two runs with the same config give identical arrays (``seed`` is only recorded).
+
+Each slice's CSV has its own columns (``theta_<i>,theta_<j>,steps``), so its row type
+is made per slice by ``cell_type``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, make_dataclass
+from functools import cache
 from typing import Any
 
 import numpy as np
 
 from orlcli.envs.doublepole import MAX_STEPS, N_STATE, THETA_STAR, episode_length, rollout_linear
 from orlcli.errors import ConfigError
+from orlcli.progress import SILENT, Progress
+from orlcli.records import Table
 
 #: The paper's two slices: (theta_2, theta_6) and (theta_2, theta_5).
 PAPER_SLICES = ((2, 6), (2, 5))
@@ -51,6 +57,7 @@ class LandscapeConfig:
     span: tuple[float, float] = (DEFAULT_SPAN, DEFAULT_SPAN)  # half-widths of the i and j axes
     grid: int = 201  # grid points per axis (odd puts the center exactly on a cell)
     max_steps: int = MAX_STEPS  # episode cap; a cell at this value balanced the whole episode
+    seed: int = 0  # recorded like every command's; changes nothing (there is no randomness)
 
     def __post_init__(self) -> None:
         center = tuple(self.center)
@@ -104,6 +111,22 @@ class LandscapeConfig:
         """Episodes the run takes: one per grid cell of every slice."""
         return self.grid * self.grid * len(self.slices)
 
+    @property
+    def center_is_theta_star(self) -> bool:
+        """Whether the slices go through the paper's theta* (the figure and table say so)."""
+        return self.center == tuple(THETA_STAR)
+
+
+@cache
+def cell_type(i: int, j: int) -> type:
+    """The row type of ``landscape_<i>_<j>.csv``: fields (columns) theta_<i>, theta_<j>, steps."""
+    return make_dataclass(
+        f"Cell_{i}_{j}",
+        [(f"theta_{i}", float), (f"theta_{j}", float), ("steps", int)],
+        frozen=True,
+        slots=True,
+    )
+
 
 @dataclass(frozen=True)
 class SliceResult:
@@ -120,6 +143,17 @@ class SliceResult:
     @property
     def name(self) -> str:
         return f"landscape_{self.i}_{self.j}"
+
+    def cells(self) -> list[Any]:
+        """Rows of the slice's CSV (``cell_type(i, j)``), theta_i outer, theta_j inner."""
+        row = cell_type(self.i, self.j)
+        a = [float(x) for x in self.a]
+        b = [float(x) for x in self.b]
+        steps = self.steps.tolist()
+        return [row(a[p], b[q], steps[p][q]) for p in range(len(a)) for q in range(len(b))]
+
+    def table(self) -> Table:
+        return Table(f"{self.name}.csv", cell_type(self.i, self.j), self.cells())
 
     def summary(self, max_steps: int) -> dict[str, Any]:
         """Summary numbers: share balancing the whole episode, plateaus, roughness."""
@@ -160,11 +194,15 @@ class LandscapeResult:
     config: LandscapeConfig
     slices: tuple[SliceResult, ...]
 
+    def tables(self) -> tuple[Table, ...]:
+        """One CSV per slice, ``landscape_<i>_<j>.csv``, in the order of ``config.slices``."""
+        return tuple(piece.table() for piece in self.slices)
+
     def results(self) -> dict[str, Any]:
         """summary.json ``results``: the summary numbers of each slice (arrays are in the CSVs)."""
         return {
             "center": list(self.config.center),
-            "center_is_theta_star": self.config.center == tuple(THETA_STAR),
+            "center_is_theta_star": self.config.center_is_theta_star,
             "episodes": self.config.episodes,
             "slices": [s.summary(self.config.max_steps) for s in self.slices],
         }
@@ -184,26 +222,27 @@ def slice_thetas(center: np.ndarray, i: int, j: int, a: np.ndarray, b: np.ndarra
     return thetas
 
 
-def evaluate(
-    thetas: np.ndarray, max_steps: int, progress: Callable[[int], None] | None = None
-) -> np.ndarray:
-    """Episode lengths of ``thetas`` in chunks of ``CHUNK`` kernel calls."""
+def evaluate(thetas: np.ndarray, max_steps: int, progress: Progress = SILENT) -> np.ndarray:
+    """Episode lengths of ``thetas`` in kernel calls of ``CHUNK`` policies each."""
     out = np.empty(thetas.shape[0], dtype=np.int64)
     for start in range(0, thetas.shape[0], CHUNK):
         stop = min(start + CHUNK, thetas.shape[0])
         out[start:stop] = rollout_linear(thetas[start:stop], max_steps)
-        if progress is not None:
-            progress(stop - start)
+        progress.advance(stop - start)
     return out
 
 
 def run_landscape(
-    config: LandscapeConfig, progress: Callable[[int], None] | None = None
+    config: LandscapeConfig, *, workers: int = 1, progress: Progress = SILENT
 ) -> LandscapeResult:
-    """Evaluate every slice of ``config``; ``progress(n)`` is called after each n episodes."""
+    """Evaluate every slice of ``config``; progress advances by one per episode.
+
+    One process does it all (``workers`` is accepted for the common engine signature).
+    """
+    g = config.grid
+    progress.start(f"{len(config.slices)} slices of {g}x{g} episodes", config.episodes)
     center = np.array(config.center, dtype=np.float64)
     center_steps = episode_length(center, config.max_steps)
-    g = config.grid
     out = []
     for i, j in config.slices:
         a = axis_values(center[i - 1], config.span[0], g)
@@ -223,11 +262,3 @@ def run_landscape(
             )
         )
     return LandscapeResult(config, tuple(out))
-
-
-def csv_rows(piece: SliceResult) -> list[list[Any]]:
-    """Long-format rows (theta_i, theta_j, steps), theta_i outer, theta_j inner."""
-    a = [float(x) for x in piece.a]
-    b = [float(x) for x in piece.b]
-    steps = piece.steps.tolist()
-    return [[a[p], b[q], steps[p][q]] for p in range(len(a)) for q in range(len(b))]

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.landscape import LandscapeResult, SliceResult
-from orlcli.output.plotting import plain_log_ticks, pyplot
+from orlcli.output.plotting import plain_log_ticks, subplots
 
 
 def _edges(values: np.ndarray) -> tuple[float, float]:
@@ -60,20 +60,18 @@ def landscape_figure(result: LandscapeResult) -> Any:
     slice to ``max_steps``, so a zoom where every cell balances hundreds of steps still
     shows its structure.
     """
-    plt = pyplot()
     from matplotlib.colors import LogNorm
 
     cfg = result.config
     n = len(result.slices)
     cols = min(n, 3)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(
-        rows, cols, figsize=(5.2 * cols, 4.6 * rows), squeeze=False, layout="constrained"
-    )
+    fig, axes = subplots(rows, cols, figsize=(5.2 * cols, 4.6 * rows), squeeze=False)
+    fig.set_layout_engine("constrained")
     lowest = min(int(piece.steps.min()) for piece in result.slices)
     vmin = max(1, lowest) if lowest < cfg.max_steps else cfg.max_steps / 2  # all cells equal
     norm = LogNorm(vmin=vmin, vmax=cfg.max_steps)
-    star = result.results()["center_is_theta_star"]
+    star = cfg.center_is_theta_star
     image = None
     for k, piece in enumerate(result.slices):
         ax = axes[k // cols][k % cols]
@@ -94,3 +92,8 @@ def landscape_figure(result: LandscapeResult) -> Any:
     bar = fig.colorbar(image, ax=axes, shrink=0.9, label="steps balanced (log scale)")
     plain_log_ticks(bar.ax, "y")
     return fig
+
+
+def figures(result: LandscapeResult) -> list[tuple[str, Any]]:
+    """Every figure of a run, with its file name."""
+    return [("landscape.png", landscape_figure(result))]

@@ -174,6 +174,7 @@ def test_bad_input_exit_2_one_line_no_run_dir(
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_real_subprocess(tmp_path: Path) -> None:
     out = tmp_path / "sub"
     done = run_orl("landscape", "--grid", "5", "--slice", "2,5", "--json", "--out", str(out))

@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from orltest import gymnasium_episode
 
 from orlcli.envs import cartpole
 from orlcli.policies.mlp import MLPPolicy, n_params
@@ -43,24 +44,6 @@ GOOD = {
 }
 
 
-def gym_episode(policy: MLPPolicy, seed: int):
-    """The notebook's loop: one gymnasium env, one torch forward per step."""
-    env = gym.make("CartPole-v1")
-    obs, _ = env.reset(seed=seed)
-    states = [np.array(env.unwrapped.state, dtype=np.float64)]
-    observations, actions = [obs], []
-    while True:
-        action = policy.act(obs)
-        obs, reward, terminated, truncated, _ = env.step(action)
-        assert reward == 1.0
-        actions.append(action)
-        observations.append(obs)
-        states.append(np.array(env.unwrapped.state, dtype=np.float64))
-        if terminated or truncated:
-            env.close()
-            return np.array(states), np.array(observations), np.array(actions), truncated
-
-
 def test_reset_states_are_gymnasiums() -> None:
     env = gym.make("CartPole-v1")
     seeds = [0, 1, 2, 12345, 2**32 - 1, 987654321]
@@ -87,12 +70,12 @@ def test_trajectories_equal_gymnasium_step_for_step() -> None:
     long_episodes = truncated_episodes = 0
     for params, bias, seed in _cases():
         states, actions = cartpole.trace_mlp(params, bias, cartpole.reset_states([seed])[0])
-        g_states, g_obs, g_actions, truncated = gym_episode(
-            MLPPolicy.from_vector(params, bias), seed
-        )
-        assert np.array_equal(actions, g_actions), (seed, bias)
-        assert np.array_equal(states, g_states), (seed, bias)  # float64 state, bit for bit
-        assert np.array_equal(states.astype(np.float32), g_obs)
+        replay = gymnasium_episode(params, bias, seed)
+        truncated = replay.truncated
+        assert replay.rewards == [1.0] * replay.steps
+        assert np.array_equal(actions, replay.actions), (seed, bias)
+        assert np.array_equal(states, replay.states), (seed, bias)  # float64 state, bit for bit
+        assert np.array_equal(states.astype(np.float32), replay.observations)
         assert len(actions) <= cartpole.MAX_STEPS
         assert truncated == (len(actions) == cartpole.MAX_STEPS)
         long_episodes += len(actions) >= 100
@@ -121,7 +104,9 @@ def test_batched_forward_equals_torch_module() -> None:
     for bias in (True, False):
         params = rng.normal(0, 1.0, (64, n_params(bias)))
         obs = rng.normal(0, 0.2, (64, 4)).astype(np.float32)
-        batched = cartpole.mlp_outputs(params, bias, obs)
+        batched = np.array(
+            [cartpole.mlp_output(p, bias, o) for p, o in zip(params, obs, strict=True)]
+        )
         with torch.no_grad():
             expected = [
                 MLPPolicy.from_vector(p, bias)(torch.as_tensor(o)).item()

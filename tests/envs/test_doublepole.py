@@ -1,9 +1,10 @@
 """The compiled double-pole kernel ``orlcli.envs.doublepole`` against an independent reference.
 
-The reference below is written from SPEC.md's text ("Double-pole balancing") in plain
-Python floats and the ``math`` module, with the textbook RK4 (k1..k4); it never calls
-the kernel. The kernel follows the simulator's order of operations instead, so the two
-agree to rounding (~1e-12 over a control step), not bit for bit.
+The reference below is transcribed from the equations of the authors' simulator (Shark's
+``DoublePole``, as the docstring of ``orlcli.envs.doublepole`` lists them) in plain Python
+floats and the ``math`` module, with the textbook RK4 (k1..k4); it never calls the kernel.
+The kernel follows the simulator's order of operations instead, so the two agree to
+rounding (~1e-12 over a control step), not bit for bit.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import pytest
 
 from orlcli.envs import doublepole as dp
 
-# --- reference, from SPEC.md -------------------------------------------------------------
+# --- reference, from the simulator's equations -----------------------------------------
 
 G = -9.81  # GRAVITY, used as g in the code's convention: gsin = GRAVITY * sin(th)
 M_CART = 1.0
@@ -28,7 +29,7 @@ START = [0.0, 0.0, math.pi / 180.0, 0.0, 0.0, 0.0]
 
 
 def ref_derivative(force: float, s: list[float]) -> list[float]:
-    """ds/dt of s = [x, xdot, th1, th1dot, th2, th2dot], transcribed from SPEC.md."""
+    """ds/dt of s = [x, xdot, th1, th1dot, th2, th2dot], transcribed from the equations."""
     xdot = s[1]
     ths, thdots = (s[2], s[4]), (s[3], s[5])
     temp = [MU_P * thdots[i] / (M[i] * L[i]) for i in range(2)]
@@ -59,7 +60,7 @@ def ref_rk4(force: float, s: list[float], h: float = TAU) -> list[float]:
 
 
 def ref_control_step(force: float, s: list[float]) -> tuple[list[float], bool]:
-    """Two RK4 steps with the force held, then the failure test of SPEC.md."""
+    """Two RK4 steps with the force held, then the simulator's failure test."""
     s = ref_rk4(force, ref_rk4(force, s))
     failed = abs(s[0]) > 2.4 or abs(s[2]) > 0.628329 or abs(s[4]) > 0.628329
     return s, failed
@@ -82,7 +83,7 @@ def ref_episode_length(theta, max_steps: int = 1000) -> int:
 # --- constants and derivatives -----------------------------------------------------------
 
 
-def test_constants_are_the_spec() -> None:
+def test_constants_are_the_simulators() -> None:
     assert dp.START_STATE == pytest.approx(START, abs=0)
     assert dp.STATE_SCALE == SCALE
     assert (dp.GRAVITY, dp.MUC, dp.MUP, dp.TAU, dp.SUBSTEPS) == (G, MU_C, MU_P, TAU, 2)
@@ -103,11 +104,9 @@ def test_derivatives_at_the_start_state_by_hand() -> None:
     The pole leans to +th, gravity (negative GRAVITY with the minus sign) pulls it further
     over, and the cart is pushed back: the signs of the code's convention.
     """
-    y = np.array(dp.START_STATE)
-    d = np.zeros(6)
-    dp.derivatives(0.0, y, d)
-    np.testing.assert_allclose(d[[1, 3, 5]], [-0.0124947610, 0.2755514477, 0.1874214149], rtol=1e-8)
-    np.testing.assert_allclose(d[[1, 3, 5]], ref_derivative(0.0, START)[1::2], rtol=1e-14)
+    d = dp.accelerations(0.0, *dp.START_STATE[1:])
+    np.testing.assert_allclose(d, [-0.0124947610, 0.2755514477, 0.1874214149], rtol=1e-8)
+    np.testing.assert_allclose(d, ref_derivative(0.0, START)[1::2], rtol=1e-14)
 
 
 STATES = [
@@ -121,10 +120,9 @@ FORCES = [0.0, 10.0, -7.3, 291.5]
 
 @pytest.mark.parametrize("state", STATES)
 @pytest.mark.parametrize("force", FORCES)
-def test_derivatives_match_the_spec_equations(state: list[float], force: float) -> None:
-    d = np.full(6, np.nan)
-    dp.derivatives(force, np.array(state), d)
-    np.testing.assert_allclose(d[1::2], ref_derivative(force, state)[1::2], rtol=1e-13, atol=1e-15)
+def test_derivatives_match_the_simulators_equations(state: list[float], force: float) -> None:
+    d = dp.accelerations(force, *state[1:])
+    np.testing.assert_allclose(d, ref_derivative(force, state)[1::2], rtol=1e-13, atol=1e-15)
 
 
 @pytest.mark.parametrize("state", STATES)
@@ -138,8 +136,7 @@ def test_control_step_is_two_textbook_rk4_steps(state: list[float], force: float
 
 
 def test_rk4_step_is_one_textbook_step() -> None:
-    y = np.array(STATES[1])
-    dp.rk4_step(3.0, y)
+    y = dp._rk4(3.0, *STATES[1])
     np.testing.assert_allclose(y, ref_rk4(3.0, STATES[1]), rtol=1e-13, atol=1e-15)
 
 
@@ -155,7 +152,7 @@ def test_failure_test_is_strict_and_counts_nan() -> None:
 
 
 def test_theta_star_balances_1000_steps() -> None:
-    """SPEC.md's smoke check: the paper's theta* balances all 1000 steps in float64."""
+    """The smoke check of the set-up: the paper's theta* balances all 1000 steps in float64."""
     assert dp.episode_length(np.array(dp.THETA_STAR)) == 1000
     assert dp.rollout_linear(np.array([dp.THETA_STAR]))[0] == 1000
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import warnings
 
 import gymnasium
@@ -10,11 +9,9 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import orlcli.envs.doublepole_env as doublepole_env
 from orlcli.envs import doublepole as dp
 from orlcli.envs import register_envs
 from orlcli.envs.doublepole_env import DoublePoleEnv
-from orlcli.errors import ConfigError
 
 # The only warnings the checker may give: the documented infinite, unnormalised bounds.
 EXPECTED_WARNINGS = (
@@ -158,10 +155,12 @@ def test_bad_input_is_refused() -> None:
     with pytest.raises(ValueError, match="action"):
         env.step(np.array([0.0, 1.0]))
     for bad in ([0.0] * 5, [0.0, 0.0, np.nan, 0.0, 0.0, 0.0]):
-        with pytest.raises(ConfigError, match="state"):
+        with pytest.raises(ValueError, match="state") as caught:
             env.reset(options={"state": bad})
-    with pytest.raises(ConfigError, match="render_mode"):
+        assert type(caught.value) is ValueError  # a library error, not the CLI's ConfigError
+    with pytest.raises(ValueError, match="render_mode") as caught:
         DoublePoleEnv(render_mode="human")
+    assert type(caught.value) is ValueError
 
 
 def test_returned_arrays_are_copies() -> None:
@@ -171,8 +170,3 @@ def test_returned_arrays_are_copies() -> None:
     np.testing.assert_array_equal(obs0, np.array(dp.START_STATE) / np.array(dp.STATE_SCALE))
     np.testing.assert_array_equal(info0["state"], dp.START_STATE)
     assert not np.shares_memory(obs1, info1["state"])
-
-
-def test_docstring_example_runs() -> None:
-    result = doctest.testmod(doublepole_env, raise_on_error=False, verbose=False)
-    assert result.attempted >= 5 and result.failed == 0

@@ -13,7 +13,6 @@ from orlcli.algos import ceopo
 from orlcli.envs import register_envs
 from orlcli.envs.riverswim import LEFT, RIGHT, noisy_pair, riverswim_model
 from orlcli.envs.riverswim_env import RiverSwimEnv
-from orlcli.errors import ConfigError
 
 
 @pytest.mark.parametrize("S", [2, 3, 4, 6, 20])
@@ -33,15 +32,17 @@ def test_model_is_the_course_definition(S: int) -> None:
 
 
 def test_model_rejects_too_few_states() -> None:
-    with pytest.raises(ConfigError, match="states"):
+    with pytest.raises(ValueError, match="states") as caught:
         riverswim_model(1)
+    assert type(caught.value) is ValueError  # a library error, not the CLI's ConfigError
 
 
 def test_noisy_pair_is_state_L_right() -> None:
     assert noisy_pair(4, "standard") is None
     assert noisy_pair(4, "uniform-reward") == (3, RIGHT)
-    with pytest.raises(ConfigError, match="variant"):
+    with pytest.raises(ValueError, match="variant") as caught:
         noisy_pair(4, "nope")
+    assert type(caught.value) is ValueError
 
 
 @pytest.mark.parametrize("variant", ["standard", "uniform-reward"])
@@ -87,6 +88,7 @@ def test_seeded_rollouts_are_identical() -> None:
     assert rollout(env, 7, 500) != rollout(env, 8, 500)
 
 
+@pytest.mark.slow
 def test_transition_frequencies_match_the_model() -> None:
     """From each (s, a), next-state frequencies match P within 5 standard errors."""
     env = RiverSwimEnv(4)
@@ -104,6 +106,7 @@ def test_transition_frequencies_match_the_model() -> None:
             assert np.all(np.abs(counts / n - p) <= 5 * se + 1e-12), (s, a, counts / n, p)
 
 
+@pytest.mark.slow
 def test_uniform_reward_varies_with_mean_one_and_q_star_unchanged() -> None:
     """The variant changes only the reward signal: Unif[0, 2] at (L, right), mean 1."""
     env = RiverSwimEnv(4, "uniform-reward")
@@ -136,9 +139,12 @@ def test_render_ansi_and_bad_arguments() -> None:
     env = RiverSwimEnv(3, render_mode="ansi")
     env.reset(seed=0)
     assert env.render().startswith("left bank [*][ ][ ] right bank")
-    with pytest.raises(ConfigError, match="variant"):
-        RiverSwimEnv(3, variant="bumpy")
-    with pytest.raises(ConfigError, match="states"):
+    for bad, needle in (({"variant": "bumpy"}, "variant"), ({"render_mode": "human"}, "render")):
+        with pytest.raises(ValueError, match=needle) as caught:
+            RiverSwimEnv(3, **bad)
+        assert type(caught.value) is ValueError
+    with pytest.raises(ValueError, match="states") as caught:
         RiverSwimEnv(1)
+    assert type(caught.value) is ValueError
     with pytest.raises(ValueError, match="action"):
         env.step(2)

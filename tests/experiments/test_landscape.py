@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -11,10 +14,13 @@ from orlcli.experiments.landscape import (
     PAPER_SLICES,
     LandscapeConfig,
     axis_values,
-    csv_rows,
+    cell_type,
     run_landscape,
     slice_thetas,
 )
+from orlcli.records import columns_of, row_of
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -140,18 +146,68 @@ def test_deterministic_and_csv_rows(paper_small) -> None:
     again = run_landscape(LandscapeConfig(grid=15))
     for one, two in zip(paper_small.slices, again.slices, strict=True):
         assert np.array_equal(one.steps, two.steps)
-        assert csv_rows(one) == csv_rows(two)
-    rows = csv_rows(paper_small.slices[0])
+        assert one.cells() == two.cells()
     piece = paper_small.slices[0]
+    rows = [row_of(cell) for cell in piece.cells()]
     assert len(rows) == 15 * 15
-    assert rows[3 * 15 + 7] == [float(piece.a[3]), float(piece.b[7]), int(piece.steps[3, 7])]
-    assert all(isinstance(r[0], float) and isinstance(r[2], int) for r in rows)
+    assert rows[3 * 15 + 7] == (float(piece.a[3]), float(piece.b[7]), int(piece.steps[3, 7]))
+    assert all(type(r[0]) is float and type(r[1]) is float and type(r[2]) is int for r in rows)
+
+
+def test_one_table_per_slice_with_its_own_columns(paper_small) -> None:
+    tables = paper_small.tables()
+    assert [t.file for t in tables] == ["landscape_2_6.csv", "landscape_2_5.csv"]
+    assert [t.header for t in tables] == [
+        ("theta_2", "theta_6", "steps"),
+        ("theta_2", "theta_5", "steps"),
+    ]
+    assert columns_of(cell_type(3, 1)) == ("theta_3", "theta_1", "steps")
+    assert cell_type(2, 6) is cell_type(2, 6) is tables[0].record_type
+    assert list(tables[1].rows()) == [row_of(c) for c in paper_small.slices[1].cells()]
+
+
+class _Recorder:
+    """A ``Progress`` that remembers what the engine reported."""
+
+    def __init__(self) -> None:
+        self.phases: list[tuple[str, int]] = []
+        self.advanced: list[int] = []
+
+    def start(self, description: str, total: int) -> None:
+        self.phases.append((description, total))
+
+    def advance(self, n: int = 1) -> None:
+        self.advanced.append(n)
+
+    def note(self, text: str) -> None:
+        pass
 
 
 def test_progress_counts_every_episode() -> None:
-    seen: list[int] = []
-    run_landscape(LandscapeConfig(grid=9), progress=seen.append)
-    assert sum(seen) == 2 * 81
+    progress = _Recorder()
+    run_landscape(LandscapeConfig(grid=9), progress=progress)
+    assert progress.phases == [("2 slices of 9x9 episodes", 2 * 81)]
+    assert sum(progress.advanced) == 2 * 81
+
+
+def test_from_python_snippet_of_the_docs_writes_the_clis_csvs(
+    runner, tmp_path: Path, monkeypatch
+) -> None:
+    from orlcli.cli.app import app
+
+    page = (ROOT / "docs" / "landscape.md").read_text()
+    section = page[page.index("## From Python") :]
+    snippet = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(snippet, "docs/landscape.md", "exec"), {})
+    out = tmp_path / "cli"
+    done = runner.invoke(app, ["landscape", "--grid", "21", "--no-plots", "-q", "--out", str(out)])
+    assert done.exit_code == 0, done.output
+    ours = tmp_path / "runs" / "landscape-py"
+    written = sorted(p.name for p in ours.iterdir())
+    assert written == ["landscape_2_5.csv", "landscape_2_6.csv"]
+    for name in written:
+        assert (ours / name).read_bytes() == (out / name).read_bytes()
 
 
 @pytest.mark.parametrize(
