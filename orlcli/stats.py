@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -165,3 +166,64 @@ def two_proportions(
         return None, None, fisher_p
     chi2, p, _, _ = stats.chi2_contingency(table, correction=False)
     return float(chi2), float(p), fisher_p
+
+
+# ----------------------------------------------------------------------------- intervals
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A point estimate and a 95% confidence interval (None when undefined)."""
+
+    estimate: float | None
+    low: float | None
+    high: float | None
+    method: str
+    n: int = 0  # values the estimate is over (0: none, so every number above is null)
+
+
+def mean_ci(
+    values: Sequence[float], level: float = 0.95, support: tuple[float, float] | None = None
+) -> Interval:
+    """Mean with a Student-t interval over independent trials, kept inside ``support``."""
+    a = np.asarray(values, dtype=np.float64)
+    if a.size == 0:
+        return Interval(None, None, None, "t", 0)
+    bounds = t_interval(a, level, support)
+    return Interval(float(a.mean()), *(bounds or (None, None)), "t", int(a.size))
+
+
+def skewed_mean_ci(values: Sequence[float], level: float = 0.95) -> Interval:
+    """Mean with a BCa bootstrap interval (for skewed positive values, e.g. evaluations)."""
+    a = np.asarray(values, dtype=np.float64)
+    if a.size == 0:
+        return Interval(None, None, None, "BCa bootstrap", 0)
+    bounds = bootstrap_mean_interval(a, level)
+    return Interval(float(a.mean()), *(bounds or (None, None)), "BCa bootstrap", int(a.size))
+
+
+def median_ci(values: Sequence[float], level: float = 0.95) -> Interval:
+    """Median with the distribution-free order-statistic interval (``median_interval``)."""
+    a = np.asarray(values, dtype=np.float64)
+    if a.size == 0:
+        return Interval(None, None, None, "order statistics", 0)
+    bounds = median_interval(a, level)
+    return Interval(float(np.median(a)), *(bounds or (None, None)), "order statistics", int(a.size))
+
+
+# ----------------------------------------------------------------------------- riverswim
+
+
+def mean_sd_ci(values: Sequence[float], level: float = 0.95) -> dict[str, object]:
+    """``{"n", "mean", "sd", "ci95"}`` of a sample as summary.json states it.
+
+    The mean, the sample standard deviation and the Student-t interval of the mean
+    (``t_interval``); ``sd`` and ``ci95`` are None with fewer than two values, and the
+    mean is NaN for none.
+    """
+    x = np.asarray(values, dtype=float)
+    n = x.size
+    mean = float(x.mean()) if n else math.nan
+    if n < 2:
+        return {"n": n, "mean": mean, "sd": None, "ci95": None}
+    return {"n": n, "mean": mean, "sd": float(x.std(ddof=1)), "ci95": list(t_interval(x, level))}

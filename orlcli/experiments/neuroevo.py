@@ -1,6 +1,6 @@
 """CMA-ES neuroevolution on CartPole-v1 (assignment part 1.2): trials, tests, comparison.
 
-Protocol (the notebook's, SPEC.md "CartPole neuroevolution"):
+Protocol (the assignment's notebook, "CartPole neuroevolution"):
 
 - one fitness evaluation is one episode from a fresh random start; fitness is the
   episode length, maximised (pycma minimises -length; 500 steps counts as -1000,
@@ -9,15 +9,16 @@ Protocol (the notebook's, SPEC.md "CartPole neuroevolution"):
   population size; a trial stops at the first 500-step episode (the solution), or
   at ``budget`` evaluations, or on pycma's own stop criteria ("not solved");
 - each trial's policy (the solution, or the best candidate of an unsolved trial)
-  is then tested from ``test_episodes`` fresh random starts.
+  is then tested from ``test_episodes`` fresh random starts, held out from training.
 
 Seeds. Trial ``t`` of an architecture gets ``seed = int_seed(child t of stream A)``
 with stream A = 1 (bias) or 2 (no bias), so with-bias trials are the same with or
 without ``--compare``. From the trial seed: the initial mean, pycma's private generator, the
-training reset seeds (even numbers) and the test reset seeds (odd numbers), so
+training reset seeds (even numbers) and the held-out reset seeds (odd numbers), so
 training and test starts are disjoint by construction. Every episode's reset seed is
 recorded, so any episode can be replayed with ``env.reset(seed=...)``.
-Evaluating a saved policy (``evaluate_policy``) uses stream 3 of the run seed.
+Re-testing a saved policy (``retest_policy``, ``--evaluate FILE``) uses stream 3 of the
+run seed.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ from __future__ import annotations
 import enum
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -35,10 +36,13 @@ from orlcli.algos.cmaes import CMAES, default_popsize
 from orlcli.algos.search import Evaluation, SearchResult, run_search
 from orlcli.envs import cartpole
 from orlcli.errors import ConfigError
-from orlcli.policies.layout import n_params
+from orlcli.output.verdicts import neuroevo_reading
+from orlcli.policies.layout import n_params, policy_document
+from orlcli.progress import SILENT, Progress
+from orlcli.records import Table, to_json
 from orlcli.seeding import child_sequences, generator, int_seed
-from orlcli.stats import bootstrap_mean_interval, median_interval, t_interval
-from orlcli.stats import mann_whitney as mann_whitney_u
+from orlcli.stats import Interval, mann_whitney, mean_ci, median_ci, skewed_mean_ci
+from orlcli.sweep import TrialSink, run_sweep
 
 #: Fitness pycma sees for a 500-step episode (the notebook's convention).
 SOLVED_FITNESS = -1000.0
@@ -48,7 +52,7 @@ FTARGET = -999.9
 #: enough that pycma's internal arithmetic stays finite.
 MAX_SIGMA0 = 1e3
 #: Seed streams of the run seed.
-STREAM_BIAS, STREAM_NOBIAS, STREAM_EVALUATE = 1, 2, 3
+STREAM_BIAS, STREAM_NOBIAS, STREAM_RETEST = 1, 2, 3
 
 
 class StartMode(enum.StrEnum):
@@ -62,6 +66,11 @@ def architecture_name(bias: bool) -> str:
     return "bias" if bias else "nobias"
 
 
+def _check_episodes(episodes: int) -> None:
+    if not 1 <= episodes <= 1_000_000:
+        raise ConfigError("test_episodes", "an integer from 1 to 1e6", episodes)
+
+
 @dataclass(frozen=True)
 class NeuroevoConfig:
     """Options of ``orl neuroevo``."""
@@ -73,7 +82,7 @@ class NeuroevoConfig:
     popsize: int | None = None  # CMA-ES population size; None = pycma's 4 + floor(3 ln n)
     budget: int = 20000  # evaluations (episodes) per trial before giving up
     trials: int = 10  # independent trials per architecture
-    test_episodes: int = 100  # random-start test episodes per trial's policy
+    test_episodes: int = 100  # held-out random-start episodes per trial's policy
     init_std: float = 0.01  # initial mean drawn from N(0, init_std^2) per weight
     seed: int = 0  # run seed; every draw derives from it
 
@@ -95,8 +104,7 @@ class NeuroevoConfig:
             raise ConfigError("budget", "an integer from 1 to 1e8", self.budget)
         if not 1 <= self.trials <= 100_000:
             raise ConfigError("trials", "an integer from 1 to 100000", self.trials)
-        if not 1 <= self.test_episodes <= 1_000_000:
-            raise ConfigError("test_episodes", "an integer from 1 to 1e6", self.test_episodes)
+        _check_episodes(self.test_episodes)
         if not (math.isfinite(self.init_std) and self.init_std >= 0):
             raise ConfigError("init_std", "a finite number >= 0", self.init_std)
         if not 0 <= self.seed <= 2**32 - 1:
@@ -122,7 +130,7 @@ def steps_of_fitness(f: float) -> int:
 
 
 def draw_reset_seeds(rng: np.random.Generator, n: int, parity: int) -> list[int]:
-    """``n`` reset seeds in 0..2^32-1 of the given parity (0 training, 1 test)."""
+    """``n`` reset seeds in 0..2^32-1 of the given parity (0 training, 1 held out)."""
     return [int(2 * s + parity) for s in rng.integers(0, 2**31, size=n)]
 
 
@@ -151,12 +159,28 @@ class CartPoleMLPEvaluator:
         )
 
 
-# ----------------------------------------------------------------------------- results
+def balance_steps(
+    vector: np.ndarray, bias: bool, seeds: Sequence[int], mirrored: bool = False
+) -> np.ndarray:
+    """Episode lengths of one policy from the start states of ``seeds`` (one batched call).
+
+    ``mirrored`` starts from -s instead of each start s (cart, pole and velocities
+    reflected): a bias-free network is odd, so it must last exactly as long there.
+    """
+    starts = cartpole.reset_states(seeds)
+    if mirrored:
+        np.negative(starts, out=starts)
+    # one network from every start: copying the vector per episode would cost memory
+    # proportional to --test-episodes
+    return cartpole.rollout_policy(np.asarray(vector, dtype=np.float64), bias, starts)
+
+
+# ----------------------------------------------------------------------------- trials
 
 
 @dataclass(frozen=True)
-class TestStats:
-    """Test episodes of one policy from random starts."""
+class EpisodeStats:
+    """Episode lengths of one policy from random starts, summarised."""
 
     episodes: int
     mean: float
@@ -167,9 +191,9 @@ class TestStats:
     frac_500: float  # fraction of episodes that reached 500 steps
 
 
-def test_stats(steps: Sequence[int]) -> TestStats:
+def episode_stats(steps: Sequence[int]) -> EpisodeStats:
     a = np.asarray(steps, dtype=np.float64)
-    return TestStats(
+    return EpisodeStats(
         episodes=int(a.size),
         mean=float(a.mean()),
         std=float(a.std(ddof=1)) if a.size > 1 else 0.0,
@@ -181,8 +205,72 @@ def test_stats(steps: Sequence[int]) -> TestStats:
 
 
 @dataclass(frozen=True)
+class TrialRow:
+    """Row of trials.csv: one trial, its policy and its held-out test."""
+
+    architecture: str
+    bias: bool
+    trial: int
+    seed: int
+    solved: bool
+    evaluations: int
+    generations: int
+    popsize: int
+    stop_reason: str
+    best_steps: int
+    solved_on_reset_seed: int | None
+    test_episodes: int
+    test_mean_steps: float
+    test_std_steps: float
+    test_median_steps: float
+    test_min_steps: int
+    test_max_steps: int
+    test_frac_500: float
+    test_mirror_agreement: float
+    policy_file: str
+
+
+@dataclass(frozen=True)
+class GenerationRow:
+    """Row of generations.csv: one CMA-ES generation of a trial."""
+
+    architecture: str
+    trial: int
+    generation: int
+    evaluations: int  # cumulative
+    best_steps: int  # best episode in this generation
+    best_steps_so_far: int
+    sigma: float  # the step size the generation was sampled with
+
+
+@dataclass(frozen=True)
+class TrainingEpisodeRow:
+    """Row of train_episodes.csv: one fitness evaluation (episode) of a trial."""
+
+    architecture: str
+    trial: int
+    evaluation: int
+    generation: int
+    candidate: int  # 1-based position in its generation
+    reset_seed: int
+    steps: int
+
+
+@dataclass(frozen=True)
+class HeldOutEpisodeRow:
+    """Row of test_episodes.csv: one held-out episode, and its mirrored twin from -s."""
+
+    architecture: str
+    trial: int
+    episode: int
+    reset_seed: int
+    steps: int
+    mirror_steps: int
+
+
+@dataclass(frozen=True)
 class TrialResult:
-    """One trial: training, its policy and the test; JSON round-trips via to_json/from_json."""
+    """One trial: training, its policy and the held-out test (the trial log's record)."""
 
     bias: bool
     trial: int  # 1-based
@@ -193,12 +281,12 @@ class TrialResult:
     stop_reason: str
     popsize: int
     best_steps: int  # steps of the solution or of the best candidate
-    vector: tuple[float, ...]  # the policy's parameters (order of orlcli.policies.mlp)
+    vector: tuple[float, ...]  # the policy's parameters (order of orlcli.policies.layout)
     solved_on_reset_seed: int | None
     history: tuple[tuple[int, int, int, int, float], ...]  # (gen, evals, best, best so far, sigma)
     train_episodes: tuple[tuple[int, int], ...]  # (reset_seed, steps) in evaluation order
-    test_episodes: tuple[tuple[int, int], ...]  # (reset_seed, steps)
-    test_mirror_steps: tuple[int, ...]  # steps from the mirrored start -s of each test start s
+    test_episodes: tuple[tuple[int, int], ...]  # held out: (reset_seed, steps)
+    test_mirror_steps: tuple[int, ...]  # steps from the mirrored start -s of each held-out s
     wall_s: float  # timing only: differs between runs
 
     @property
@@ -214,42 +302,64 @@ class TrialResult:
         return f"policies/{self.key}.json"
 
     @property
-    def test(self) -> TestStats:
-        return test_stats([s for _, s in self.test_episodes])
+    def held_out(self) -> EpisodeStats:
+        return episode_stats([s for _, s in self.test_episodes])
 
     @property
     def mirror_agreement(self) -> float:
-        """Fraction of test starts s where the episode from -s lasts exactly as long."""
+        """Fraction of held-out starts s where the episode from -s lasts exactly as long."""
         pairs = zip(self.test_episodes, self.test_mirror_steps, strict=True)
         return float(np.mean([m == s for (_, s), m in pairs]))
 
-    def to_json(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_json(cls, d: Mapping[str, Any]) -> TrialResult:
-        return cls(
-            bias=bool(d["bias"]),
-            trial=int(d["trial"]),
-            seed=int(d["seed"]),
-            solved=bool(d["solved"]),
-            evaluations=int(d["evaluations"]),
-            generations=int(d["generations"]),
-            stop_reason=str(d["stop_reason"]),
-            popsize=int(d["popsize"]),
-            best_steps=int(d["best_steps"]),
-            vector=tuple(float(v) for v in d["vector"]),
-            solved_on_reset_seed=None
-            if d["solved_on_reset_seed"] is None
-            else int(d["solved_on_reset_seed"]),
-            history=tuple(
-                (int(g), int(e), int(b), int(bs), float(s)) for g, e, b, bs, s in d["history"]
-            ),
-            train_episodes=tuple((int(a), int(b)) for a, b in d["train_episodes"]),
-            test_episodes=tuple((int(a), int(b)) for a, b in d["test_episodes"]),
-            test_mirror_steps=tuple(int(m) for m in d["test_mirror_steps"]),
-            wall_s=float(d["wall_s"]),
+    def trial_row(self) -> TrialRow:
+        h = self.held_out
+        return TrialRow(
+            self.architecture,
+            self.bias,
+            self.trial,
+            self.seed,
+            self.solved,
+            self.evaluations,
+            self.generations,
+            self.popsize,
+            self.stop_reason,
+            self.best_steps,
+            self.solved_on_reset_seed,
+            h.episodes,
+            h.mean,
+            h.std,
+            h.median,
+            h.min,
+            h.max,
+            h.frac_500,
+            self.mirror_agreement,
+            self.policy_file,
         )
+
+    def generation_rows(self) -> list[GenerationRow]:
+        return [GenerationRow(self.architecture, self.trial, *h) for h in self.history]
+
+    def training_episode_rows(self) -> list[TrainingEpisodeRow]:
+        rows = []
+        generation, previous = 0, 0
+        bounds = [h[1] for h in self.history]  # cumulative evaluations after each generation
+        for i, (seed, steps) in enumerate(self.train_episodes, start=1):
+            while i > bounds[generation]:
+                previous = bounds[generation]
+                generation += 1
+            rows.append(
+                TrainingEpisodeRow(
+                    self.architecture, self.trial, i, generation + 1, i - previous, seed, steps
+                )
+            )
+        return rows
+
+    def held_out_episode_rows(self) -> list[HeldOutEpisodeRow]:
+        pairs = zip(self.test_episodes, self.test_mirror_steps, strict=True)
+        return [
+            HeldOutEpisodeRow(self.architecture, self.trial, i, seed, steps, mirror)
+            for i, ((seed, steps), mirror) in enumerate(pairs, start=1)
+        ]
 
 
 @dataclass(frozen=True)
@@ -263,8 +373,12 @@ class TrialSpec:
     sigma0: float
     popsize: int | None
     budget: int
-    test_episodes: int
+    held_out_episodes: int  # the config's test_episodes
     init_std: float
+
+    @property
+    def key(self) -> str:
+        return f"{architecture_name(self.bias)}-{self.trial}"
 
 
 def trial_specs(config: NeuroevoConfig) -> list[TrialSpec]:
@@ -289,28 +403,13 @@ def trial_specs(config: NeuroevoConfig) -> list[TrialSpec]:
     return specs
 
 
-def test_policy(
-    vector: np.ndarray, bias: bool, seeds: Sequence[int], mirrored: bool = False
-) -> np.ndarray:
-    """Episode lengths of one policy from the start states of ``seeds`` (one batched call).
-
-    ``mirrored`` starts from -s instead of each start s (cart, pole and velocities
-    reflected): a bias-free network is odd, so it must last exactly as long there.
-    """
-    starts = cartpole.reset_states(seeds)
-    if mirrored:
-        np.negative(starts, out=starts)
-    # one network from every start: the vector is not copied per episode
-    return cartpole.rollout_policy(np.asarray(vector, dtype=np.float64), bias, starts)
-
-
 def run_trial(spec: TrialSpec) -> TrialResult:
     """Train one network with CMA-ES and test it (module-level, so worker processes can run it).
 
     Torch-free (the kernel, pycma and the layout only), so a worker starts quickly.
     """
     started = time.perf_counter()
-    mean_seq, cma_seq, train_seq, test_seq = np.random.SeedSequence(spec.seed).spawn(4)
+    mean_seq, cma_seq, train_seq, held_out_seq = np.random.SeedSequence(spec.seed).spawn(4)
     n = n_params(spec.bias)
     x0 = generator(mean_seq).normal(0.0, spec.init_std, size=n)
     popsize = spec.popsize if spec.popsize is not None else default_popsize(n)
@@ -319,9 +418,9 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         spec.bias, generator(train_seq), fixed=spec.start is StartMode.FIXED
     )
     search: SearchResult = run_search(optimizer, evaluator, spec.budget)
-    test_seeds = draw_reset_seeds(generator(test_seq), spec.test_episodes, 1)
-    test_steps = test_policy(search.x_best, spec.bias, test_seeds)
-    mirror_steps = test_policy(search.x_best, spec.bias, test_seeds, mirrored=True)
+    held_out_seeds = draw_reset_seeds(generator(held_out_seq), spec.held_out_episodes, 1)
+    steps = balance_steps(search.x_best, spec.bias, held_out_seeds)
+    mirror_steps = balance_steps(search.x_best, spec.bias, held_out_seeds, mirrored=True)
     history = tuple(
         (
             g.index,
@@ -346,53 +445,13 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         solved_on_reset_seed=int(search.record_best[0]) if search.solved else None,
         history=history,
         train_episodes=tuple(search.records),
-        test_episodes=tuple((s, int(n)) for s, n in zip(test_seeds, test_steps, strict=True)),
+        test_episodes=tuple((s, int(n)) for s, n in zip(held_out_seeds, steps, strict=True)),
         test_mirror_steps=tuple(int(m) for m in mirror_steps),
         wall_s=time.perf_counter() - started,
     )
 
 
 # ----------------------------------------------------------------------------- statistics
-
-
-@dataclass(frozen=True)
-class Interval:
-    """A point estimate and a 95% confidence interval (None when undefined)."""
-
-    estimate: float | None
-    low: float | None
-    high: float | None
-    method: str
-    n: int = 0  # values the estimate is over (0: none, so every number above is null)
-
-
-def mean_ci(
-    values: Sequence[float], level: float = 0.95, support: tuple[float, float] | None = None
-) -> Interval:
-    """Mean with a Student-t interval over independent trials, kept inside ``support``."""
-    a = np.asarray(values, dtype=np.float64)
-    if a.size == 0:
-        return Interval(None, None, None, "t", 0)
-    bounds = t_interval(a, level, support)
-    return Interval(float(a.mean()), *(bounds or (None, None)), "t", int(a.size))
-
-
-def skewed_mean_ci(values: Sequence[float], level: float = 0.95) -> Interval:
-    """Mean with a BCa bootstrap interval (evaluations-to-solve are skewed and positive)."""
-    a = np.asarray(values, dtype=np.float64)
-    if a.size == 0:
-        return Interval(None, None, None, "BCa bootstrap", 0)
-    bounds = bootstrap_mean_interval(a, level)
-    return Interval(float(a.mean()), *(bounds or (None, None)), "BCa bootstrap", int(a.size))
-
-
-def median_ci(values: Sequence[float], level: float = 0.95) -> Interval:
-    """Median with the distribution-free order-statistic interval (``orlcli.stats``)."""
-    a = np.asarray(values, dtype=np.float64)
-    if a.size == 0:
-        return Interval(None, None, None, "order statistics", 0)
-    bounds = median_interval(a, level)
-    return Interval(float(np.median(a)), *(bounds or (None, None)), "order statistics", int(a.size))
 
 
 @dataclass(frozen=True)
@@ -407,9 +466,9 @@ class ArchitectureSummary:
     stop_reasons: dict[str, int]
     evaluations_mean: Interval  # over solved trials
     evaluations_median: Interval  # over solved trials
-    test_mean_steps: Interval  # mean over solved trials of each solution's mean test length
+    test_mean_steps: Interval  # mean over solved trials of each solution's held-out mean
     test_median_steps: Interval  # median of the same per-solution means
-    test_frac_500: float | None  # pooled fraction of solutions' test episodes that reached 500
+    test_frac_500: float | None  # pooled fraction of solutions' held-out episodes reaching 500
     mirror_agreement: float | None  # mean over solutions: P(same length from s and from -s)
     note: str  # what the statistics are over; says so when no trial solved (they are null)
 
@@ -420,7 +479,7 @@ def summarise_architecture(bias: bool, trials: Sequence[TrialResult]) -> Archite
     for t in trials:
         reasons[t.stop_reason] = reasons.get(t.stop_reason, 0) + 1
     evals = [t.evaluations for t in solved]
-    tests = [t.test.mean for t in solved]
+    means = [t.held_out.mean for t in solved]
     pooled = [s for t in solved for _, s in t.test_episodes]
     note = f"evaluations and test statistics are over the {len(solved)} solved trials"
     if not solved:
@@ -434,8 +493,8 @@ def summarise_architecture(bias: bool, trials: Sequence[TrialResult]) -> Archite
         stop_reasons=dict(sorted(reasons.items())),
         evaluations_mean=skewed_mean_ci(evals),
         evaluations_median=median_ci(evals),
-        test_mean_steps=mean_ci(tests, support=(0.0, float(cartpole.MAX_STEPS))),
-        test_median_steps=median_ci(tests),
+        test_mean_steps=mean_ci(means, support=(0.0, float(cartpole.MAX_STEPS))),
+        test_median_steps=median_ci(means),
         test_frac_500=float(np.mean(np.asarray(pooled) >= cartpole.MAX_STEPS)) if pooled else None,
         mirror_agreement=float(np.mean([t.mirror_agreement for t in solved])) if solved else None,
         note=note,
@@ -456,7 +515,10 @@ class MannWhitney:
     note: str
 
 
-def mann_whitney(quantity: str, bias: Sequence[float], nobias: Sequence[float], note: str):
+def rank_test(
+    quantity: str, bias: Sequence[float], nobias: Sequence[float], note: str
+) -> MannWhitney:
+    """The Mann-Whitney test of ``quantity``; all null (and said so) when a sample is empty."""
     if len(bias) == 0 or len(nobias) == 0:
         return MannWhitney(
             quantity,
@@ -468,20 +530,13 @@ def mann_whitney(quantity: str, bias: Sequence[float], nobias: Sequence[float], 
             None,
             note + "; not tested: an architecture has no values",
         )
-    u_statistic, p_value = mann_whitney_u(bias, nobias)
+    u_statistic, p_value = mann_whitney(bias, nobias)
 
     def med(v: Sequence[float]) -> float:
         return float(np.median(np.asarray(v, dtype=np.float64)))
 
     return MannWhitney(
-        quantity,
-        len(bias),
-        len(nobias),
-        med(bias),
-        med(nobias),
-        u_statistic,
-        p_value,
-        note,
+        quantity, len(bias), len(nobias), med(bias), med(nobias), u_statistic, p_value, note
     )
 
 
@@ -493,57 +548,27 @@ class Comparison:
 
 
 def compare(bias_trials: Sequence[TrialResult], nobias_trials: Sequence[TrialResult]) -> Comparison:
-    """Mann-Whitney U for evaluations-to-solve and test length, and a plain reading."""
+    """Mann-Whitney U for evaluations-to-solve and held-out length, and a plain reading."""
 
     def to_solve(ts: Sequence[TrialResult]) -> list[float]:
         return [float(t.evaluations) if t.solved else math.inf for t in ts]
 
-    evals = mann_whitney(
+    evals = rank_test(
         "evaluations to solve",
         to_solve(bias_trials),
         to_solve(nobias_trials),
         "all trials; an unsolved trial ranks as the slowest (infinite evaluations)",
     )
-    tests = mann_whitney(
+    lengths = rank_test(
         "mean test steps",
-        [t.test.mean for t in bias_trials if t.solved],
-        [t.test.mean for t in nobias_trials if t.solved],
+        [t.held_out.mean for t in bias_trials if t.solved],
+        [t.held_out.mean for t in nobias_trials if t.solved],
         "one value per solution (its mean over the test episodes)",
     )
-    return Comparison(evals, tests, _reading(evals, tests))
+    return Comparison(evals, lengths, neuroevo_reading(evals, lengths))
 
 
-def _fmt(x: float | None) -> str:
-    if x is None:
-        return "n/a"
-    if math.isinf(x):
-        return "unsolved"
-    return f"{x:.4g}"
-
-
-def _verdict(test: MannWhitney, what: str, lower_is_better: bool) -> str:
-    if test.p_value is None:
-        return f"{what}: not testable ({test.note.split('; ')[-1]})."
-    better = None
-    if test.median_bias != test.median_nobias:
-        bias_better = (test.median_bias < test.median_nobias) == lower_is_better
-        better = "with bias" if bias_better else "without bias"
-    medians = f"median {_fmt(test.median_bias)} with bias vs {_fmt(test.median_nobias)} without"
-    stat = f"Mann-Whitney U = {test.u_bias:g}, p = {test.p_value:.3g}"
-    if test.p_value < 0.05 and better is not None:
-        return f"{what}: {medians} ({stat}); the network {better} is better, significant at 5%."
-    return f"{what}: {medians} ({stat}); no significant difference at the 5% level."
-
-
-def _reading(evals: MannWhitney, tests: MannWhitney) -> str:
-    return " ".join(
-        [
-            _verdict(evals, "Evaluations to solve (unsolved trials rank last)", True),
-            _verdict(tests, "Balance length from random starts", lower_is_better=False),
-            f"Sample: {evals.n_bias} and {evals.n_nobias} trials; a p-value is for this seed's "
-            "trials, and small samples detect only large differences.",
-        ]
-    )
+# ----------------------------------------------------------------------------- a run
 
 
 @dataclass(frozen=True)
@@ -552,121 +577,174 @@ class NeuroevoResult:
     trials: tuple[TrialResult, ...]  # architecture-major, trial order
     by_architecture: tuple[ArchitectureSummary, ...]
     comparison: Comparison | None
-    resumed_trials: int  # trials taken from the log instead of being run
+
+    def tables(self) -> tuple[Table, ...]:
+        trials = self.trials
+        return (
+            Table("trials.csv", TrialRow, [t.trial_row() for t in trials]),
+            Table(
+                "generations.csv", GenerationRow, [r for t in trials for r in t.generation_rows()]
+            ),
+            Table(
+                "train_episodes.csv",
+                TrainingEpisodeRow,
+                [r for t in trials for r in t.training_episode_rows()],
+            ),
+            Table(
+                "test_episodes.csv",
+                HeldOutEpisodeRow,
+                [r for t in trials for r in t.held_out_episode_rows()],
+            ),
+        )
+
+    def documents(self) -> list[tuple[str, dict]]:
+        """Each trial's policy file (``orlcli.policies.layout`` schema)."""
+        return [
+            (t.policy_file, policy_document(list(t.vector), t.bias, t.solved_on_reset_seed))
+            for t in self.trials
+        ]
+
+    def results(self) -> dict[str, Any]:
+        """summary.json ``results``; only ``wall_s`` differs between identical runs.
+
+        A resumed run gives the same results as an uninterrupted one, so how many trials
+        came from the log is not part of them.
+        """
+        return {
+            "trials": [
+                {
+                    "bias": t.bias,
+                    "trial": t.trial,
+                    "seed": t.seed,
+                    "solved": t.solved,
+                    "evaluations": t.evaluations,
+                    "generations": t.generations,
+                    "wall_s": round(t.wall_s, 3),
+                    "test_mean_steps": t.held_out.mean,
+                    "policy_file": t.policy_file,
+                    "stop_reason": t.stop_reason,
+                }
+                for t in self.trials
+            ],
+            "by_architecture": {s.architecture: to_json(s) for s in self.by_architecture},
+            "comparison": None if self.comparison is None else to_json(self.comparison),
+        }
 
 
 def run_neuroevo(
     config: NeuroevoConfig,
+    *,
     workers: int = 1,
-    done: Mapping[str, TrialResult] | None = None,
-    on_trial: Callable[[TrialResult], None] | None = None,
+    progress: Progress = SILENT,
+    log: TrialSink | None = None,
+    dask_address: str | None = None,
 ) -> NeuroevoResult:
-    """Run every trial not in ``done`` (keyed ``bias-3``), in parallel, then summarise.
+    """Every trial (those finished in ``log`` are reused), then the summaries and comparison.
 
-    ``on_trial`` sees each newly finished trial as it finishes (to log it).
+    ``log`` is a trial log (``orlcli.output.trial_log.TrialLog``) keyed like ``bias-3``;
+    results do not depend on ``workers`` or on ``dask_address`` (a Dask scheduler).
     """
-    from orlcli.parallel import run_tasks
-
-    done = dict(done or {})
-    specs = trial_specs(config)
-    todo = [s for s in specs if f"{architecture_name(s.bias)}-{s.trial}" not in done]
-    # Compile (or load from cache) the kernel once here, before workers start.
+    # Compile (or load from cache) the kernel here, so workers load it instead of compiling it.
     cartpole.rollout_mlp(np.zeros((1, 25)), False, np.zeros((1, 4)), 1)
     cartpole.rollout_policy(np.zeros(25), False, np.zeros((1, 4)), 1)
-    callback = None if on_trial is None else (lambda _i, r: on_trial(r))
-    fresh = run_tasks(run_trial, todo, workers, on_result=callback)
-    by_key = {**done, **{r.key: r for r in fresh}}
-    trials = tuple(by_key[f"{architecture_name(s.bias)}-{s.trial}"] for s in specs)
+    trials = tuple(
+        run_sweep(
+            run_trial,
+            trial_specs(config),
+            TrialResult,
+            workers=workers,
+            progress=progress,
+            log=log,
+            dask_address=dask_address,
+            description="trials",
+        )
+    )
     summaries = tuple(
         summarise_architecture(b, [t for t in trials if t.bias == b]) for b in config.architectures
     )
     comparison = None
     if config.compare:
         comparison = compare([t for t in trials if t.bias], [t for t in trials if not t.bias])
-    return NeuroevoResult(config, trials, summaries, comparison, len(specs) - len(todo))
-
-
-def results_dict(result: NeuroevoResult) -> dict[str, Any]:
-    """summary.json ``results``; only ``wall_s`` differs between identical runs.
-
-    A resumed run gives the same results as an uninterrupted one, so how many trials
-    came from the log is not part of them.
-    """
-    from orlcli.output.summary import jsonable
-
-    return {
-        "trials": [
-            {
-                "bias": t.bias,
-                "trial": t.trial,
-                "seed": t.seed,
-                "solved": t.solved,
-                "evaluations": t.evaluations,
-                "generations": t.generations,
-                "wall_s": round(t.wall_s, 3),
-                "test_mean_steps": t.test.mean,
-                "policy_file": t.policy_file,
-                "stop_reason": t.stop_reason,
-            }
-            for t in result.trials
-        ],
-        "by_architecture": {s.architecture: jsonable(s) for s in result.by_architecture},
-        "comparison": None if result.comparison is None else jsonable(result.comparison),
-    }
+    return NeuroevoResult(config, trials, summaries, comparison)
 
 
 # ----------------------------------------------------------------------------- saved policies
 
 
 @dataclass(frozen=True)
-class PolicyEvaluation:
-    """``--evaluate``: a saved policy re-tested from random starts."""
+class RetestConfig:
+    """Options of ``orl neuroevo --evaluate FILE``."""
+
+    file: str = ""  # the policy file re-tested
+    test_episodes: int = 100  # random-start episodes
+    seed: int = 0  # run seed; the starts come from its stream 3
+
+    def __post_init__(self) -> None:
+        _check_episodes(self.test_episodes)
+
+
+@dataclass(frozen=True)
+class RetestEpisodeRow:
+    """Row of test_episodes.csv of ``--evaluate``: one episode of the saved policy."""
+
+    episode: int
+    reset_seed: int
+    steps: int
+
+
+@dataclass(frozen=True)
+class PolicyRetest:
+    """A saved policy re-tested from random starts (``--evaluate FILE``)."""
 
     file: str
     bias: bool
     solved_on_reset_seed: int | None
     replay_steps: int | None  # steps from solved_on_reset_seed (500 if it still solves)
-    test_episodes: tuple[tuple[int, int], ...]
-    stats: TestStats = field(init=False)
+    episodes: tuple[tuple[int, int], ...]  # (reset_seed, steps)
+    stats: EpisodeStats = field(init=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "stats", test_stats([s for _, s in self.test_episodes]))
+        object.__setattr__(self, "stats", episode_stats([s for _, s in self.episodes]))
+
+    def tables(self) -> tuple[Table, ...]:
+        rows = [RetestEpisodeRow(i, s, n) for i, (s, n) in enumerate(self.episodes, start=1)]
+        return (Table("test_episodes.csv", RetestEpisodeRow, rows),)
+
+    def results(self) -> dict[str, Any]:
+        return {
+            "file": self.file,
+            "bias": self.bias,
+            "solved_on_reset_seed": self.solved_on_reset_seed,
+            "replay_steps": self.replay_steps,
+            "test": to_json(self.stats),
+        }
 
 
-def evaluate_policy(
-    file: str,
+def retest_policy(
+    config: RetestConfig,
     vector: np.ndarray,
     bias: bool,
     solved_on_reset_seed: int | None,
-    episodes: int,
-    seed: int,
-) -> PolicyEvaluation:
-    """Test a saved policy from ``episodes`` random starts (stream 3 of ``seed``)."""
-    if not 1 <= episodes <= 1_000_000:
-        raise ConfigError("test_episodes", "an integer from 1 to 1e6", episodes)
-    (seq,) = child_sequences(seed, 1, STREAM_EVALUATE)
-    seeds = draw_reset_seeds(generator(seq), episodes, 1)
-    steps = test_policy(vector, bias, seeds)
+    *,
+    progress: Progress = SILENT,
+) -> PolicyRetest:
+    """Run a saved policy from ``config.test_episodes`` random starts (stream 3 of the seed).
+
+    ``vector``, ``bias`` and ``solved_on_reset_seed`` are what
+    ``orlcli.policies.layout.read_policy_file`` gives for ``config.file``.
+    """
+    progress.start("episodes", config.test_episodes)
+    (seq,) = child_sequences(config.seed, 1, STREAM_RETEST)
+    seeds = draw_reset_seeds(generator(seq), config.test_episodes, 1)
+    steps = balance_steps(vector, bias, seeds)
     replay = None
     if solved_on_reset_seed is not None:
-        replay = int(test_policy(vector, bias, [solved_on_reset_seed])[0])
-    return PolicyEvaluation(
-        file,
+        replay = int(balance_steps(vector, bias, [solved_on_reset_seed])[0])
+    progress.advance(config.test_episodes)
+    return PolicyRetest(
+        config.file,
         bias,
         solved_on_reset_seed,
         replay,
         tuple((s, int(n)) for s, n in zip(seeds, steps, strict=True)),
     )
-
-
-@dataclass(frozen=True)
-class EvaluateConfig:
-    """Options of ``orl neuroevo --evaluate FILE``."""
-
-    file: str = ""  # the policy file re-tested
-    test_episodes: int = 100  # random-start test episodes
-    seed: int = 0  # run seed; test starts come from its stream 3
-
-    def __post_init__(self) -> None:
-        if not 1 <= self.test_episodes <= 1_000_000:
-            raise ConfigError("test_episodes", "an integer from 1 to 1e6", self.test_episodes)

@@ -7,9 +7,7 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.neuroevo import NeuroevoResult, architecture_name
-from orlcli.output.plotting import close, plain_log_ticks, pyplot
-
-__all__ = ["close", "curves_figure", "distributions_figure"]
+from orlcli.output.plotting import plain_log_ticks, subplots
 
 
 def _label(bias: bool, n_params: int) -> str:
@@ -18,9 +16,8 @@ def _label(bias: bool, n_params: int) -> str:
 
 def curves_figure(result: NeuroevoResult) -> Any:
     """Best episode length so far vs evaluations: a line per trial, a panel per architecture."""
-    plt = pyplot()
     archs = result.by_architecture
-    fig, axes = plt.subplots(1, len(archs), figsize=(6 * len(archs), 4), squeeze=False, sharey=True)
+    fig, axes = subplots(1, len(archs), figsize=(6 * len(archs), 4), squeeze=False, sharey=True)
     for ax, summary in zip(axes[0], archs, strict=True):
         for t in (t for t in result.trials if t.bias == summary.bias):
             evals = [h[1] for h in t.history]
@@ -64,27 +61,26 @@ def _strip(ax: Any, groups: list[np.ndarray], labels: list[str], log: bool) -> N
 
 
 def distributions_figure(result: NeuroevoResult) -> Any:
-    """Evaluations to solve and mean test length, the architectures side by side."""
-    plt = pyplot()
+    """Evaluations to solve and mean held-out length, the architectures side by side."""
     archs = result.by_architecture
     labels = [_label(s.bias, s.parameters) for s in archs]
     evals = [
         np.array([t.evaluations for t in result.trials if t.bias == s.bias and t.solved])
         for s in archs
     ]
-    tests = [
-        np.array([t.test.mean for t in result.trials if t.bias == s.bias and t.solved])
+    lengths = [
+        np.array([t.held_out.mean for t in result.trials if t.bias == s.bias and t.solved])
         for s in archs
     ]
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (left, right) = subplots(1, 2, figsize=(11, 4.2))
     _strip(left, evals, labels, log=True)
     left.set_ylabel("evaluations to solve")
     left.set_title("Evaluations to the first 500-step episode (solved trials)")
-    _strip(right, tests, labels, log=False)
+    _strip(right, lengths, labels, log=False)
     right.axhline(500, color="grey", ls=":", lw=1)
     right.set_ylabel("mean steps balanced from random starts")
     right.set_title("Solutions tested from random starts")
-    for ax, groups in ((left, evals), (right, tests)):
+    for ax, groups in ((left, evals), (right, lengths)):
         ax.set_xlabel(
             ", ".join(
                 f"{architecture_name(s.bias)}: n={g.size}"
@@ -93,3 +89,11 @@ def distributions_figure(result: NeuroevoResult) -> Any:
         )
     fig.tight_layout()
     return fig
+
+
+def figures(result: NeuroevoResult) -> list[tuple[str, Any]]:
+    """Every figure of a run, with its file name."""
+    return [
+        ("curves.png", curves_figure(result)),
+        ("distributions.png", distributions_figure(result)),
+    ]

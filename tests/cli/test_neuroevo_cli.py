@@ -1,4 +1,4 @@
-"""``orl neuroevo`` end to end: files, policies replayed in gymnasium, workers, resume, errors."""
+"""``orl neuroevo`` end to end: files, policies replayed in gymnasium, workers, Dask, resume."""
 
 from __future__ import annotations
 
@@ -216,6 +216,7 @@ def test_evaluate_a_saved_policy(compare_run, runner, tmp_path: Path) -> None:
     assert gym_steps(doc, int(episodes[0]["reset_seed"])) == int(episodes[0]["steps"])
 
 
+@pytest.mark.slow
 def test_workers_do_not_change_results(runner, tmp_path: Path) -> None:
     args = [
         "neuroevo",
@@ -313,6 +314,7 @@ def test_resume_refuses_a_different_run(runner, tmp_path: Path) -> None:
         (["--sigma0", "nan"], "--sigma0"),
         (["--workers", "0"], "--workers"),
         (["--test-episodes", "0"], "--test-episodes"),
+        (["--dask", "localhost"], "--dask"),
     ],
 )
 def test_bad_options_exit_2_and_leave_nothing(runner, tmp_path: Path, argv, option) -> None:
@@ -423,6 +425,7 @@ def test_evaluate_refuses_training_options(runner, tmp_path: Path) -> None:
         ["--no-bias"],
         ["--sigma0", "0.01"],  # even a value equal to the default was given explicitly
         ["--workers", "1"],
+        ["--dask", "tcp://127.0.0.1:8786"],
         ["--no-plots"],
     ):
         result = runner.invoke(app, [*base, *extra])
@@ -431,6 +434,7 @@ def test_evaluate_refuses_training_options(runner, tmp_path: Path) -> None:
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_example_script_runs_orl_without_it_on_path(monkeypatch) -> None:
     import importlib.util
 
@@ -483,6 +487,7 @@ def test_help_names_every_option(runner) -> None:
         "--trials",
         "--test-episodes",
         "--workers",
+        "--dask",
         "--resume",
         "--evaluate",
         "--seed",
@@ -521,3 +526,43 @@ def test_copying_a_finished_run_and_resuming_changes_nothing(
     assert without_timing(json.loads(result.stdout)) == without_timing(summary)
     for name in CSVS:
         assert (out / name).read_bytes() == (copy / name).read_bytes()
+
+
+@pytest.mark.slow
+def test_a_dask_run_equals_a_local_run_and_resumes(runner, dask_scheduler, tmp_path: Path) -> None:
+    args = [
+        *("neuroevo", "--compare", "--trials", "2", "--budget", "300"),
+        *("--test-episodes", "10", "--seed", "4", "--no-plots", "--quiet"),
+    ]
+    local, remote = tmp_path / "local", tmp_path / "remote"
+    assert runner.invoke(app, [*args, "--workers", "1", "--out", str(local)]).exit_code == 0
+    result = runner.invoke(app, [*args, "--dask", dask_scheduler, "--out", str(remote)])
+    assert result.exit_code == 0, result.output
+    policies = [f"policies/{a}-{t}.json" for a in ("bias", "nobias") for t in (1, 2)]
+    for name in (*CSVS, *policies):
+        assert (local / name).read_bytes() == (remote / name).read_bytes(), name
+    assert without_timing(load_summary(local)) == without_timing(load_summary(remote))
+    # interrupted after two trials, finished on the cluster: the same files again
+    lines = (remote / "trials.jsonl").read_text().splitlines()
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    (cut / "trials.jsonl").write_text("\n".join(lines[:3]) + "\n")
+    result = runner.invoke(app, ["neuroevo", "--dask", dask_scheduler, "--resume", str(cut)])
+    assert result.exit_code == 0, result.output
+    for name in CSVS:
+        assert (local / name).read_bytes() == (cut / name).read_bytes(), name
+    assert without_timing(load_summary(local)) == without_timing(load_summary(cut))
+
+
+@pytest.mark.slow
+def test_an_unreachable_dask_scheduler_is_refused_before_anything_is_written(
+    runner, closed_port: int, tmp_path: Path
+) -> None:
+    out = tmp_path / "never"
+    address = f"tcp://127.0.0.1:{closed_port}"
+    argv = ["neuroevo", "--trials", "1", "--seed", "1", "--dask", address, "--out", str(out)]
+    result = runner.invoke(app, argv)
+    assert result.exit_code == 2, result.output
+    line = result.stderr.strip()
+    assert len(line.splitlines()) == 1 and "--dask" in line and address in line
+    assert not out.exists()

@@ -13,6 +13,8 @@ from orlcli.envs import cartpole
 from orlcli.errors import ConfigError
 from orlcli.experiments import neuroevo as ne
 from orlcli.policies.mlp import MLPPolicy
+from orlcli.records import from_json, to_json
+from orlcli.stats import mean_ci, median_ci
 
 
 def replay_in_gymnasium(vector, bias: bool, seed: int) -> int:
@@ -94,10 +96,11 @@ def nobias_trials():
 def test_trial_is_deterministic(nobias_trials) -> None:
     spec = ne.trial_specs(ne.NeuroevoConfig(bias=False, trials=3, seed=11, test_episodes=30))[0]
     again = ne.run_trial(spec)
-    a, b = again.to_json(), nobias_trials[0].to_json()
+    a, b = to_json(again), to_json(nobias_trials[0])
     a.pop("wall_s"), b.pop("wall_s")
     assert a == b
-    assert ne.TrialResult.from_json(nobias_trials[0].to_json()) == nobias_trials[0]
+    assert from_json(ne.TrialResult, to_json(nobias_trials[0])) == nobias_trials[0]
+    assert spec.key == again.key == "nobias-1" and again.policy_file == "policies/nobias-1.json"
 
 
 def test_trial_records_are_consistent(nobias_trials) -> None:
@@ -116,7 +119,7 @@ def test_trial_records_are_consistent(nobias_trials) -> None:
         # a bias-free network is odd: from the mirrored start -s it lasts exactly as long
         assert t.mirror_agreement == 1.0
         assert list(t.test_mirror_steps) == [s for _, s in t.test_episodes]
-        assert t.test.mean == pytest.approx(np.mean([s for _, s in t.test_episodes]))
+        assert t.held_out.mean == pytest.approx(np.mean([s for _, s in t.test_episodes]))
         # history: best so far is monotone and ends at 500
         so_far = [h[3] for h in t.history]
         assert so_far == sorted(so_far) and so_far[-1] == 500
@@ -171,6 +174,7 @@ def test_trial_leaves_numpys_global_random_state_alone() -> None:
     assert first.train_episodes == again.train_episodes and first.vector == again.vector
 
 
+@pytest.mark.slow
 def test_trial_runs_without_torch() -> None:
     """Workers run run_trial: it must not pay for importing torch (~1 s per process)."""
     import subprocess
@@ -191,7 +195,7 @@ def test_trial_runs_without_torch() -> None:
     assert int(evaluations) >= 1 and torch_loaded == "False"
 
 
-def test_test_policy_does_not_copy_the_vector_per_episode() -> None:
+def test_balance_steps_does_not_copy_the_vector_per_episode() -> None:
     import tracemalloc
 
     vector = np.array(
@@ -202,7 +206,7 @@ def test_test_policy_does_not_copy_the_vector_per_episode() -> None:
         np.tile(vector, (len(seeds), 1)), False, cartpole.reset_states(seeds)
     )
     tracemalloc.start()
-    got = ne.test_policy(vector, False, seeds)
+    got = ne.balance_steps(vector, False, seeds)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert got.tolist() == expected.tolist()
@@ -232,15 +236,15 @@ def test_fixed_start_uses_one_seed() -> None:
 
 def test_median_ci_is_the_order_statistic_interval() -> None:
     x = [5, 1, 9, 3, 7, 2, 8, 4, 6, 10]
-    iv = ne.median_ci(x)
+    iv = median_ci(x)
     # n = 10: P(Bin(10, 1/2) <= 1) = 0.0107 <= 0.025 < P(<= 2): ranks 2 and 9
     assert (iv.estimate, iv.low, iv.high) == (5.5, 2.0, 9.0)
-    assert ne.median_ci([1, 2, 3]).low is None  # too few values for 95%
+    assert median_ci([1, 2, 3]).low is None  # too few values for 95%
 
 
 def test_mean_ci_is_student_t() -> None:
     x = np.array([3.0, 5.0, 4.0, 8.0])
-    iv = ne.mean_ci(x)
+    iv = mean_ci(x)
     lo, hi = stats.t.interval(0.95, 3, loc=x.mean(), scale=stats.sem(x))
     assert iv.estimate == 5.0
     assert iv.low == pytest.approx(lo) and iv.high == pytest.approx(hi)
@@ -267,15 +271,134 @@ def test_summary_and_comparison(nobias_trials) -> None:
     assert "no trial solved" in none.note and "null" in none.note
 
 
-def test_evaluate_policy(nobias_trials) -> None:
+def test_retest_policy(nobias_trials) -> None:
     t = nobias_trials[0]
-    e = ne.evaluate_policy("x.json", np.array(t.vector), False, t.solved_on_reset_seed, 20, seed=5)
+    config = ne.RetestConfig(file="x.json", test_episodes=20, seed=5)
+    e = ne.retest_policy(config, np.array(t.vector), False, t.solved_on_reset_seed)
     assert e.replay_steps == 500
-    assert len(e.test_episodes) == 20 and all(s % 2 == 1 for s, _ in e.test_episodes)
+    assert len(e.episodes) == 20 and all(s % 2 == 1 for s, _ in e.episodes)
     lengths = cartpole.rollout_mlp(
         np.repeat(np.array([t.vector]), 20, axis=0),
         False,
-        cartpole.reset_states([s for s, _ in e.test_episodes]),
+        cartpole.reset_states([s for s, _ in e.episodes]),
     )
-    assert lengths.tolist() == [n for _, n in e.test_episodes]
+    assert lengths.tolist() == [n for _, n in e.episodes]
     assert e.stats.frac_500 == pytest.approx(np.mean(lengths == 500))
+    (table,) = e.tables()
+    assert table.file == "test_episodes.csv" and table.header == ("episode", "reset_seed", "steps")
+    assert [r[0] for r in table.rows()] == list(range(1, 21))
+    assert e.results()["test"] == to_json(e.stats) and e.results()["file"] == "x.json"
+    with pytest.raises(ConfigError) as info:
+        ne.RetestConfig(test_episodes=0)
+    assert info.value.field == "test_episodes"
+
+
+@pytest.fixture(scope="module")
+def compare_result():
+    """seed 4: bias-1 solves, bias-2 runs out of budget, both bias-free trials solve."""
+    config = ne.NeuroevoConfig(compare=True, trials=2, seed=4, budget=300, test_episodes=10)
+    return ne.run_neuroevo(config)
+
+
+def test_tables_have_the_documented_columns(compare_result) -> None:
+    tables = {t.file: t for t in compare_result.tables()}
+    assert list(tables) == [
+        "trials.csv",
+        "generations.csv",
+        "train_episodes.csv",
+        "test_episodes.csv",
+    ]
+    assert tables["trials.csv"].header == (
+        *("architecture", "bias", "trial", "seed", "solved", "evaluations", "generations"),
+        *("popsize", "stop_reason", "best_steps", "solved_on_reset_seed", "test_episodes"),
+        *("test_mean_steps", "test_std_steps", "test_median_steps", "test_min_steps"),
+        *("test_max_steps", "test_frac_500", "test_mirror_agreement", "policy_file"),
+    )
+    assert tables["generations.csv"].header == (
+        *("architecture", "trial", "generation", "evaluations", "best_steps"),
+        *("best_steps_so_far", "sigma"),
+    )
+    assert tables["train_episodes.csv"].header == (
+        *("architecture", "trial", "evaluation", "generation", "candidate", "reset_seed", "steps"),
+    )
+    assert tables["test_episodes.csv"].header == (
+        *("architecture", "trial", "episode", "reset_seed", "steps", "mirror_steps"),
+    )
+    trials = compare_result.trials
+    assert [r.policy_file for r in tables["trials.csv"].records] == [t.policy_file for t in trials]
+    for t, row in zip(trials, tables["trials.csv"].records, strict=True):
+        assert (row.test_mean_steps, row.test_episodes) == (t.held_out.mean, 10)
+        assert row.test_mirror_agreement == t.mirror_agreement
+    # every training episode sits in the generation whose cumulative count covers it
+    for t in trials:
+        rows = [r for r in tables["train_episodes.csv"].records if r.architecture == t.architecture]
+        rows = [r for r in rows if r.trial == t.trial]
+        assert [r.evaluation for r in rows] == list(range(1, t.evaluations + 1))
+        bounds = {h[0]: h[1] for h in t.history}
+        assert all(r.evaluation <= bounds[r.generation] for r in rows)
+        assert all(r.candidate == r.evaluation - bounds.get(r.generation - 1, 0) for r in rows)
+    assert len(tables["test_episodes.csv"].records) == 10 * len(trials)
+
+
+def test_documents_are_the_policy_files(compare_result) -> None:
+    from orlcli.policies.layout import parse_policy_document
+
+    documents = compare_result.documents()
+    assert [path for path, _ in documents] == [t.policy_file for t in compare_result.trials]
+    for (_, doc), t in zip(documents, compare_result.trials, strict=True):
+        vector, bias, seed = parse_policy_document(doc)
+        assert vector.tolist() == list(t.vector) and bias is t.bias
+        assert seed == t.solved_on_reset_seed
+
+
+def test_results_block(compare_result) -> None:
+    results = compare_result.results()
+    assert [(t["bias"], t["trial"]) for t in results["trials"]] == [
+        (True, 1),
+        (True, 2),
+        (False, 1),
+        (False, 2),
+    ]
+    assert set(results["by_architecture"]) == {"bias", "nobias"}
+    assert results["by_architecture"]["nobias"]["evaluations_median"]["method"] == (
+        "order statistics"
+    )
+    reading = results["comparison"]["reading"]
+    assert reading.startswith("Evaluations to solve (unsolved trials rank last): median")
+    assert results["comparison"]["test_steps"]["quantity"] == "mean test steps"
+
+
+def test_a_trial_log_is_reused(compare_result, tmp_path) -> None:
+    """Trials finished in the log are decoded, not run again; the result is the same."""
+    from orlcli.output.trial_log import TrialLog
+
+    config = compare_result.config
+    header = TrialLog.header_of("neuroevo", config.seed, {})
+    log = TrialLog.start(tmp_path, header)
+    first = compare_result.trials[0]
+    log.append(first.key, {**to_json(first), "wall_s": 123.0})  # a run measures its own time
+    again = ne.run_neuroevo(config, workers=1, log=TrialLog.resume(tmp_path, header))
+    assert again.trials[0].wall_s == 123.0
+    timeless = [to_json(t) | {"wall_s": 0} for t in again.trials]
+    assert timeless == [to_json(t) | {"wall_s": 0} for t in compare_result.trials]
+
+
+def test_docs_from_python_snippet_runs(tmp_path, monkeypatch, capsys) -> None:
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "neuroevo.md").read_text()
+    section = page.split("## From Python", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    assert len(code.strip().splitlines()) == 3
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "docs/neuroevo.md", "exec"), {})
+    assert "Mann-Whitney" in capsys.readouterr().out
+    from orlcli.experiments.neuroevo import NeuroevoConfig, run_neuroevo
+    from orlcli.output.writers import write_result
+
+    result = run_neuroevo(NeuroevoConfig(bias=False, trials=1, budget=50, test_episodes=2, seed=1))
+    write_result(tmp_path / "out", result)
+    written = sorted(
+        p.relative_to(tmp_path / "out").as_posix() for p in (tmp_path / "out").rglob("*.*")
+    )
+    assert written == sorted([*(t.file for t in result.tables()), "policies/nobias-1.json"])
