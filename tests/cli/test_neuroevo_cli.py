@@ -10,13 +10,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import pytest
-from orltest import load_summary, run_orl
+from orltest import gymnasium_episode, load_summary, run_orl
 
 from orlcli.cli.app import app
-from orlcli.policies.mlp import MLPPolicy, parse_policy_document
+from orlcli.policies.mlp import parse_policy_document
 
 CSVS = ("trials.csv", "generations.csv", "train_episodes.csv", "test_episodes.csv")
 POLICY_KEYS = {
@@ -43,15 +42,7 @@ TRIAL_KEYS = {
 
 def gym_steps(doc: dict, seed: int) -> int:
     vector, bias, _ = parse_policy_document(doc)
-    policy = MLPPolicy.from_vector(vector, bias)
-    env = gym.make("CartPole-v1")
-    obs, _ = env.reset(seed=seed)
-    steps = 0
-    while True:
-        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
-        steps += 1
-        if terminated or truncated:
-            return steps
+    return gymnasium_episode(vector, bias, seed).steps
 
 
 def rows(path: Path) -> list[dict]:

@@ -4,30 +4,21 @@ from __future__ import annotations
 
 import math
 
-import gymnasium as gym
 import numpy as np
 import pytest
+from orltest import gymnasium_episode
 from scipy import stats
 
 from orlcli.envs import cartpole
 from orlcli.errors import ConfigError
 from orlcli.experiments import neuroevo as ne
-from orlcli.policies.mlp import MLPPolicy
 from orlcli.records import from_json, to_json
 from orlcli.stats import mean_ci, median_ci
 
 
 def replay_in_gymnasium(vector, bias: bool, seed: int) -> int:
     """Steps balanced in a plain gymnasium CartPole-v1 loop with the torch policy."""
-    policy = MLPPolicy.from_vector(np.asarray(vector), bias)
-    env = gym.make("CartPole-v1")
-    obs, _ = env.reset(seed=seed)
-    steps = 0
-    while True:
-        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
-        steps += 1
-        if terminated or truncated:
-            return steps
+    return gymnasium_episode(vector, bias, seed).steps
 
 
 @pytest.mark.parametrize(
@@ -148,18 +139,8 @@ def test_with_bias_solution_replays_in_plain_gymnasium(bias_trial) -> None:
     for seed, steps in t.test_episodes:
         assert replay_in_gymnasium(t.vector, True, seed) == steps
     # the mirrored lengths are those of the torch policy from the reflected start
-    policy = MLPPolicy.from_vector(np.array(t.vector), True)
     for (seed, _), mirrored in list(zip(t.test_episodes, t.test_mirror_steps, strict=True))[:3]:
-        env = gym.make("CartPole-v1")
-        env.reset(seed=seed)
-        env.unwrapped.state = -np.array(env.unwrapped.state)
-        obs, steps = np.array(env.unwrapped.state, dtype=np.float32), 0
-        while True:
-            obs, _, terminated, truncated, _ = env.step(policy.act(obs))
-            steps += 1
-            if terminated or truncated:
-                break
-        assert steps == mirrored
+        assert gymnasium_episode(t.vector, True, seed, mirrored=True).steps == mirrored
 
 
 def test_trial_leaves_numpys_global_random_state_alone() -> None:
