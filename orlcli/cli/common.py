@@ -53,6 +53,14 @@ class RunContext:
             self.run_dir.files.append(LOG_NAME)
         return log
 
+    def part_log(self, part: Any, config: Any) -> Any:
+        """A new trial log for one part of a multi-part run, in the part's sub-directory."""
+        from orlcli.output.trial_log import LOG_NAME, TrialLog
+
+        header = TrialLog.header_of(part.command, config.seed, jsonable(config))
+        path = self.run_dir.sub(part.name).reserve(LOG_NAME)
+        return TrialLog.start(path.parent, header)
+
 
 def run_seed(common: CommonOptions, resume: Path | None = None) -> int:
     """The run's seed: the interrupted run's with ``--resume``, else ``--seed`` or a fresh one."""
@@ -138,7 +146,3 @@ def execute(
             render(stdout_console(), result)
         progress.note(f"wrote {len(files)} files to {run_dir.path}")
     return 0 if exit_code_of is None else exit_code_of(result)
-
-
-def seed_of(options: CommonOptions) -> int:  # TEMPORARY while commands move to run_seed
-    return resolve_seed(options.seed)

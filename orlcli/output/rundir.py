@@ -200,6 +200,10 @@ class RunDir:
         view = RunDir(self.path / directory, self.files, self.staging, f"{self.prefix}{directory}/")
         return view
 
+    def reserve(self, relative: str) -> Path:
+        """Where to write ``relative`` (staged until commit); it is listed as a file of the run."""
+        return self._target(relative)
+
     def _target(self, relative: str) -> Path:
         relative = self.prefix + relative
         if relative not in self.files:

@@ -43,3 +43,59 @@ def write_result(
         for name, figure in figures(result):
             run_dir.save_figure(name, figure)
     return run_dir
+
+
+#: The banner on every figure of ``orl assignment --quick``.
+QUICK_BANNER = "orl assignment --quick: tiny budgets, not the assignment's numbers"
+
+
+def figures_of(command: str) -> Callable[[Any], Iterable[tuple[str, Any]]]:
+    """The ``figures(result)`` function of ``command``'s figure module."""
+    import importlib
+
+    return importlib.import_module(f"orlcli.output.figures_{command}").figures
+
+
+def _with_banner(figures: Callable[[Any], Iterable[tuple[str, Any]]], banner: str):
+    def marked(result: Any) -> Iterable[tuple[str, Any]]:
+        for name, figure in figures(result):
+            figure.text(0.5, 1.0, banner, ha="center", va="bottom", color="C3", fontsize=9)
+            yield name, figure
+
+    return marked
+
+
+def write_assignment_parts(run_dir: RunDir, result: Any, plots: bool) -> Any:
+    """Each part of an ``orl assignment`` result into its sub-directory, with its summary.json.
+
+    Returns the result with each part's files recorded.
+    """
+    import dataclasses
+
+    from orlcli.output.summary import build_summary
+
+    runs = []
+    for run in result.parts:
+        if run.result is None:
+            runs.append(run)
+            continue
+        part = run_dir.sub(run.part.name)
+        figures = figures_of(run.part.command) if plots else None
+        if figures is not None and result.config.quick:
+            figures = _with_banner(figures, QUICK_BANNER)
+        write_result(part, run.result, figures)
+        prefix = f"{run.part.name}/"
+        files = [f[len(prefix) :] for f in run_dir.files if f.startswith(prefix)]
+        summary = build_summary(
+            run.part.command,
+            run.config,
+            run.config.seed,
+            run.result.results(),
+            [*files, "summary.json"],
+            run.wall_s,
+        )
+        if result.config.quick:
+            summary["quick"] = QUICK_BANNER
+        part.write_json("summary.json", summary)
+        runs.append(dataclasses.replace(run, files=tuple(prefix + f for f in summary["files"])))
+    return dataclasses.replace(result, parts=tuple(runs))

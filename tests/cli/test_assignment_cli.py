@@ -1,37 +1,89 @@
-"""``orl assignment --quick`` runs every part through the real commands into one run directory."""
+"""``orl assignment``: every part through its engine, into one run directory, as its command."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+import pytest
 from orltest import load_summary
 
 from orlcli.cli.app import app
-from orlcli.cli.assignment import PARTS, AssignmentConfig
+from orlcli.experiments.assignment import PARTS, AssignmentConfig
 
 
-def test_quick_assignment_runs_every_part(runner, tmp_path: Path) -> None:
-    out = tmp_path / "all"
-    result = runner.invoke(
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory) -> tuple[Path, dict]:
+    from typer.testing import CliRunner
+
+    out = tmp_path_factory.mktemp("assignment") / "all"
+    result = CliRunner().invoke(
         app, ["assignment", "--quick", "--seed", "3", "--no-plots", "--json", "--out", str(out)]
     )
     assert result.exit_code == 0, result.output
-    summary = json.loads(result.stdout)  # parts' tables are not mixed into --json output
+    return out, json.loads(result.stdout)  # parts' tables are not mixed into --json output
+
+
+def test_quick_assignment_runs_every_part(quick_run) -> None:
+    out, summary = quick_run
     assert summary["command"] == "assignment"
     parts = summary["results"]["parts"]
-    assert list(parts) == [part for part, *_ in PARTS]
+    assert list(parts) == [part.name for part in PARTS]
     for part, entry in parts.items():
         assert entry["exit_code"] == 0
         part_summary = load_summary(out / part)
         assert part_summary["command"] == entry["command"]
         assert part_summary["seed"] == AssignmentConfig(seed=3).part_seeds[part]
+        assert part_summary["quick"].startswith("orl assignment --quick")
         for name in entry["files"]:
             assert (out / name).is_file()
     assert parts["part1_1-gauss"]["results"]["all_passed"] is True
     assert parts["part3-shape"]["results"]["policy_invariant"] is True
     assert parts["part2-riverswim"]["results"]["optimal_policy"] == ["right"] * 4
-    assert set(summary["files"]) >= {f"{p}/summary.json" for p, *_ in PARTS}
+    assert set(summary["files"]) >= {f"{p.name}/summary.json" for p in PARTS}
+    assert summary["results"]["quick"] is True
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", range(len(PARTS)))
+def test_each_part_equals_its_own_command(quick_run, index: int, runner, tmp_path) -> None:
+    """The recorded command line of a part, run on its own, gives the same config and files."""
+    out, summary = quick_run
+    part = PARTS[index]
+    arguments = summary["results"]["parts"][part.name]["arguments"]
+    alone = tmp_path / "alone"
+    result = runner.invoke(app, [*arguments, "--out", str(alone)])
+    assert result.exit_code == 0, result.output
+    mine, theirs = load_summary(out / part.name), load_summary(alone)
+    assert mine["config"] == theirs["config"]
+    assert _timeless(mine["results"]) == _timeless(theirs["results"])
+    for name in theirs["files"]:
+        if name.endswith(".csv"):
+            assert (out / part.name / name).read_bytes() == (alone / name).read_bytes(), name
+
+
+def _timeless(value):
+    if isinstance(value, dict):
+        return {k: _timeless(v) for k, v in value.items() if k != "wall_s"}
+    if isinstance(value, list):
+        return [_timeless(v) for v in value]
+    return value
+
+
+def test_the_assignment_calls_engines_not_the_command_line(monkeypatch, runner, tmp_path) -> None:
+    import orlcli.cli.app as root
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a part re-entered the command line")
+
+    for command in root.typer.main.get_command(root.app).commands.values():
+        if command.name != "assignment":
+            monkeypatch.setattr(command, "main", refuse)
+    result = runner.invoke(
+        app,
+        ["assignment", "--quick", "--no-plots", "-q", "--seed", "1", "--out", str(tmp_path / "a")],
+    )
+    assert result.exit_code == 0, result.output
 
 
 def test_part_seeds_are_derived_and_distinct() -> None:
