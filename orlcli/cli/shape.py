@@ -1,28 +1,19 @@
-"""``orl shape``: potential-based reward shaping (assignment part 3), verified.
-
-``--learn`` adds the Q-learning comparison that shows what shaping does to learning.
-"""
+"""``orl shape``: potential-based reward shaping (assignment part 3), verified; ``--learn`` adds
+Q-learning with and without shaping, a sweep that resumes (``--resume``) and runs on ``--dask``."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
-from orlcli.cli.common import RunContext, execute, seed_of
-from orlcli.cli.options import (
-    CommonOptions,
-    ForceOption,
-    JsonOption,
-    OutOption,
-    PlotsOption,
-    QuietOption,
-    SeedOption,
-    parse_count,
-)
+from orlcli.cli.common import check_dask, execute, run_seed
+from orlcli.cli.options import CommonOptions, ResumeOption, common_options, parse_count
 
 
+@common_options
 def shape(
     states: Annotated[
         int | None,
@@ -77,12 +68,17 @@ def shape(
         int,
         typer.Option(parser=parse_count, help="Processes for the learning runs (same results)."),
     ] = 1,
-    seed: SeedOption = None,
-    out: OutOption = None,
-    force: ForceOption = False,
-    json: JsonOption = False,
-    quiet: QuietOption = False,
-    plots: PlotsOption = True,
+    dask: Annotated[
+        str | None,
+        typer.Option(
+            help="Run the learning runs on the Dask scheduler at tcp://HOST:PORT (pip install "
+            '-e ".[dask]"); results equal a local run.',
+            show_default=False,
+        ),
+    ] = None,
+    resume: ResumeOption = None,
+    *,
+    common: CommonOptions,
 ) -> None:
     """Shape a finite MDP's reward with a potential Phi and verify policy invariance.
 
@@ -90,10 +86,9 @@ def shape(
     optimal policies of M and M' coincide and that V*_M' = V*_M - Phi. Exit 0 when
     the identities hold, 1 when one fails, 2 on bad input.
     """
-    from orlcli.experiments.shape import ShapeConfig, load_problem
+    from orlcli.experiments.shape import ShapeConfig, check_workers, load_problem, run_shape
+    from orlcli.output.figures_shape import figures
 
-    options = CommonOptions(out, force, json, quiet, plots, seed)
-    run_seed = seed_of(options)
     config = ShapeConfig(
         states=states,
         gamma=gamma,
@@ -106,148 +101,32 @@ def shape(
         steps=steps,
         epsilon=epsilon,
         step_exponent=step_exponent,
-        workers=workers,
-        seed=run_seed,
-    )
-    problem = load_problem(config)  # file and potential errors: before any run directory
-
-    def compute(ctx: RunContext) -> Any:
-        from orlcli.experiments.shape import run_shape
-
-        if not config.learn:
-            return run_shape(config, problem)
-        with ctx.progress("Q-learning runs", config.runs) as advance:
-            return run_shape(config, problem, advance)
-
+    )  # every input error comes before a seed is drawn (and announced)
+    check_workers(workers)
+    problem = load_problem(config)
+    check_dask(dask)
+    config = replace(config, seed=run_seed(common, resume))
     code = execute(
         "shape",
-        options,
+        common,
         config,
-        compute=compute,
-        results_of=_results,
-        write=_write,
+        lambda ctx: run_shape(
+            config,
+            problem=problem,
+            workers=workers,
+            progress=ctx.progress,
+            log=ctx.trial_log() if learn or resume else None,  # --resume: its header checks --learn
+            dask_address=dask,
+        ),
+        figures=figures,
         render=_render,
         exit_code_of=lambda result: 0 if result.identities_hold else 1,
-        seed=run_seed,
+        resume_dir=resume,
     )
     raise typer.Exit(code)
 
 
-def _results(result: Any) -> dict:
-    from orlcli.experiments.shape import results_dict
-
-    return results_dict(result)
-
-
-def _write(ctx: RunContext, result: Any) -> None:
-    problem, check = result.problem, result.check
-    numbers = problem.state_numbers
-    ctx.run_dir.write_csv(
-        "rewards.csv",
-        # the five required columns first, in this order; then the numbering of "state"
-        ["state", "action", "reward", "shaped_reward", "phi", "index_base"],
-        [
-            [
-                numbers[s],
-                problem.action_names[a],
-                float(problem.R[s, a]),
-                float(result.shaped_reward[s, a]),
-                float(problem.phi[s]),
-                problem.index_base,
-            ]
-            for s in range(problem.n_states)
-            for a in range(len(problem.action_names))
-        ],
-    )
-    ctx.run_dir.write_csv(
-        "values.csv",
-        [
-            "state",
-            "phi",
-            "v_star",
-            "shaped_v_star",
-            "v_star_minus_phi",
-            "optimal_actions",
-            "shaped_optimal_actions",
-            "index_base",
-        ],
-        [
-            [
-                numbers[s],
-                float(problem.phi[s]),
-                float(check.v[s]),
-                float(check.v_shaped[s]),
-                float(check.v[s] - problem.phi[s]),
-                " ".join(problem.action_names[a] for a in sorted(check.optimal_actions[s])),
-                " ".join(problem.action_names[a] for a in sorted(check.shaped_optimal_actions[s])),
-                problem.index_base,
-            ]
-            for s in range(problem.n_states)
-        ],
-    )
-    learning = result.learning
-    if learning is not None:
-        ctx.run_dir.write_csv(
-            "learning_curves.csv",
-            [
-                "setting",
-                "step",
-                "policy_diff_mean",
-                "policy_diff_lo",
-                "policy_diff_hi",
-                "v_error_mean",
-                "v_error_lo",
-                "v_error_hi",
-                "q_error_mean",
-            ],
-            [
-                [
-                    st.name,
-                    int(t),
-                    float(st.policy_diff_mean[i]),
-                    float(st.policy_diff_band[0][i]),
-                    float(st.policy_diff_band[1][i]),
-                    float(st.v_error_mean[i]),
-                    float(st.v_error_band[0][i]),
-                    float(st.v_error_band[1][i]),
-                    float(st.q_error_mean[i]),
-                ]
-                for st in learning.settings
-                for i, t in enumerate(learning.checkpoints)
-            ],
-        )
-        ctx.run_dir.write_csv(
-            "learning_runs.csv",
-            [
-                "setting",
-                "run",
-                "first_optimal_step",
-                "settled_step",
-                "final_policy_diff",
-                "final_v_error",
-            ],
-            [
-                [
-                    st.name,
-                    i,
-                    st.first_optimal_steps[i],
-                    st.settled_steps[i],
-                    st.final_policy_diff[i],
-                    st.final_v_error[i],
-                ]
-                for st in learning.settings
-                for i in range(len(st.settled_steps))
-            ],
-        )
-    if ctx.options.plots:
-        from orlcli.output import figures_shape as figures
-
-        ctx.run_dir.save_figure("rewards.png", figures.rewards_figure(result))
-        if learning is not None:
-            ctx.run_dir.save_figure("learning.png", figures.learning_figure(result))
-
-
-def _render(console: Any, result: Any) -> None:
+def _render(console, result) -> None:
     from rich.markup import escape
 
     from orlcli.mdp.shaping import ROUNDING_FACTOR
@@ -255,54 +134,29 @@ def _render(console: Any, result: Any) -> None:
 
     problem, check, config = result.problem, result.check, result.config
     actions = [escape(a) for a in problem.action_names]  # names from a file are not markup
+    names = [[escape(n)] for n in problem.state_names] if problem.state_names else None
     riverswim = problem.source == "riverswim"
     source = f"{problem.n_states}-state RiverSwim" if riverswim else escape(problem.source)
-    columns = ["s", *(["name"] if problem.state_names else []), "Phi(s)"]
+    columns = ["s", *(["name"] if names else []), "Phi(s)"]
     columns += [f"R(s,{a})" for a in actions] + [f"R'(s,{a})" for a in actions]
-    rows = []
-    for s, number in enumerate(problem.state_numbers):
-        name = [escape(problem.state_names[s])] if problem.state_names else []
-        rows.append(
-            [number, *name, fmt(float(problem.phi[s]), 6)]
-            + [fmt(float(problem.R[s, a]), 6) for a in range(len(actions))]
-            + [fmt(float(result.shaped_reward[s, a]), 6) for a in range(len(actions))]
-        )
+    rewards = (problem.R, result.shaped_reward)
+    rows = [
+        [number, *(names[s] if names else []), fmt(float(problem.phi[s]), 6)]
+        + [fmt(float(r[s, a]), 6) for r in rewards for a in range(len(actions))]
+        for s, number in enumerate(problem.state_numbers)
+    ]
     title = (
         f"R and R' of {source}, gamma = {problem.gamma:g}, Phi = {escape(config.phi.strip())}, "
         f"states numbered from {problem.index_base} (--index-base {problem.index_base})"
     )
     console.print(table(title, columns, rows))
-
-    def verdict(ok: bool) -> str:
-        return "[green]holds[/]" if ok else "[red]FAILS[/]"
-
-    policy = " ".join(actions[a] for a in check.optimal_policy)
-    shaped_policy = " ".join(actions[a] for a in check.shaped_optimal_policy)
     tol = fmt(check.tolerance, 3)
-    claims = [
-        [
-            "optimal policies of M and M' coincide",
-            f"max action-gap difference {fmt(check.action_gap_max_difference, 3)}",
-            tol,
-            verdict(check.policy_invariant),
-        ],
-        [
-            "V*_M' = V*_M - Phi",
-            f"max error {fmt(check.value_identity_max_error, 3)}",
-            tol,
-            verdict(check.value_identity_holds),
-        ],
+    verdict = {True: "[green]holds[/]", False: "[red]FAILS[/]"}
+    rows = [
+        [i.claim, f"{i.measure} {fmt(i.value, 3)}", tol, verdict[i.holds]]
+        for i in result.identities()
     ]
-    if result.vstar_zero is not None:
-        claims.append(
-            [
-                "Phi = V*_M gives V*_M' = 0",
-                f"max |V*_M'| {fmt(check.shaped_value_max_abs, 3)}",
-                tol,
-                verdict(result.vstar_zero),
-            ]
-        )
-    console.print(table("Verification", ["claim", "measured", "tolerance", "verdict"], claims))
+    console.print(table("Verification", ["claim", "measured", "tolerance", "verdict"], rows))
     console.print(
         f"tolerances: optimal actions of M within {fmt(check.optimal_tolerance, 3)} "
         f"(= {config.tolerance:g} * max(1, max|Q*_M|)); M against M' within {tol} "
@@ -310,40 +164,35 @@ def _render(console: Any, result: Any) -> None:
         "/ (1 - gamma))",
         highlight=False,
     )
+    policy = " ".join(actions[a] for a in check.optimal_policy)
+    shaped_policy = " ".join(actions[a] for a in check.shaped_optimal_policy)
     console.print(f"pi*_M  = {policy}\npi*_M' = {shaped_policy}", highlight=False)
-    learning = result.learning
-    if learning is not None:
-        runs = len(learning.settings[0].settled_steps)
-        rows = []
-        for st in learning.settings:
-            settled, first = st.median_settled_step, st.median_first_optimal_step
-            rows.append(
-                [
-                    escape(st.name),  # contains the --phi text
-                    f"{st.settled_runs}/{runs}",
-                    "never" if settled is None else fmt(settled, 6),
-                    "never" if first is None else fmt(first, 6),
-                    fmt(float(sum(st.final_policy_diff) / runs), 3),
-                    fmt(float(sum(st.final_v_error) / runs), 4),
-                ]
-            )
-        console.print(
-            table(
-                f"Q-learning: {runs} runs x {config.steps} steps, epsilon {config.epsilon:g}, "
-                f"alpha = 1/N^{config.step_exponent:g}",
-                [
-                    "setting",
-                    "settled runs",
-                    "median settle step",
-                    "median first optimal step",
-                    "final PolicyDiff",
-                    "final ||V*-V_t||",
-                ],
-                rows,
-            )
+    if result.learning is not None:
+        settings = result.learning.settings
+        runs = len(settings[0].settled_steps)
+        rows = [
+            [
+                escape(st.name),  # contains the --phi text
+                f"{st.settled_runs}/{runs}",
+                _step(st.median_settled_step, fmt),
+                _step(st.median_first_optimal_step, fmt),
+                fmt(float(sum(st.final_policy_diff) / runs), 3),
+                fmt(float(sum(st.final_v_error) / runs), 4),
+            ]
+            for st in settings
+        ]
+        title = (
+            f"Q-learning: {runs} runs x {config.steps} steps, epsilon {config.epsilon:g}, "
+            f"alpha = 1/N^{config.step_exponent:g}"
         )
+        columns = ["setting", "settled runs", "median settle step", "median first optimal step"]
+        console.print(table(title, [*columns, "final PolicyDiff", "final ||V*-V_t||"], rows))
     summary = "all identities hold" if result.identities_hold else "AN IDENTITY FAILED"
     console.print(f"index base {problem.index_base}: {summary}")
+
+
+def _step(value, fmt) -> str:
+    return "never" if value is None else fmt(value, 6)
 
 
 def register(app: typer.Typer) -> None:

@@ -1,6 +1,6 @@
 """``orl shape`` engine: shape an MDP's reward with a potential, verify, optionally learn on it.
 
-Steps (assignment part 3, SPEC.md "Potential-based reward shaping"):
+Steps (assignment part 3, "Potential-based reward shaping"; Ng, Harada & Russell 1999):
 
 1. the MDP: S-state RiverSwim (``orlcli.envs.riverswim``) or a JSON file
    (``orlcli.mdp.mdpfile``); the discount is ``gamma``;
@@ -14,14 +14,15 @@ Steps (assignment part 3, SPEC.md "Potential-based reward shaping"):
    ||V* - V_t||_inf (M's terms) with a 95% confidence band of the mean over runs, and
    per run the step from which the greedy policy stays optimal.
 
-``load_problem`` reads and checks the inputs (raising ``ConfigError`` before any run
-directory exists); ``run_shape`` computes; ``results_dict`` is summary.json's block.
+The learning runs are the trials of ``orlcli.sweep.run_sweep``: one ``LearningTrial``
+per run, one ``LearningRun`` record back, logged as it finishes, so ``--resume`` and
+``--dask`` work as for every sweep. ``load_problem`` reads and checks the inputs (a
+``ConfigError`` before any run directory exists); ``run_shape`` computes.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,11 +38,16 @@ from orlcli.mdp.shaping import (
     tolerance_rule,
     verify_shaping,
 )
+from orlcli.progress import SILENT, Progress
+from orlcli.records import Table
+from orlcli.sweep import TrialSink, run_sweep
 
 #: RiverSwim size when neither --states nor --mdp is given (the assignment's 6 states).
 DEFAULT_STATES = 6
 #: Learning-curve points per run (geometrically spaced steps, so early learning shows).
 CHECKPOINTS = 120
+#: Most processes for the learning runs.
+MAX_WORKERS = 256
 
 
 @dataclass(frozen=True)
@@ -59,7 +65,6 @@ class ShapeConfig:
     steps: int = 300_000  # steps per learning run (one continuing stream from state 1)
     epsilon: float = 0.15  # exploration probability of the epsilon-greedy learner
     step_exponent: float = 0.6  # omega in the step size alpha = 1 / N(s,a)^omega
-    workers: int = 1  # processes for the learning runs (results do not depend on it)
     seed: int = 0  # run seed; learning run i uses child i of it
 
     def __post_init__(self) -> None:
@@ -87,14 +92,18 @@ class ShapeConfig:
             raise ConfigError(
                 "step_exponent", "a number in (0.5, 1] (Robbins-Monro)", self.step_exponent
             )
-        if not 1 <= self.workers <= 256:
-            raise ConfigError("workers", "an integer from 1 to 256", self.workers)
         if not self.is_vstar:
             parse_potential(self.phi)  # refuses anything outside the grammar, runs nothing
 
     @property
     def is_vstar(self) -> bool:
         return self.phi.strip() == VSTAR
+
+
+def check_workers(workers: int) -> None:
+    """Refuse a process count outside 1..``MAX_WORKERS`` (results never depend on it)."""
+    if not 1 <= workers <= MAX_WORKERS:
+        raise ConfigError("workers", f"an integer from 1 to {MAX_WORKERS}", workers)
 
 
 @dataclass(frozen=True)
@@ -141,6 +150,138 @@ def load_problem(config: ShapeConfig) -> ShapeProblem:
     return ShapeProblem(
         P, R, float(config.gamma), phi, source, state_names, tuple(action_names), config.index_base
     )
+
+
+# ----------------------------------------------------------------------------- CSV rows
+
+
+@dataclass(frozen=True)
+class RewardRow:
+    """Row of rewards.csv: the assignment's five columns first, then how ``state`` is numbered."""
+
+    state: int
+    action: str
+    reward: float
+    shaped_reward: float
+    phi: float
+    index_base: int
+
+
+@dataclass(frozen=True)
+class ValueRow:
+    """Row of values.csv: V* of M and M' at one state, and the optimal actions (space-separated)."""
+
+    state: int
+    phi: float
+    v_star: float
+    shaped_v_star: float
+    v_star_minus_phi: float
+    optimal_actions: str
+    shaped_optimal_actions: str
+    index_base: int
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """Row of learning_curves.csv: one setting at one checkpoint, means and clipped bands."""
+
+    setting: str
+    step: int
+    policy_diff_mean: float
+    policy_diff_lo: float
+    policy_diff_hi: float
+    v_error_mean: float
+    v_error_lo: float
+    v_error_hi: float
+    q_error_mean: float
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """Row of learning_runs.csv: how one run of one setting ended."""
+
+    setting: str
+    run: int
+    first_optimal_step: int | None
+    settled_step: int | None
+    final_policy_diff: int
+    final_v_error: float
+
+
+# ----------------------------------------------------------------------------- learning
+
+
+@dataclass(frozen=True)
+class LearningTrial:
+    """One learning run: every setting's learner on the stream of child ``run`` of the seed."""
+
+    run: int
+    P: np.ndarray
+    R: np.ndarray
+    gamma: float
+    phis: tuple[np.ndarray, ...]  # one potential per setting
+    steps: int
+    checkpoints: np.ndarray
+    seq: np.random.SeedSequence
+    qstar: np.ndarray  # Q*_M
+    optimal: np.ndarray  # optimal[s, a]: a is an optimal action of M at s
+    epsilon: float
+    omega: float
+
+    @property
+    def key(self) -> str:
+        return f"run-{self.run}"
+
+
+@dataclass(frozen=True)
+class LearnerTrace:
+    """One setting's learner in one run: its metrics at the checkpoints (M's terms)."""
+
+    policy_diff: tuple[int, ...]
+    v_error: tuple[float, ...]
+    q_error: tuple[float, ...]
+    first_optimal_step: int | None  # first t with an optimal greedy policy; None: never
+    settled_step: int | None  # t from which it stays optimal; None: not optimal at the end
+
+
+@dataclass(frozen=True)
+class LearningRun:
+    """The result of one ``LearningTrial``: one trace per setting (a line of trials.jsonl)."""
+
+    run: int
+    traces: tuple[LearnerTrace, ...]
+
+
+def run_learning_trial(trial: LearningTrial) -> LearningRun:
+    """Run one trial (module level, so worker processes and Dask workers can import it)."""
+    from orlcli.algos.qlearning import LearnerSpec, q_learning
+    from orlcli.seeding import generator
+
+    runs = q_learning(
+        trial.P,
+        trial.R,
+        trial.gamma,
+        [LearnerSpec(phi) for phi in trial.phis],
+        trial.steps,
+        trial.checkpoints,
+        generator(trial.seq),
+        trial.qstar,
+        trial.optimal,
+        epsilon=trial.epsilon,
+        omega=trial.omega,
+        start_state=0,
+    )
+    traces = tuple(
+        LearnerTrace(
+            policy_diff=tuple(r.policy_diff.tolist()),
+            v_error=tuple(r.v_error.tolist()),
+            q_error=tuple(r.q_error.tolist()),
+            first_optimal_step=r.first_optimal_step,
+            settled_step=r.settled_step,
+        )
+        for r in runs
+    )
+    return LearningRun(trial.run, traces)
 
 
 @dataclass(frozen=True)
@@ -190,6 +331,139 @@ class LearningResult:
     step_size: str  # the rule, in words
     band: str  # how the band is computed
 
+    def curve_points(self) -> list[CurvePoint]:
+        return [
+            CurvePoint(
+                st.name,
+                int(t),
+                float(st.policy_diff_mean[i]),
+                float(st.policy_diff_band[0][i]),
+                float(st.policy_diff_band[1][i]),
+                float(st.v_error_mean[i]),
+                float(st.v_error_band[0][i]),
+                float(st.v_error_band[1][i]),
+                float(st.q_error_mean[i]),
+            )
+            for st in self.settings
+            for i, t in enumerate(self.checkpoints)
+        ]
+
+    def run_outcomes(self) -> list[RunOutcome]:
+        return [
+            RunOutcome(
+                st.name,
+                i,
+                st.first_optimal_steps[i],
+                st.settled_steps[i],
+                st.final_policy_diff[i],
+                st.final_v_error[i],
+            )
+            for st in self.settings
+            for i in range(len(st.settled_steps))
+        ]
+
+
+def checkpoint_steps(steps: int, count: int = CHECKPOINTS) -> np.ndarray:
+    """About ``count`` distinct, geometrically spaced steps from 1 to ``steps``."""
+    return np.unique(np.round(np.geomspace(1, steps, count)).astype(np.int64))
+
+
+def learning_settings(
+    config: ShapeConfig, problem: ShapeProblem, vstar: np.ndarray
+) -> list[tuple[str, np.ndarray]]:
+    """Phi = 0, the given Phi and Phi = V*, without repeating a potential."""
+    settings = [("Phi = 0", np.zeros(problem.n_states))]
+    if not config.is_vstar and np.any(problem.phi != 0.0):
+        settings.append((f"Phi = {config.phi.strip()}", problem.phi))
+    settings.append(("Phi = V*", vstar))
+    return settings
+
+
+def learning_trials(
+    config: ShapeConfig, problem: ShapeProblem, check: ShapingCheck
+) -> list[LearningTrial]:
+    """One trial per run, run i on child i of the seed (so every setting shares its stream)."""
+    from orlcli.seeding import child_sequences
+
+    phis = tuple(phi for _, phi in learning_settings(config, problem, check.v))
+    optimal = np.zeros(check.q.shape, dtype=bool)
+    for s, actions in enumerate(check.optimal_actions):
+        optimal[s, sorted(actions)] = True
+    checkpoints = checkpoint_steps(config.steps)
+    return [
+        LearningTrial(
+            run=i,
+            P=problem.P,
+            R=problem.R,
+            gamma=problem.gamma,
+            phis=phis,
+            steps=config.steps,
+            checkpoints=checkpoints,
+            seq=seq,
+            qstar=check.q,
+            optimal=optimal,
+            epsilon=config.epsilon,
+            omega=config.step_exponent,
+        )
+        for i, seq in enumerate(child_sequences(config.seed, config.runs))
+    ]
+
+
+def summarise_learning(
+    config: ShapeConfig, problem: ShapeProblem, check: ShapingCheck, runs: list[LearningRun]
+) -> LearningResult:
+    """Means and clipped 95% bands over the runs, and each run's outcome, per setting."""
+    from orlcli.stats import t_band
+
+    S = problem.n_states
+    out = []
+    for k, (name, phi) in enumerate(learning_settings(config, problem, check.v)):
+        traces = [r.traces[k] for r in runs]
+        pd_mean, pd_lo, pd_hi = t_band(np.array([t.policy_diff for t in traces], dtype=float))
+        ve_mean, ve_lo, ve_hi = t_band(np.array([t.v_error for t in traces]))
+        # the t-band can leave the metric's range (few runs, skewed counts): clip it there
+        pd_lo, pd_hi = np.clip(pd_lo, 0.0, S), np.clip(pd_hi, 0.0, S)
+        ve_lo, ve_hi = np.maximum(ve_lo, 0.0), np.maximum(ve_hi, 0.0)
+        out.append(
+            LearningSetting(
+                name=name,
+                phi=phi,
+                policy_diff_mean=pd_mean,
+                policy_diff_band=(pd_lo, pd_hi),
+                v_error_mean=ve_mean,
+                v_error_band=(ve_lo, ve_hi),
+                q_error_mean=np.mean([t.q_error for t in traces], axis=0),
+                first_optimal_steps=[t.first_optimal_step for t in traces],
+                settled_steps=[t.settled_step for t in traces],
+                final_policy_diff=[int(t.policy_diff[-1]) for t in traces],
+                final_v_error=[float(t.v_error[-1]) for t in traces],
+            )
+        )
+    return LearningResult(
+        checkpoints=checkpoint_steps(config.steps),
+        settings=out,
+        step_size=f"alpha = 1 / N(s,a)^{config.step_exponent:g}, N(s,a) counting the current visit",
+        band="mean +- t_{0.975, runs-1} * sd / sqrt(runs) (95% confidence band of the mean), "
+        "clipped to [0, S] for PolicyDiff and to >= 0 for the value error",
+    )
+
+
+# ----------------------------------------------------------------------------- result
+
+
+@dataclass(frozen=True)
+class Identity:
+    """One identity of shaping, checked: the claim, what was measured, and whether it holds."""
+
+    claim: str
+    measure: str  # what ``value`` is
+    value: float
+    holds: bool  # ``value`` is within the tolerance of the M-vs-M' checks
+
+
+def _per_state(values: np.ndarray) -> list[list[float]]:
+    return [[float(x) for x in row] for row in values]
+
 
 @dataclass(frozen=True)
 class ShapeResult:
@@ -208,206 +482,178 @@ class ShapeResult:
             return None
         return self.check.shaped_value_max_abs <= self.check.tolerance
 
+    def identities(self) -> list[Identity]:
+        """Policy invariance and the value identity, and V*_{M'} = 0 for Phi = V*_M."""
+        check = self.check
+        out = [
+            Identity(
+                "optimal policies of M and M' coincide",
+                "max action-gap difference",
+                check.action_gap_max_difference,
+                check.policy_invariant,
+            ),
+            Identity(
+                "V*_M' = V*_M - Phi",
+                "max error",
+                check.value_identity_max_error,
+                check.value_identity_holds,
+            ),
+        ]
+        if self.vstar_zero is not None:
+            out.append(
+                Identity(
+                    "Phi = V*_M gives V*_M' = 0",
+                    "max |V*_M'|",
+                    check.shaped_value_max_abs,
+                    self.vstar_zero,
+                )
+            )
+        return out
+
     @property
     def identities_hold(self) -> bool:
-        return (
-            self.check.policy_invariant
-            and self.check.value_identity_holds
-            and self.vstar_zero is not False
-        )
+        return all(identity.holds for identity in self.identities())
 
+    def _actions(self, policy: np.ndarray) -> list[str]:
+        return [self.problem.action_names[int(a)] for a in policy]
 
-def _learn_run(payload: dict[str, Any]) -> list[Any]:
-    """One run of every setting on one random stream (module level: runs in worker processes)."""
-    from orlcli.algos.qlearning import LearnerSpec, q_learning
-    from orlcli.seeding import generator
+    def _action_sets(self, sets: list[frozenset[int]]) -> list[list[str]]:
+        return [[self.problem.action_names[a] for a in sorted(actions)] for actions in sets]
 
-    runs = q_learning(
-        payload["P"],
-        payload["R"],
-        payload["gamma"],
-        [LearnerSpec(phi) for phi in payload["phis"]],
-        payload["steps"],
-        payload["checkpoints"],
-        generator(payload["seq"]),
-        payload["qstar"],
-        payload["optimal"],
-        epsilon=payload["epsilon"],
-        omega=payload["omega"],
-        start_state=0,
-    )
-    return runs
-
-
-def checkpoint_steps(steps: int, count: int = CHECKPOINTS) -> np.ndarray:
-    """About ``count`` distinct, geometrically spaced steps from 1 to ``steps``."""
-    return np.unique(np.round(np.geomspace(1, steps, count)).astype(np.int64))
-
-
-def _band(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean over runs (axis 0) and its 95% Student-t confidence band."""
-    from orlcli.stats import t_band
-
-    return t_band(values)
-
-
-def learning_settings(
-    config: ShapeConfig, problem: ShapeProblem, vstar: np.ndarray
-) -> list[tuple[str, np.ndarray]]:
-    """Phi = 0, the given Phi and Phi = V*, without repeating a potential."""
-    settings = [("Phi = 0", np.zeros(problem.n_states))]
-    if not config.is_vstar and np.any(problem.phi != 0.0):
-        settings.append((f"Phi = {config.phi.strip()}", problem.phi))
-    settings.append(("Phi = V*", vstar))
-    return settings
-
-
-def run_learning(
-    config: ShapeConfig,
-    problem: ShapeProblem,
-    check: ShapingCheck,
-    progress: Callable[[int], None] | None = None,
-) -> LearningResult:
-    """Q-learning for every setting over ``config.runs`` runs; same results for any workers."""
-    from orlcli.parallel import run_tasks
-    from orlcli.seeding import child_sequences
-
-    settings = learning_settings(config, problem, check.v)
-    optimal = np.zeros(check.q.shape, dtype=bool)
-    for s, actions in enumerate(check.optimal_actions):
-        optimal[s, sorted(actions)] = True
-    checkpoints = checkpoint_steps(config.steps)
-    payloads = [
-        {
-            "P": problem.P,
-            "R": problem.R,
-            "gamma": problem.gamma,
-            "phis": [phi for _, phi in settings],
-            "steps": config.steps,
-            "checkpoints": checkpoints,
-            "seq": seq,
-            "qstar": check.q,
-            "optimal": optimal,
-            "epsilon": config.epsilon,
-            "omega": config.step_exponent,
-        }
-        for seq in child_sequences(config.seed, config.runs)
-    ]
-    on_result = None if progress is None else (lambda i, r: progress(1))
-    per_run = run_tasks(_learn_run, payloads, config.workers, on_result)
-    out = []
-    S = problem.n_states
-    for k, (name, phi) in enumerate(settings):
-        runs = [r[k] for r in per_run]
-        pd_mean, pd_lo, pd_hi = _band(np.array([r.policy_diff for r in runs], dtype=float))
-        ve_mean, ve_lo, ve_hi = _band(np.array([r.v_error for r in runs]))
-        # the t-band can leave the metric's range (few runs, skewed counts): clip it there
-        pd_lo, pd_hi = np.clip(pd_lo, 0.0, S), np.clip(pd_hi, 0.0, S)
-        ve_lo, ve_hi = np.maximum(ve_lo, 0.0), np.maximum(ve_hi, 0.0)
-        out.append(
-            LearningSetting(
-                name=name,
-                phi=phi,
-                policy_diff_mean=pd_mean,
-                policy_diff_band=(pd_lo, pd_hi),
-                v_error_mean=ve_mean,
-                v_error_band=(ve_lo, ve_hi),
-                q_error_mean=np.mean([r.q_error for r in runs], axis=0),
-                first_optimal_steps=[r.first_optimal_step for r in runs],
-                settled_steps=[r.settled_step for r in runs],
-                final_policy_diff=[int(r.policy_diff[-1]) for r in runs],
-                final_v_error=[float(r.v_error[-1]) for r in runs],
+    def reward_rows(self) -> list[RewardRow]:
+        problem = self.problem
+        return [
+            RewardRow(
+                number,
+                problem.action_names[a],
+                float(problem.R[s, a]),
+                float(self.shaped_reward[s, a]),
+                float(problem.phi[s]),
+                problem.index_base,
             )
-        )
-    return LearningResult(
-        checkpoints=checkpoints,
-        settings=out,
-        step_size=f"alpha = 1 / N(s,a)^{config.step_exponent:g}, N(s,a) counting the current visit",
-        band="mean +- t_{0.975, runs-1} * sd / sqrt(runs) (95% confidence band of the mean), "
-        "clipped to [0, S] for PolicyDiff and to >= 0 for the value error",
-    )
+            for s, number in enumerate(problem.state_numbers)
+            for a in range(len(problem.action_names))
+        ]
+
+    def value_rows(self) -> list[ValueRow]:
+        problem, check = self.problem, self.check
+        optimal = self._action_sets(check.optimal_actions)
+        shaped_optimal = self._action_sets(check.shaped_optimal_actions)
+        return [
+            ValueRow(
+                number,
+                float(problem.phi[s]),
+                float(check.v[s]),
+                float(check.v_shaped[s]),
+                float(check.v[s] - problem.phi[s]),
+                " ".join(optimal[s]),
+                " ".join(shaped_optimal[s]),
+                problem.index_base,
+            )
+            for s, number in enumerate(problem.state_numbers)
+        ]
+
+    def tables(self) -> tuple[Table, ...]:
+        tables = [
+            Table("rewards.csv", RewardRow, self.reward_rows()),
+            Table("values.csv", ValueRow, self.value_rows()),
+        ]
+        if self.learning is not None:
+            tables.append(Table("learning_curves.csv", CurvePoint, self.learning.curve_points()))
+            tables.append(Table("learning_runs.csv", RunOutcome, self.learning.run_outcomes()))
+        return tuple(tables)
+
+    def results(self) -> dict[str, Any]:
+        """The ``results`` block of summary.json."""
+        problem, check = self.problem, self.check
+        out: dict[str, Any] = {
+            "mdp": problem.source,
+            "gamma": problem.gamma,
+            "index_base": problem.index_base,
+            "states": problem.state_numbers,
+            "state_names": list(problem.state_names) if problem.state_names else None,
+            "actions": list(problem.action_names),
+            "phi_expression": self.config.phi.strip(),
+            "phi": problem.phi.tolist(),
+            "reward": _per_state(problem.R),
+            "shaped_reward": _per_state(self.shaped_reward),
+            "optimal_policy": self._actions(check.optimal_policy),
+            "shaped_optimal_policy": self._actions(check.shaped_optimal_policy),
+            "optimal_actions": self._action_sets(check.optimal_actions),
+            "shaped_optimal_actions": self._action_sets(check.shaped_optimal_actions),
+            "policy_invariant": check.policy_invariant,
+            "action_gap_max_difference": check.action_gap_max_difference,
+            "value_identity_max_error": check.value_identity_max_error,
+            "value_identity_holds": check.value_identity_holds,
+            "v_star": check.v.tolist(),
+            "shaped_v_star": check.v_shaped.tolist(),
+            "shaped_value_max_abs": check.shaped_value_max_abs,
+            "vstar_potential_zero_value": self.vstar_zero,
+            "tolerance": check.tolerance,
+            "optimal_actions_tolerance": check.optimal_tolerance,
+            "rounding_allowance": check.rounding_allowance,
+            "tolerance_rule": tolerance_rule(self.config.tolerance),
+            "identities_hold": self.identities_hold,
+        }
+        learning = self.learning
+        if learning is not None:
+            out["learning"] = {
+                "step_size": learning.step_size,
+                "band": learning.band,
+                "checkpoints": learning.checkpoints.tolist(),
+                "settings": [
+                    {
+                        "name": s.name,
+                        "phi": s.phi.tolist(),
+                        "settled_runs": s.settled_runs,
+                        "runs": len(s.settled_steps),
+                        "median_settled_step": s.median_settled_step,
+                        "median_first_optimal_step": s.median_first_optimal_step,
+                        "settled_steps": s.settled_steps,
+                        "first_optimal_steps": s.first_optimal_steps,
+                        "final_policy_diff_mean": float(np.mean(s.final_policy_diff)),
+                        "final_v_error_mean": float(np.mean(s.final_v_error)),
+                        "policy_diff_mean": s.policy_diff_mean.tolist(),
+                        "v_error_mean": s.v_error_mean.tolist(),
+                    }
+                    for s in learning.settings
+                ],
+            }
+        return out
 
 
 def run_shape(
-    config: ShapeConfig, problem: ShapeProblem, progress: Callable[[int], None] | None = None
+    config: ShapeConfig,
+    *,
+    problem: ShapeProblem | None = None,
+    workers: int = 1,
+    progress: Progress = SILENT,
+    log: TrialSink | None = None,
+    dask_address: str | None = None,
 ) -> ShapeResult:
-    """Shape, verify and (with ``config.learn``) compare learning."""
+    """Shape, verify and (with ``config.learn``) compare learning; same numbers for any workers.
+
+    ``problem`` is ``load_problem(config)``, loaded here when not given (the CLI loads it
+    first, so a bad file or potential is refused before a run directory exists). The
+    learning runs go through ``orlcli.sweep.run_sweep``: ``log`` keeps each finished run
+    (and skips the runs it already holds), ``dask_address`` sends them to a Dask scheduler.
+    """
+    check_workers(workers)
+    if problem is None:
+        problem = load_problem(config)
     R_shaped = shaped_reward(problem.P, problem.R, problem.gamma, problem.phi)
     check = verify_shaping(problem.P, problem.R, problem.gamma, problem.phi, config.tolerance)
-    learning = run_learning(config, problem, check, progress) if config.learn else None
+    learning = None
+    if config.learn:
+        runs = run_sweep(
+            run_learning_trial,
+            learning_trials(config, problem, check),
+            LearningRun,
+            workers=workers,
+            progress=progress,
+            log=log,
+            dask_address=dask_address,
+            description="Q-learning runs",
+        )
+        learning = summarise_learning(config, problem, check, runs)
     return ShapeResult(config, problem, R_shaped, check, learning)
-
-
-def _per_state(values: np.ndarray) -> list[list[float]]:
-    return [[float(x) for x in row] for row in values]
-
-
-def _actions(problem: ShapeProblem, policy: np.ndarray) -> list[str]:
-    return [problem.action_names[int(a)] for a in policy]
-
-
-def _action_sets(problem: ShapeProblem, sets: list[frozenset[int]]) -> list[list[str]]:
-    return [[problem.action_names[a] for a in sorted(actions)] for actions in sets]
-
-
-def learning_dict(learning: LearningResult) -> dict[str, Any]:
-    """The ``learning`` block of summary.json results."""
-    return {
-        "step_size": learning.step_size,
-        "band": learning.band,
-        "checkpoints": learning.checkpoints.tolist(),
-        "settings": [
-            {
-                "name": s.name,
-                "phi": s.phi.tolist(),
-                "settled_runs": s.settled_runs,
-                "runs": len(s.settled_steps),
-                "median_settled_step": s.median_settled_step,
-                "median_first_optimal_step": s.median_first_optimal_step,
-                "settled_steps": s.settled_steps,
-                "first_optimal_steps": s.first_optimal_steps,
-                "final_policy_diff_mean": float(np.mean(s.final_policy_diff)),
-                "final_v_error_mean": float(np.mean(s.final_v_error)),
-                "policy_diff_mean": s.policy_diff_mean.tolist(),
-                "v_error_mean": s.v_error_mean.tolist(),
-            }
-            for s in learning.settings
-        ],
-    }
-
-
-def results_dict(result: ShapeResult) -> dict[str, Any]:
-    """The ``results`` block of summary.json."""
-    problem, check = result.problem, result.check
-    out: dict[str, Any] = {
-        "mdp": problem.source,
-        "gamma": problem.gamma,
-        "index_base": problem.index_base,
-        "states": problem.state_numbers,
-        "state_names": list(problem.state_names) if problem.state_names else None,
-        "actions": list(problem.action_names),
-        "phi_expression": result.config.phi.strip(),
-        "phi": problem.phi.tolist(),
-        "reward": _per_state(problem.R),
-        "shaped_reward": _per_state(result.shaped_reward),
-        "optimal_policy": _actions(problem, check.optimal_policy),
-        "shaped_optimal_policy": _actions(problem, check.shaped_optimal_policy),
-        "optimal_actions": _action_sets(problem, check.optimal_actions),
-        "shaped_optimal_actions": _action_sets(problem, check.shaped_optimal_actions),
-        "policy_invariant": check.policy_invariant,
-        "action_gap_max_difference": check.action_gap_max_difference,
-        "value_identity_max_error": check.value_identity_max_error,
-        "value_identity_holds": check.value_identity_holds,
-        "v_star": check.v.tolist(),
-        "shaped_v_star": check.v_shaped.tolist(),
-        "shaped_value_max_abs": check.shaped_value_max_abs,
-        "vstar_potential_zero_value": result.vstar_zero,
-        "tolerance": check.tolerance,
-        "optimal_actions_tolerance": check.optimal_tolerance,
-        "rounding_allowance": check.rounding_allowance,
-        "tolerance_rule": tolerance_rule(result.config.tolerance),
-        "identities_hold": result.identities_hold,
-    }
-    if result.learning is not None:
-        out["learning"] = learning_dict(result.learning)
-    return out

@@ -416,8 +416,3 @@ def _require_finite(
         f"s = {int(numbers[i])} (index base {index_base})",
         text,
     )
-
-
-def potential_values(text: str, n_states: int, index_base: int = 1) -> np.ndarray:
-    """Parse and evaluate in one call (``vstar`` is not handled here)."""
-    return parse_potential(text).values(n_states, index_base)

@@ -1,24 +1,19 @@
 """Figures of ``orl shape``: R against R' per state and action, and the learning curves.
 
 Each function takes the engine's ``ShapeResult`` and returns a ``matplotlib.figure.Figure``
-built without pyplot, so nothing is registered globally and figures do not pile up
-(the caller saves it; it is garbage once dropped). Matplotlib is imported inside the
-functions, so importing this module is cheap. User text (the --phi expression, action
-names from an --mdp file) is escaped: a '$' would otherwise start mathtext.
+from ``orlcli.output.plotting`` (no pyplot, so figures never pile up); ``figures`` lists
+a run's figures with their file names. User text (the --phi expression, action names
+from an --mdp file) is escaped: a '$' would otherwise start mathtext.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 
-def _figure(**kwargs: Any) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    return Figure(**kwargs)
+from orlcli.experiments.shape import ShapeResult
+from orlcli.output.plotting import subplots
 
 
 def plain(text: str) -> str:
@@ -26,15 +21,12 @@ def plain(text: str) -> str:
     return str(text).replace("$", r"\$")
 
 
-def rewards_figure(result: Any) -> Any:
+def rewards_figure(result: ShapeResult) -> Any:
     """Grouped bars of R(s, a) and R'(s, a) by state, one panel per action."""
-    import numpy as np
-
     problem = result.problem
     S, A = problem.R.shape
     numbers = np.array(problem.state_numbers)
-    fig = _figure(figsize=(min(4.5 * A, 18), 3.6))
-    axes = fig.subplots(1, A, squeeze=False, sharey=True)
+    fig, axes = subplots(1, A, figsize=(min(4.5 * A, 18), 3.6), squeeze=False, sharey=True)
     width = 0.4
     for a, ax in enumerate(axes[0]):
         ax.bar(numbers - width / 2, problem.R[:, a], width, label="R (original)", color="#4c72b0")
@@ -60,27 +52,21 @@ def rewards_figure(result: Any) -> Any:
     return fig
 
 
-def learning_figure(result: Any) -> Any:
+def learning_figure(result: ShapeResult) -> Any:
     """PolicyDiff(t) and ||V* - V_t||_inf (M's terms): mean over runs and 95% band, log t.
 
-    The bands come clipped from the engine (PolicyDiff to [0, S], the error to >= 0);
-    they are clipped here again so a figure never shows an impossible value.
+    The bands come from the engine already clipped to the metric's range (PolicyDiff to
+    [0, S], the error to >= 0).
     """
-    import numpy as np
-
     learning = result.learning
-    S = result.problem.n_states
     t = learning.checkpoints
-    fig = _figure(figsize=(11, 4))
-    left, right = fig.subplots(1, 2)
+    fig, (left, right) = subplots(1, 2, figsize=(11, 4))
     for setting in learning.settings:
         label = plain(setting.name)
         line = left.plot(t, setting.policy_diff_mean, label=label)[0]
-        low, high = (np.clip(b, 0.0, S) for b in setting.policy_diff_band)
-        left.fill_between(t, low, high, color=line.get_color(), alpha=0.2)
+        left.fill_between(t, *setting.policy_diff_band, color=line.get_color(), alpha=0.2)
         line = right.plot(t, setting.v_error_mean, label=label)[0]
-        low, high = (np.maximum(b, 0.0) for b in setting.v_error_band)
-        right.fill_between(t, low, high, color=line.get_color(), alpha=0.2)
+        right.fill_between(t, *setting.v_error_band, color=line.get_color(), alpha=0.2)
     runs = len(learning.settings[0].settled_steps)
     for ax, label in ((left, "PolicyDiff(t)"), (right, "||V* - V_t||_inf (in M's terms)")):
         ax.set_xscale("log")
@@ -97,3 +83,11 @@ def learning_figure(result: Any) -> Any:
     )
     fig.tight_layout()
     return fig
+
+
+def figures(result: ShapeResult) -> list[tuple[str, Any]]:
+    """Every figure of a run, with its file name (the learning curves only with ``learn``)."""
+    out = [("rewards.png", rewards_figure(result))]
+    if result.learning is not None:
+        out.append(("learning.png", learning_figure(result)))
+    return out

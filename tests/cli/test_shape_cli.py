@@ -63,6 +63,7 @@ def test_json_through_runner(runner, tmp_path: Path) -> None:
     assert float(rows[12][4]) == 3.0
 
 
+@pytest.mark.slow
 def test_real_subprocess_default_run_dir(tmp_path: Path) -> None:
     done = run_orl("shape", "--states", "6", "--phi", "s/2", "--json", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -143,6 +144,7 @@ def test_bad_phi_exit_2_one_line_nothing_run(
     assert result.stdout == ""
 
 
+@pytest.mark.slow
 def test_hostile_phi_in_a_real_subprocess(tmp_path: Path) -> None:
     marker = tmp_path / "pwned"
     done = run_orl("shape", "--phi", f"__import__('os').system('touch {marker}')", cwd=tmp_path)
@@ -234,6 +236,8 @@ def test_states_with_mdp_is_refused(runner, tmp_path: Path) -> None:
         (["--index-base", "2"], "--index-base"),
         (["--states", "1.5"], "--states"),
         (["--runs", "0", "--learn"], "--runs"),
+        (["--workers", "0", "--learn"], "--workers"),
+        (["--workers", "257", "--learn"], "--workers"),
     ],
 )
 def test_bad_options_exit_2(runner, tmp_path: Path, args, option: str) -> None:
@@ -275,6 +279,7 @@ def test_learn_is_deterministic_and_writes_its_files(runner, tmp_path: Path) -> 
     for name in ("learning_curves.csv", "learning_runs.csv", "rewards.csv", "values.csv"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
     assert "learning.png" in first["files"] and "learning.png" not in second["files"]
+    assert "trials.jsonl" in first["files"] and (tmp_path / "a" / "trials.jsonl").is_file()
     learning = first["results"]["learning"]
     assert [s["name"] for s in learning["settings"]] == ["Phi = 0", "Phi = s/2", "Phi = V*"]
     assert learning["checkpoints"][-1] == 2000
@@ -358,16 +363,15 @@ def test_figures_do_not_accumulate_in_pyplot(tmp_path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from orlcli.experiments.shape import ShapeConfig, load_problem, run_shape
-    from orlcli.output.figures_shape import learning_figure, rewards_figure
+    from orlcli.experiments.shape import ShapeConfig, run_shape
+    from orlcli.output.figures_shape import figures
 
-    config = ShapeConfig(learn=True, runs=2, steps=200)
-    result = run_shape(config, load_problem(config))
+    result = run_shape(ShapeConfig(learn=True, runs=2, steps=200))
     before = len(plt.get_fignums())
     for _ in range(3):
-        rewards_figure(result)
-        learning_figure(result)
+        assert [name for name, _ in figures(result)] == ["rewards.png", "learning.png"]
     assert len(plt.get_fignums()) == before
+    assert [name for name, _ in figures(run_shape(ShapeConfig()))] == ["rewards.png"]
 
 
 def test_deeply_nested_mdp_file_exits_2_without_a_run_dir(runner, tmp_path: Path) -> None:
@@ -380,3 +384,129 @@ def test_deeply_nested_mdp_file_exits_2_without_a_run_dir(runner, tmp_path: Path
     assert "\n" not in line and line.startswith("orl shape: error: --mdp accepts")
     assert "nesting too deep" in line
     assert not out.exists()
+
+
+def test_no_trial_log_without_learn(runner, tmp_path: Path) -> None:
+    out = tmp_path / "plain"
+    result = runner.invoke(app, ["shape", "--json", "--no-plots", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "trials.jsonl" not in json.loads(result.stdout)["files"]
+    assert not (out / "trials.jsonl").exists()
+
+
+LEARN = ["shape", "--learn", "--runs", "3", "--steps", "2e3", "--no-plots", "--json"]
+CSVS = ("rewards.csv", "values.csv", "learning_curves.csv", "learning_runs.csv")
+
+
+def _partial_copy(full: Path, target: Path, finished: int) -> None:
+    """``target`` as an interrupted run of ``full`` left it: the log header and some runs."""
+    lines = (full / "trials.jsonl").read_text().splitlines()
+    target.mkdir()
+    (target / "trials.jsonl").write_text("\n".join(lines[: 1 + finished]) + "\n")
+
+
+def test_resume_after_a_partial_log_gives_byte_identical_csvs(runner, tmp_path: Path) -> None:
+    full = tmp_path / "full"
+    done = runner.invoke(app, [*LEARN, "--seed", "31", "--out", str(full)])
+    assert done.exit_code == 0, done.output
+    partial = tmp_path / "partial"
+    _partial_copy(full, partial, finished=1)
+    resumed = runner.invoke(app, [*LEARN, "--resume", str(partial)])  # the seed comes from the log
+    assert resumed.exit_code == 0, resumed.output
+    for name in CSVS:
+        assert (partial / name).read_bytes() == (full / name).read_bytes(), name
+    assert json.loads(resumed.stdout)["results"] == json.loads(done.stdout)["results"]
+    assert load_summary(partial)["seed"] == 31
+    lines = (partial / "trials.jsonl").read_text().splitlines()
+    assert sorted(json.loads(x)["key"] for x in lines[1:]) == ["run-0", "run-1", "run-2"]
+
+
+def test_an_interrupted_run_resumes_to_the_same_csvs(runner, tmp_path: Path, monkeypatch) -> None:
+    import orlcli.experiments.shape as engine
+
+    full = tmp_path / "full"
+    assert runner.invoke(app, [*LEARN, "--seed", "5", "--out", str(full)]).exit_code == 0
+    real, calls = engine.run_learning_trial, []
+
+    def interrupted(trial):
+        calls.append(trial.run)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(trial)
+
+    monkeypatch.setattr(engine, "run_learning_trial", interrupted)
+    cut = tmp_path / "cut"
+    stopped = runner.invoke(app, [*LEARN, "--seed", "5", "--out", str(cut)])
+    assert stopped.exit_code == 130
+    assert "interrupted" in stopped.stderr
+    monkeypatch.setattr(engine, "run_learning_trial", real)
+    resumed = runner.invoke(app, ["shape", "--resume", str(cut)])  # the options come from the log
+    assert resumed.exit_code == 0, resumed.output
+    assert calls == [0, 1, 2]  # runs 0 and 1 were logged before the interruption
+    for name in CSVS:
+        assert (cut / name).read_bytes() == (full / name).read_bytes(), name
+    assert load_summary(cut)["results"] == load_summary(full)["results"]
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragment"),
+    [
+        (["--steps", "3e3"], "--steps 3000 (the run used 2000)"),
+        (["--seed", "32"], "the interrupted run's seed 31"),
+        (["--out", "elsewhere"], "--out accepts nothing together with --resume"),
+    ],
+)
+def test_resume_refuses_other_options(runner, tmp_path: Path, extra, fragment) -> None:
+    full = tmp_path / "full"
+    assert runner.invoke(app, [*LEARN, "--seed", "31", "--out", str(full)]).exit_code == 0
+    partial = tmp_path / "partial"
+    _partial_copy(full, partial, finished=1)
+    before = sorted(p.name for p in partial.iterdir())
+    result = runner.invoke(app, [*LEARN, "--resume", str(partial), *extra])
+    assert result.exit_code == 2
+    assert fragment in result.stderr, result.stderr
+    assert sorted(p.name for p in partial.iterdir() if p.name != ".orl.lock") == before
+
+
+def test_resume_checks_the_logged_options_without_learn(runner, tmp_path: Path) -> None:
+    full = tmp_path / "full"
+    assert runner.invoke(app, [*LEARN, "--seed", "31", "--out", str(full)]).exit_code == 0
+    partial = tmp_path / "partial"
+    _partial_copy(full, partial, finished=1)
+    log = partial / "trials.jsonl"
+    header, *trials = log.read_text().splitlines()
+    bare = {k: v for k, v in json.loads(header).items() if k != "arguments"}
+    log.write_text("\n".join([json.dumps(bare), *trials]) + "\n")  # a log without the command line
+    result = runner.invoke(app, ["shape", "--no-plots", "--resume", str(partial)])
+    assert result.exit_code == 2
+    assert "learn" in result.stderr and "differs" in result.stderr, result.stderr
+    assert not (partial / "rewards.csv").exists() and not (partial / "summary.json").exists()
+    plain = tmp_path / "plain"
+    assert runner.invoke(app, ["shape", "--no-plots", "--out", str(plain)]).exit_code == 0
+    again = runner.invoke(app, ["shape", "--no-plots", "--resume", str(plain)])
+    assert again.exit_code == 2 and "trials.jsonl" in again.stderr
+
+
+def test_unreachable_dask_exits_2_before_anything_is_written(
+    runner, tmp_path: Path, closed_port: int
+) -> None:
+    out = tmp_path / "never"
+    args = [*LEARN, "--dask", f"tcp://127.0.0.1:{closed_port}", "--out", str(out)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    assert result.stderr.startswith("orl shape: error: --dask accepts")
+    assert not out.exists()
+    bad = runner.invoke(app, [*LEARN, "--dask", "localhost", "--out", str(out)])
+    assert bad.exit_code == 2 and "--dask accepts" in bad.stderr and not out.exists()
+
+
+@pytest.mark.slow
+def test_a_dask_run_equals_a_local_run(runner, tmp_path: Path, dask_scheduler: str) -> None:
+    local = runner.invoke(app, [*LEARN, "--seed", "8", "--out", str(tmp_path / "local")])
+    remote = runner.invoke(
+        app, [*LEARN, "--seed", "8", "--dask", dask_scheduler, "--out", str(tmp_path / "dask")]
+    )
+    assert local.exit_code == remote.exit_code == 0, remote.output
+    assert json.loads(remote.stdout)["results"] == json.loads(local.stdout)["results"]
+    for name in CSVS:
+        assert (tmp_path / "dask" / name).read_bytes() == (tmp_path / "local" / name).read_bytes()

@@ -1,6 +1,10 @@
-"""The ``orl shape`` engine: config validation, results, learning comparison and determinism."""
+"""The ``orl shape`` engine: config validation, results, tables, the learning sweep, resume."""
 
 from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,14 +12,22 @@ import pytest
 from orlcli.envs.riverswim import riverswim_model
 from orlcli.errors import ConfigError
 from orlcli.experiments.shape import (
+    LearningRun,
     ShapeConfig,
+    check_workers,
     checkpoint_steps,
     learning_settings,
+    learning_trials,
     load_problem,
-    results_dict,
+    run_learning_trial,
     run_shape,
 )
 from orlcli.mdp.finite import policy_iteration
+from orlcli.output.trial_log import TrialLog
+from orlcli.output.writers import csv_text
+from orlcli.records import from_json, to_json
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize(
@@ -31,7 +43,6 @@ from orlcli.mdp.finite import policy_iteration
         ({"steps": 0}, "steps"),
         ({"epsilon": 1.5}, "epsilon"),
         ({"step_exponent": 0.5}, "step_exponent"),
-        ({"workers": 0}, "workers"),
         ({"phi": "s.real"}, "phi"),
         ({"phi": "__import__('os')"}, "phi"),
     ],
@@ -40,6 +51,15 @@ def test_config_refuses_bad_fields(fields: dict, field: str) -> None:
     with pytest.raises(ConfigError) as info:
         ShapeConfig(**fields)
     assert info.value.field == field
+
+
+@pytest.mark.parametrize("workers", [0, 257])
+def test_workers_outside_1_to_256_are_refused(workers: int) -> None:
+    with pytest.raises(ConfigError) as info:
+        check_workers(workers)
+    assert info.value.field == "workers"
+    with pytest.raises(ConfigError):
+        run_shape(ShapeConfig(), workers=workers)
 
 
 def test_defaults_are_the_assignment_case() -> None:
@@ -51,9 +71,8 @@ def test_defaults_are_the_assignment_case() -> None:
 
 
 def test_results_block() -> None:
-    config = ShapeConfig(states=6, phi="s/2")
-    result = run_shape(config, load_problem(config))
-    block = results_dict(result)
+    result = run_shape(ShapeConfig(states=6, phi="s/2"))
+    block = result.results()
     assert block["states"] == [1, 2, 3, 4, 5, 6] and block["index_base"] == 1
     assert block["phi"] == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
     assert len(block["reward"]) == 6 and all(len(row) == 2 for row in block["shaped_reward"])
@@ -73,16 +92,14 @@ def test_results_block() -> None:
 
 
 def test_index_base_zero_shifts_by_one_minus_gamma_over_two() -> None:
-    one = run_shape(ShapeConfig(phi="s/2"), load_problem(ShapeConfig(phi="s/2")))
-    config0 = ShapeConfig(phi="s/2", index_base=0)
-    zero = run_shape(config0, load_problem(config0))
+    one = run_shape(ShapeConfig(phi="s/2"))
+    zero = run_shape(ShapeConfig(phi="s/2", index_base=0))
     np.testing.assert_allclose(zero.shaped_reward - one.shaped_reward, (1 - 0.98) / 2, atol=1e-12)
-    assert results_dict(zero)["states"] == [0, 1, 2, 3, 4, 5]
+    assert zero.results()["states"] == [0, 1, 2, 3, 4, 5]
 
 
 def test_vstar_potential() -> None:
-    config = ShapeConfig(phi="vstar")
-    result = run_shape(config, load_problem(config))
+    result = run_shape(ShapeConfig(phi="vstar"))
     P, R = riverswim_model(6)
     q, _, _ = policy_iteration(P, R, 0.98)
     np.testing.assert_allclose(result.problem.phi, q.max(axis=1), atol=1e-12)
@@ -109,9 +126,9 @@ def test_checkpoints() -> None:
     assert checkpoint_steps(1).tolist() == [1]
 
 
-def _learn(**kwargs):
+def _learn(workers: int = 1, **kwargs):
     config = ShapeConfig(learn=True, runs=4, steps=3000, **kwargs)
-    return results_dict(run_shape(config, load_problem(config)))
+    return run_shape(config, workers=workers).results()
 
 
 def test_learning_is_deterministic_under_a_seed() -> None:
@@ -120,6 +137,7 @@ def test_learning_is_deterministic_under_a_seed() -> None:
     assert first["learning"] != _learn(seed=8)["learning"]
 
 
+@pytest.mark.slow
 def test_learning_block_and_shaping_helps_on_riverswim() -> None:
     block = _learn(seed=3)["learning"]
     names = [s["name"] for s in block["settings"]]
@@ -150,8 +168,7 @@ def test_learning_mask_uses_the_optimal_sets_of_m_at_any_potential() -> None:
     # PolicyDiff did not count left there. Q starts at 0 (greedy = left everywhere) and one
     # step cannot make right greedy at 5 of the states: PolicyDiff(1) is at least 5 of 6
     # wrong, and all 6 with the mask of M alone (state 1 is the only one updated)
-    config = ShapeConfig(phi="1e7*s", learn=True, runs=1, steps=1)
-    result = run_shape(config, load_problem(config))
+    result = run_shape(ShapeConfig(phi="1e7*s", learn=True, runs=1, steps=1))
     assert result.check.optimal_actions == [frozenset({1})] * 6
     for setting in result.learning.settings:
         assert setting.policy_diff_mean[0] >= 5
@@ -160,8 +177,7 @@ def test_learning_mask_uses_the_optimal_sets_of_m_at_any_potential() -> None:
 
 
 def test_results_state_the_tolerance_rule() -> None:
-    config = ShapeConfig(phi="1e7*s")
-    block = results_dict(run_shape(config, load_problem(config)))
+    block = run_shape(ShapeConfig(phi="1e7*s")).results()
     assert block["optimal_actions"] == [["right"]] * 6
     assert block["optimal_actions_tolerance"] < 1e-5
     assert block["tolerance"] == pytest.approx(
@@ -172,8 +188,7 @@ def test_results_state_the_tolerance_rule() -> None:
 
 def test_learning_bands_stay_in_the_range_of_the_metric() -> None:
     # two runs give a wide t-band (t_{0.975,1} = 12.7): unclipped it leaves [0, S]
-    config = ShapeConfig(states=4, learn=True, runs=2, steps=400, seed=5)
-    learning = run_shape(config, load_problem(config)).learning
+    learning = run_shape(ShapeConfig(states=4, learn=True, runs=2, steps=400, seed=5)).learning
     for setting in learning.settings:
         low, high = setting.policy_diff_band
         assert np.all(low >= 0.0) and np.all(high <= 4.0)
@@ -181,3 +196,132 @@ def test_learning_bands_stay_in_the_range_of_the_metric() -> None:
         assert np.all(high >= setting.policy_diff_mean - 1e-12)
         assert np.all(setting.v_error_band[0] >= 0.0)
     assert "clipped" in learning.band
+
+
+def _csvs(result) -> dict[str, str]:
+    return {table.file: csv_text(table) for table in result.tables()}
+
+
+def test_tables_have_the_columns_of_the_files() -> None:
+    result = run_shape(ShapeConfig(learn=True, runs=2, steps=300, seed=1))
+    headers = {table.file: list(table.header) for table in result.tables()}
+    assert headers == {
+        # the five required columns first, in this order; then the numbering of "state"
+        "rewards.csv": ["state", "action", "reward", "shaped_reward", "phi", "index_base"],
+        "values.csv": [
+            "state",
+            "phi",
+            "v_star",
+            "shaped_v_star",
+            "v_star_minus_phi",
+            "optimal_actions",
+            "shaped_optimal_actions",
+            "index_base",
+        ],
+        "learning_curves.csv": [
+            "setting",
+            "step",
+            "policy_diff_mean",
+            "policy_diff_lo",
+            "policy_diff_hi",
+            "v_error_mean",
+            "v_error_lo",
+            "v_error_hi",
+            "q_error_mean",
+        ],
+        "learning_runs.csv": [
+            "setting",
+            "run",
+            "first_optimal_step",
+            "settled_step",
+            "final_policy_diff",
+            "final_v_error",
+        ],
+    }
+    rows = {table.file: list(table.rows()) for table in result.tables()}
+    assert rows["rewards.csv"][0] == (1, "left", 0.05, pytest.approx(0.04), 0.5, 1)
+    assert rows["values.csv"][0][5:] == ("right", "right", 1)
+    assert len(rows["learning_curves.csv"]) == 3 * len(result.learning.checkpoints)
+    assert [r[:2] for r in rows["learning_runs.csv"]][:2] == [("Phi = 0", 0), ("Phi = 0", 1)]
+    plain = run_shape(ShapeConfig())
+    assert [t.file for t in plain.tables()] == ["rewards.csv", "values.csv"]
+
+
+def test_identities_are_the_verdict() -> None:
+    result = run_shape(ShapeConfig(phi="vstar"))
+    claims = [i.claim for i in result.identities()]
+    assert claims == [
+        "optimal policies of M and M' coincide",
+        "V*_M' = V*_M - Phi",
+        "Phi = V*_M gives V*_M' = 0",
+    ]
+    assert all(i.holds for i in result.identities()) and result.identities_hold
+    assert len(run_shape(ShapeConfig()).identities()) == 2
+
+
+def test_a_learning_run_round_trips_through_the_trial_log_exactly() -> None:
+    config = ShapeConfig(learn=True, runs=2, steps=500, seed=4)
+    problem = load_problem(config)
+    check = run_shape(config, problem=problem).check
+    trial = learning_trials(config, problem, check)[1]
+    assert trial.key == "run-1"
+    run = run_learning_trial(trial)
+    assert isinstance(run, LearningRun) and run.run == 1 and len(run.traces) == 3
+    back = from_json(LearningRun, json.loads(json.dumps(to_json(run))))
+    assert back == run
+
+
+def test_resume_after_a_partial_log_gives_identical_tables(tmp_path: Path, monkeypatch) -> None:
+    import orlcli.experiments.shape as engine
+
+    config = ShapeConfig(learn=True, runs=4, steps=1500, seed=21)
+    header = TrialLog.header_of("shape", config.seed, {"runs": 4})
+    full = run_shape(config, log=TrialLog.start(tmp_path / "full", header))
+    lines = (tmp_path / "full" / "trials.jsonl").read_text().splitlines()
+    assert len(lines) == 1 + 4
+    partial = tmp_path / "partial"
+    partial.mkdir()
+    (partial / "trials.jsonl").write_text("\n".join(lines[:3]) + "\n" + lines[3][:40])  # torn
+    ran = []
+
+    def counting(trial):
+        ran.append(trial.run)
+        return run_learning_trial(trial)
+
+    monkeypatch.setattr(engine, "run_learning_trial", counting)
+    resumed = run_shape(config, log=TrialLog.resume(partial, header))
+    assert ran == [2, 3]
+    assert _csvs(resumed) == _csvs(full)
+    assert resumed.results() == full.results()
+
+
+def test_write_result_gives_the_csvs_without_the_cli(tmp_path: Path) -> None:
+    from orlcli.output.writers import write_result
+
+    result = run_shape(ShapeConfig(learn=True, runs=2, steps=300, seed=2))
+    write_result(tmp_path / "out", result)
+    for file, text in _csvs(result).items():
+        assert (tmp_path / "out" / file).read_text() == text
+
+
+def test_the_from_python_snippet_of_the_docs_runs(tmp_path: Path, monkeypatch, capsys) -> None:
+    page = (ROOT / "docs" / "shape.md").read_text()
+    section = page.split("## From Python", 1)[1]
+    section = section.split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", section, re.S)
+    assert len([line for line in blocks[0].splitlines() if line]) == 3  # the run in three lines
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    for block in blocks:
+        exec(compile(block, "docs/shape.md", "exec"), namespace)
+    assert capsys.readouterr().out.strip() == "True"
+    assert (tmp_path / "shape-out" / "learning_runs.csv").is_file()
+
+
+@pytest.mark.slow
+def test_a_run_on_dask_equals_a_local_run(dask_scheduler: str) -> None:
+    config = ShapeConfig(learn=True, runs=3, steps=1000, seed=13)
+    local = run_shape(config, workers=1)
+    remote = run_shape(config, dask_address=dask_scheduler)
+    assert remote.results() == local.results()
+    assert _csvs(remote) == _csvs(local)

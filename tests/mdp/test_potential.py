@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from orlcli.errors import ConfigError
-from orlcli.mdp.potential import MAX_LENGTH, parse_potential, potential_values
+from orlcli.mdp.potential import MAX_LENGTH, parse_potential
 
 S = 6
 STATES = np.arange(1, S + 1, dtype=float)
@@ -43,6 +43,10 @@ LEGAL = [
     (".5*s + 5. + 1E2", lambda s, n: 0.5 * s + 105.0),
     ("log(s + 1, 0.5)", lambda s, n: math.log(s + 1, 0.5)),
 ]
+
+
+def potential_values(text: str, n_states: int, index_base: int) -> np.ndarray:
+    return parse_potential(text).values(n_states, index_base)
 
 
 @pytest.mark.parametrize(("text", "reference"), LEGAL, ids=[t for t, _ in LEGAL])
