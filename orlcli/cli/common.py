@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from orlcli.cli.options import CommonOptions, invocation
+from orlcli.cli.options import DASK_TIMEOUT_DEFAULT, CommonOptions, invocation
 from orlcli.errors import ConfigError
 from orlcli.output import atomic
 from orlcli.output.console import ConsoleProgress, stdout_console
@@ -25,7 +25,6 @@ from orlcli.output.rundir import RunDir, check_run_dir, default_run_dir
 from orlcli.output.summary import build_summary, jsonable
 from orlcli.output.trial_log import LOG_NAME
 from orlcli.output.writers import write_result
-from orlcli.seeding import resolve_seed
 
 
 @dataclass
@@ -65,6 +64,8 @@ class RunContext:
 def run_seed(common: CommonOptions, resume: Path | None = None) -> int:
     """The run's seed: the interrupted run's with ``--resume``, else ``--seed`` or a fresh one."""
     if resume is None:
+        from orlcli.seeding import resolve_seed
+
         return resolve_seed(common.seed)
     from orlcli.output.trial_log import LOG_NAME, read_log
 
@@ -84,12 +85,16 @@ def run_seed(common: CommonOptions, resume: Path | None = None) -> int:
     return int(header["seed"])
 
 
-def check_dask(address: str | None) -> None:
-    """Refuse an unusable ``--dask`` before anything is written."""
-    if address is not None:
-        from orlcli.parallel import check_dask_address
+def check_dask(address: str | None, timeout_s: float = DASK_TIMEOUT_DEFAULT) -> None:
+    """Refuse an unusable ``--dask`` before anything is written.
 
-        check_dask_address(address)
+    ``timeout_s`` (``--dask-timeout``) bounds the wait for the scheduler's answer and,
+    then, for a first worker: tasks sent to a scheduler without workers would wait forever.
+    """
+    if address is not None:
+        from orlcli.parallel import DASK_TIMEOUT_S, check_dask_address
+
+        check_dask_address(address, min(DASK_TIMEOUT_S, timeout_s), timeout_s)
 
 
 def execute(
