@@ -15,7 +15,8 @@ two-variant, 10-run, 1e6-step experiment on all cores).
 - **memory**: peak traced allocations (tracemalloc) of one run at two horizons; it must
   not grow with the horizon.
 
-Targets (issue 3): ours <= 2 s per 1e6 steps, and >= 1000x the baseline's throughput.
+Targets (docs/riverswim.md, "Performance"): ours <= 2 s per 1e6 steps, and >= 1000x the
+baseline's throughput.
 """
 
 from __future__ import annotations
@@ -132,10 +133,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.multi:
         workers = default_workers()
         config = RiverSwimConfig(
-            horizon=1_000_000, runs=10, variants=("standard", "uniform-reward"), workers=workers
+            horizon=1_000_000, runs=10, variants=("standard", "uniform-reward"), seed=0
         )
         started = time.perf_counter()
-        run_riverswim(config, seed=0)
+        run_riverswim(config, workers=workers)
         wall = time.perf_counter() - started
         print(f"multi:    2 variants x 10 runs x 1e6 steps on {workers} workers: {wall:.1f} s")
     return 0 if (ok_time and ok_ratio and ok_memory) else 1

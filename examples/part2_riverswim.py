@@ -1,49 +1,53 @@
-"""Assignment part 2 in one command: CE-OPO on 4-state RiverSwim, parts (i), (ii) and (iii).
+"""Assignment part 2 from Python: CE-OPO on 4-state RiverSwim, parts (i), (ii) and (iii).
 
-Run: ``python examples/part2_riverswim.py [OUT_DIR]``. It runs
+Run: ``python examples/part2_riverswim.py [OUT_DIR]``. It runs the ``orl riverswim``
+engine for both variants, 10 runs of 10^6 steps each, seed 2025, on all cores; prints Q*
+and pi*, each variant's final metrics and the part (iii) comparison; and writes to OUT_DIR
+(default ``runs/part2-riverswim``) the files
 
-    orl riverswim --variant standard --variant uniform-reward --horizon 1e6 --runs 10 \
-        --seed 2025 --out OUT_DIR --force
+    orl riverswim --variant standard --variant uniform-reward --horizon 1e6 --runs 10 \\
+        --seed 2025
 
-which writes, in OUT_DIR (default ``runs/part2-riverswim``):
+writes, with the same numbers:
 
 - ``q_error.png``, ``policy_diff.png``, ``return_loss.png``: the three metrics of part (i)
   against t for the standard MDP and, overlaid, the uniform-reward variant of part (ii);
-- ``metrics.csv``: every recorded value of every run;
-- ``summary.json``: Q*, pi*, the final values per variant and the part (iii) comparison
-  (confidence intervals, Welch and Mann-Whitney tests, and a sentence saying whether the
-  difference is meaningful), which is also printed as tables.
+- ``metrics.csv``: every recorded value of every run.
 
-It takes about 10-20 s on 2 cores. ``orl`` must be installed (``pip install -e .``); if the
-console script is not on PATH, the same entry point runs through this interpreter.
+(The CLI adds ``summary.json``, with confidence intervals, Welch and Mann-Whitney tests, and
+the resume log ``trials.jsonl``.) It takes about 10-20 s on 2 cores.
 """
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 import sys
+
+from orlcli.experiments.riverswim import RiverSwimConfig, run_riverswim
+from orlcli.output.figures_riverswim import figures
+from orlcli.output.writers import write_result
+from orlcli.parallel import default_workers
 
 
 def main() -> int:
-    out = sys.argv[1] if len(sys.argv) > 1 else "runs/part2-riverswim"
-    orl = (
-        [shutil.which("orl")]
-        if shutil.which("orl")
-        else [sys.executable, "-c", "from orlcli.cli.app import main; main()"]
+    config = RiverSwimConfig(
+        variants=("standard", "uniform-reward"), horizon=1_000_000, runs=10, seed=2025
     )
-    args = [
-        "riverswim",
-        "--variant", "standard",
-        "--variant", "uniform-reward",
-        "--horizon", "1e6",
-        "--runs", "10",
-        "--seed", "2025",
-        "--out", out,
-        "--force",
-    ]  # fmt: skip
-    print("$ orl", " ".join(args))
-    return subprocess.call([*orl, *args])
+    result = run_riverswim(config, workers=default_workers())
+    print("Q* of 4-state RiverSwim, gamma = 0.98 (state 1 = left bank):")
+    for s, (left, right) in enumerate(result.q_star, start=1):
+        best = result.optimal_policy[s - 1]
+        print(f"  state {s}: Q*(left) = {left:.4f}, Q*(right) = {right:.4f}, pi* = {best}")
+    results = result.results()
+    for name, variant in results["variants"].items():
+        final = ", ".join(f"{m} {v:.4g}" for m, v in variant["final"].items())
+        print(f"{name} at T = 1e6, means over {config.runs} runs: {final}")
+    for row in results["comparison"]["rows"]:
+        print(row["statement"])
+    print(results["comparison"]["statement"])
+    out = sys.argv[1] if len(sys.argv) > 1 else "runs/part2-riverswim"
+    write_result(out, result, figures)
+    print(f"wrote metrics.csv and the figures to {out}")
+    return 0
 
 
 if __name__ == "__main__":

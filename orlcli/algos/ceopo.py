@@ -1,6 +1,7 @@
 """CE-OPO: certainty-equivalence off-policy optimisation, exact at every step.
 
-The algorithm (SPEC.md "CE-OPO"), for t = 1..T, starting in state 1 (index 0), no resets:
+The algorithm (as the course's slides define it), for t = 1..T, starting in state 1
+(index 0), no resets:
 
 1. act epsilon-greedily with respect to Q_{t-1} in the current state s_t: with
    probability epsilon a uniformly random action, otherwise argmax_a Q_{t-1}(s_t, a)
@@ -42,26 +43,27 @@ true row), 3 the reward draw (used only by the noisy (state, action) pair). Chun
 keeps memory flat and does not change the stream: PCG64 doubles come out in the
 same order whatever the chunk size, so the result does not depend on it.
 
-Everything per step, recording included, runs inside one compiled numba loop per
-chunk; memory is the chunk, the model and the recording grid, independent of T.
-``reference_run`` is a plain-Python/numpy implementation of the same loop on the
-same stream that solves every step from scratch; tests compare the two.
+**The kernel.** Everything per step, recording included, runs inside one compiled
+numba loop per chunk, ``_run_chunk``. Its arrays come in four named groups: the true
+model (``Truth``), what the run has seen (``Counts``, with the smoothed model they
+define), the solver's ``Workspace`` and the ``Recorder`` of metrics and snapshots;
+its scalars (the current state, counters, the running maximum residual) are a
+``LoopState`` value that each chunk takes and returns. Memory is the chunk, the
+model and the recording grid, independent of T. The tests compare the kernel with a
+plain-Python loop on the same stream that solves every step from scratch.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from orlcli.mdp.finite import (
-    bellman_q,
-    greedy,
-    optimal_action_sets,
-    policy_evaluation,
-    policy_iteration,
-)
+from orlcli.algos.primitives import epsilon_greedy, greedy_action, sample_next, sampling_cdf
+from orlcli.errors import RunError
+from orlcli.mdp.finite import bellman_q, greedy, optimal_action_sets, policy_iteration
 from orlcli.seeding import generator
 
 #: Steps per chunk of pre-drawn uniforms (4 doubles per step: 2 MiB per chunk).
@@ -79,34 +81,77 @@ CACHE_MAX_STATES = 16
 #: A return loss in (-ROUNDING_REL * (1 + |Q*(1,right)|), 0) is rounding and reported as 0.
 ROUNDING_REL = 1e-10
 
-# Indices into the kernel's integer and float state vectors.
-_I_STATE, _I_REC, _I_SNAP, _I_LASTBAD, _I_EVALS, _I_NONGREEDY, _I_FAIL, _I_HAVELAST = range(8)
-_N_ISTATE = 8
-_F_MAXRES, _F_LASTVAL = 0, 1
-_N_FSTATE = 2
+
+# ---------------------------------------------------------------------------------------------
+# The kernel's argument groups (namedtuples: numba passes them as structs of arrays).
+
+
+class Truth(NamedTuple):
+    """The true MDP as the kernel reads it (nothing here is written)."""
+
+    P: np.ndarray  # S x A x S transition probabilities
+    cdf: np.ndarray  # sampling_cdf(P), for the next state
+    R: np.ndarray  # S x A mean rewards
+    gamma: float
+    q_star: np.ndarray  # S x A
+    optimal: np.ndarray  # S x A: is a an optimal action at s
+    noisy_state: int  # the pair whose reward is 2 * Unif[0, 1) (-1: none)
+    noisy_action: int
+
+
+class Counts(NamedTuple):
+    """What the run has seen, and the smoothed model (P^, R^) it defines."""
+
+    N: np.ndarray  # N(s, a, s'), S x A x S
+    Nsa: np.ndarray  # N(s, a)
+    Rsum: np.ndarray  # sum of the rewards seen at (s, a)
+    P_hat: np.ndarray
+    R_hat: np.ndarray
+
+
+class Workspace(NamedTuple):
+    """Q_t and the policy that warm-starts the next solve, scratch, and the ReturnLoss cache."""
+
+    Q: np.ndarray  # S x A
+    policy: np.ndarray  # the solver's policy (int64, S)
+    A: np.ndarray  # S x S scratch of the linear solves
+    V: np.ndarray  # S scratch
+    Q_pi: np.ndarray  # S x A scratch: Q of a greedy policy on the true model
+    greedy: np.ndarray  # the greedy policy at a recorded time (int64, S)
+    last_greedy: np.ndarray  # the last policy evaluated on the true model (no cache)
+    cache: np.ndarray  # Q^pi(1, right) per policy key (NaN: not yet), or empty
+
+
+class Recorder(NamedTuple):
+    """Metrics at the recorded times, and the optional snapshots of Q_t and the counts."""
+
+    times: np.ndarray
+    q_error: np.ndarray
+    policy_diff: np.ndarray
+    return_loss: np.ndarray
+    snap_times: np.ndarray
+    snap_q: np.ndarray
+    snap_counts: np.ndarray
+    snap_reward_sums: np.ndarray
+
+
+class LoopState(NamedTuple):
+    """The loop's scalars between chunks."""
+
+    state: int  # s_t
+    recorded: int  # recorded times done
+    snapped: int  # snapshots done
+    last_bad: int  # last t whose greedy policy was not optimal (-1: none, not even Q_0)
+    evaluations: int  # policy evaluations of the per-step solves
+    nongreedy: int  # steps whose action was not the greedy one
+    failed_at: int  # step at which policy iteration did not settle (0: none)
+    max_residual: float  # max_t ||T Q_t - Q_t||_inf
+    have_last: bool  # has a policy been evaluated on the true model (no-cache path)
+    last_value: float  # its Q^pi(1, right)
 
 
 # ---------------------------------------------------------------------------------------------
 # Small pieces, shared by the kernel and by tests (njit functions are callable from Python).
-
-
-@njit(cache=True)
-def greedy_action(Q: np.ndarray, s: int) -> int:
-    """argmax_a Q[s, a], ties to the lowest index."""
-    best = 0
-    for a in range(1, Q.shape[1]):
-        if Q[s, a] > Q[s, best]:
-            best = a
-    return best
-
-
-@njit(cache=True)
-def epsilon_greedy(Q: np.ndarray, s: int, epsilon: float, u_explore: float, u_action: float) -> int:
-    """Explore (a uniform action from ``u_action``) if ``u_explore < epsilon``, else greedy."""
-    if u_explore < epsilon:
-        a = int(u_action * Q.shape[1])
-        return min(a, Q.shape[1] - 1)
-    return greedy_action(Q, s)
 
 
 @njit(cache=True)
@@ -276,93 +321,75 @@ def _true_value_01(
     P: np.ndarray,
     R: np.ndarray,
     gamma: float,
-    pol: np.ndarray,
+    policy: np.ndarray,
     A: np.ndarray,
     V: np.ndarray,
-    Qpi: np.ndarray,
+    Q_pi: np.ndarray,
 ) -> float:
-    """Q^{pol}(state 1, right) on the true model."""
-    evaluate_policy(P, R, gamma, pol, A, V, Qpi)
-    return Qpi[0, 1]
+    """Q^{policy}(state 1, right) on the true model; ``A``, ``V`` and ``Q_pi`` are scratch."""
+    evaluate_policy(P, R, gamma, policy, A, V, Q_pi)
+    return Q_pi[0, 1]
 
 
 @njit(cache=True)
 def _run_chunk(
-    U,
-    n_steps,
-    t0,
-    P_true,
-    cum_true,
-    R_true,
-    noisy_s,
-    noisy_a,
-    gamma,
-    epsilon,
-    alpha,
-    N,
-    Nsa,
-    Rsum,
-    Phat,
-    Rhat,
-    Q,
-    policy,
-    Qstar,
-    opt_mask,
-    cache,
-    record_t,
-    out_q,
-    out_pd,
-    out_rl,
-    snap_t,
-    snap_Q,
-    snap_N,
-    snap_R,
-    istate,
-    fstate,
-    A,
-    V,
-    Qpi,
-    pol,
-    last_pol,
-):
-    """Run steps t0+1 .. t0+n_steps; every per-step update and every record happens here."""
+    U: np.ndarray,
+    t0: int,
+    epsilon: float,
+    alpha: float,
+    truth: Truth,
+    counts: Counts,
+    work: Workspace,
+    recorder: Recorder,
+    state: LoopState,
+) -> LoopState:
+    """Run steps t0+1 .. t0+len(U); every per-step update and every record happens here."""
+    # Arrays are taken out of their groups once, not read as fields at every step: compiled,
+    # each such read counts a reference to the array, which cost 10% of the time per step.
+    P_true, cdf, R_true, gamma, Qstar, opt_mask, noisy_s, noisy_a = truth
+    N, Nsa, Rsum, Phat, Rhat = counts
+    Q, policy, A, V, Qpi, pol, last_pol, cache = work
+    record_t, out_q, out_pd, out_rl, snap_t, snap_Q, snap_N, snap_R = recorder
     S = N.shape[0]
+    n_actions = Q.shape[1]
     n_rec = record_t.shape[0]
     n_snap = snap_t.shape[0]
     use_cache = cache.shape[0] > 0
     q01_star = Qstar[0, 1]
-    for i in range(n_steps):
+    s = state.state
+    k_rec = state.recorded
+    k_snap = state.snapped
+    last_bad = state.last_bad
+    evaluations = state.evaluations
+    nongreedy = state.nongreedy
+    max_res = state.max_residual
+    have_last = state.have_last
+    last_value = state.last_value
+    failed_at = 0
+    for i in range(U.shape[0]):
         t = t0 + i + 1
-        s = istate[_I_STATE]
         a = epsilon_greedy(Q, s, epsilon, U[i, U_EXPLORE], U[i, U_ACTION])
         if a != greedy_action(Q, s):
-            istate[_I_NONGREEDY] += 1
-        # true transition by inverse CDF, and the reward
-        u = U[i, U_NEXT]
-        nxt = S - 1
-        for j in range(S):
-            if u < cum_true[s, a, j]:
-                nxt = j
-                break
+            nongreedy += 1
+        nxt = sample_next(cdf, s, a, U[i, U_NEXT])
         if s == noisy_s and a == noisy_a:
             r = 2.0 * U[i, U_REWARD]
         else:
             r = R_true[s, a]
-        # counts and the smoothed row of (s, a)
         N[s, a, nxt] += 1.0
         Nsa[s, a] += 1.0
         Rsum[s, a] += r
         smoothed_row(N, Nsa, Rsum, alpha, s, a, Phat, Rhat)
-        istate[_I_STATE] = nxt
+        s = nxt
         # exact re-solve of the empirical MDP, warm-started from the previous policy
         evals = solve_warm(Phat, Rhat, gamma, policy, A, V, Q)
         if evals < 0:
-            istate[_I_FAIL] = t
-            return
-        istate[_I_EVALS] += evals
+            failed_at = t
+            break
+        evaluations += evals
         res = bellman_residual(Phat, Rhat, gamma, Q, V)
-        if res > fstate[_F_MAXRES]:
-            fstate[_F_MAXRES] = res
+        if res > max_res:
+            max_res = res
         # is pi_t optimal? (every step, for the settle time)
         optimal = True
         for x in range(S):
@@ -370,24 +397,20 @@ def _run_chunk(
                 optimal = False
                 break
         if not optimal:
-            istate[_I_LASTBAD] = t
-        # snapshots (for tests)
-        k = istate[_I_SNAP]
-        if k < n_snap and snap_t[k] == t:
+            last_bad = t
+        if k_snap < n_snap and snap_t[k_snap] == t:
             for x in range(S):
-                for b in range(Q.shape[1]):
-                    snap_Q[k, x, b] = Q[x, b]
-                    snap_R[k, x, b] = Rsum[x, b]
+                for b in range(n_actions):
+                    snap_Q[k_snap, x, b] = Q[x, b]
+                    snap_R[k_snap, x, b] = Rsum[x, b]
                     for y in range(S):
-                        snap_N[k, x, b, y] = N[x, b, y]
-            istate[_I_SNAP] = k + 1
-        # metrics at recorded times
-        k = istate[_I_REC]
-        if k < n_rec and record_t[k] == t:
+                        snap_N[k_snap, x, b, y] = N[x, b, y]
+            k_snap += 1
+        if k_rec < n_rec and record_t[k_rec] == t:
             err = 0.0
             diff = 0
             for x in range(S):
-                for b in range(Q.shape[1]):
+                for b in range(n_actions):
                     e = abs(Qstar[x, b] - Q[x, b])
                     if e > err:
                         err = e
@@ -395,34 +418,46 @@ def _run_chunk(
                 if not opt_mask[x, pol[x]]:
                     diff += 1
             if use_cache:
-                key = policy_key(pol, Q.shape[1])
+                key = policy_key(pol, n_actions)
                 value = cache[key]
                 if np.isnan(value):
                     value = _true_value_01(P_true, R_true, gamma, pol, A, V, Qpi)
                     cache[key] = value
             else:
                 # no cache: reuse the last value only for the very same policy, entry by entry
-                same = istate[_I_HAVELAST] == 1
+                same = have_last
                 if same:
                     for x in range(S):
                         if pol[x] != last_pol[x]:
                             same = False
                             break
                 if same:
-                    value = fstate[_F_LASTVAL]
+                    value = last_value
                 else:
                     value = _true_value_01(P_true, R_true, gamma, pol, A, V, Qpi)
                     for x in range(S):
                         last_pol[x] = pol[x]
-                    istate[_I_HAVELAST] = 1
-                    fstate[_F_LASTVAL] = value
+                    have_last = True
+                    last_value = value
             loss = q01_star - value
             if loss < 0.0 and loss > -ROUNDING_REL * (1.0 + abs(q01_star)):
                 loss = 0.0
-            out_q[k] = err
-            out_pd[k] = diff
-            out_rl[k] = loss
-            istate[_I_REC] = k + 1
+            out_q[k_rec] = err
+            out_pd[k_rec] = diff
+            out_rl[k_rec] = loss
+            k_rec += 1
+    return LoopState(
+        s,
+        k_rec,
+        k_snap,
+        last_bad,
+        evaluations,
+        nongreedy,
+        failed_at,
+        max_res,
+        have_last,
+        last_value,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -451,6 +486,20 @@ class TrueModel:
     @property
     def optimal_policy(self) -> np.ndarray:
         return greedy(self.q_star)
+
+    def truth(self) -> Truth:
+        """The kernel's view of this model."""
+        noisy_s, noisy_a = self.noisy if self.noisy is not None else (-1, -1)
+        return Truth(
+            self.P,
+            sampling_cdf(self.P),
+            self.R,
+            self.gamma,
+            self.q_star,
+            self.optimal_mask,
+            noisy_s,
+            noisy_a,
+        )
 
 
 def true_model(
@@ -533,6 +582,34 @@ def _check_times(times: np.ndarray, horizon: int, name: str) -> np.ndarray:
     return times
 
 
+def _initial_counts(S: int, n_actions: int, alpha: float) -> Counts:
+    counts = Counts(
+        np.zeros((S, n_actions, S)),
+        np.zeros((S, n_actions)),
+        np.zeros((S, n_actions)),
+        np.empty((S, n_actions, S)),
+        np.empty((S, n_actions)),
+    )
+    for s in range(S):
+        for a in range(n_actions):
+            smoothed_row(counts.N, counts.Nsa, counts.Rsum, alpha, s, a, counts.P_hat, counts.R_hat)
+    return counts
+
+
+def _recorder(times: np.ndarray, snap: np.ndarray, S: int, n_actions: int) -> Recorder:
+    n_rec, n_snap = times.size, snap.size
+    return Recorder(
+        times,
+        np.empty(n_rec),
+        np.empty(n_rec, np.int64),
+        np.empty(n_rec),
+        snap,
+        np.empty((n_snap, S, n_actions)),
+        np.empty((n_snap, S, n_actions, S)),
+        np.empty((n_snap, S, n_actions)),
+    )
+
+
 def run(
     model: TrueModel,
     epsilon: float,
@@ -547,44 +624,43 @@ def run(
 
     ``snapshot_times`` (optional, sorted) also returns Q_t and the counts at those
     steps, so a test can re-solve the empirical MDP from scratch and compare.
+    Raises ``RunError`` if a per-step policy iteration does not settle.
     """
     S = model.n_states
     n_actions = model.R.shape[1]
+    epsilon, alpha = float(epsilon), float(alpha)
     record_times = _check_times(record_times, horizon, "record_times")
     snap = _check_times(
         np.array([] if snapshot_times is None else snapshot_times), horizon, "snapshot_times"
     )
-    P_true, R_true = model.P, model.R
-    cum_true = np.cumsum(P_true, axis=2)
-    cum_true[:, :, -1] = 1.0
-    noisy_s, noisy_a = model.noisy if model.noisy is not None else (-1, -1)
-
-    N = np.zeros((S, n_actions, S))
-    Nsa = np.zeros((S, n_actions))
-    Rsum = np.zeros((S, n_actions))
-    Phat = np.empty((S, n_actions, S))
-    Rhat = np.empty((S, n_actions))
-    for s in range(S):
-        for a in range(n_actions):
-            smoothed_row(N, Nsa, Rsum, alpha, s, a, Phat, Rhat)
-    policy = np.zeros(S, dtype=np.int64)
-    Q = np.empty((S, n_actions))
-    A, V, Qpi, pol = np.empty((S, S)), np.empty(S), np.empty((S, n_actions)), np.empty(S, np.int64)
-    if solve_warm(Phat, Rhat, model.gamma, policy, A, V, Q) < 0:
-        raise RuntimeError("policy iteration did not settle on the initial model")
-
-    cache = np.full(cache_size(S, n_actions), np.nan)
-    last_pol = np.zeros(S, dtype=np.int64)
-    n_rec = record_times.size
-    out_q, out_pd, out_rl = np.empty(n_rec), np.empty(n_rec, np.int64), np.empty(n_rec)
-    n_snap = snap.size
-    snap_Q = np.empty((n_snap, S, n_actions))
-    snap_N = np.empty((n_snap, S, n_actions, S))
-    snap_R = np.empty((n_snap, S, n_actions))
-    istate = np.zeros(_N_ISTATE, dtype=np.int64)  # _I_HAVELAST = 0: no policy evaluated yet
-    fstate = np.zeros(_N_FSTATE)
-    optimal0 = all(model.optimal_mask[s, greedy_action(Q, s)] for s in range(S))
-    istate[_I_LASTBAD] = -1 if optimal0 else 0
+    truth = model.truth()
+    counts = _initial_counts(S, n_actions, alpha)
+    work = Workspace(
+        Q=np.empty((S, n_actions)),
+        policy=np.zeros(S, dtype=np.int64),
+        A=np.empty((S, S)),
+        V=np.empty(S),
+        Q_pi=np.empty((S, n_actions)),
+        greedy=np.empty(S, np.int64),
+        last_greedy=np.zeros(S, dtype=np.int64),
+        cache=np.full(cache_size(S, n_actions), np.nan),
+    )
+    if solve_warm(counts.P_hat, counts.R_hat, model.gamma, work.policy, work.A, work.V, work.Q) < 0:
+        raise RunError("policy iteration did not settle on the initial model")
+    recorder = _recorder(record_times, snap, S, n_actions)
+    optimal0 = all(model.optimal_mask[s, greedy_action(work.Q, s)] for s in range(S))
+    state = LoopState(
+        state=0,
+        recorded=0,
+        snapped=0,
+        last_bad=-1 if optimal0 else 0,
+        evaluations=0,
+        nongreedy=0,
+        failed_at=0,
+        max_residual=0.0,
+        have_last=False,
+        last_value=0.0,
+    )
 
     rng = generator(seq)
     buffer = np.empty((min(chunk_steps, horizon), N_UNIFORMS))  # reused: memory stays flat
@@ -593,73 +669,35 @@ def run(
         n = min(chunk_steps, horizon - t0)
         U = buffer[:n]
         rng.random(out=U)
-        _run_chunk(
-            U,
-            n,
-            t0,
-            P_true,
-            cum_true,
-            R_true,
-            noisy_s,
-            noisy_a,
-            model.gamma,
-            epsilon,
-            alpha,
-            N,
-            Nsa,
-            Rsum,
-            Phat,
-            Rhat,
-            Q,
-            policy,
-            model.q_star,
-            model.optimal_mask,
-            cache,
-            record_times,
-            out_q,
-            out_pd,
-            out_rl,
-            snap,
-            snap_Q,
-            snap_N,
-            snap_R,
-            istate,
-            fstate,
-            A,
-            V,
-            Qpi,
-            pol,
-            last_pol,
-        )
-        if istate[_I_FAIL]:
-            raise RuntimeError(f"policy iteration did not settle at step {istate[_I_FAIL]}")
+        state = _run_chunk(U, t0, epsilon, alpha, truth, counts, work, recorder, state)
+        if state.failed_at:
+            raise RunError(f"policy iteration did not settle at step {state.failed_at}")
         t0 += n
 
-    last_bad = int(istate[_I_LASTBAD])
     return RunResult(
         times=record_times,
-        q_error=out_q,
-        policy_diff=out_pd,
-        return_loss=out_rl,
-        settle_time=None if last_bad >= horizon else last_bad + 1,
-        final_q=Q.copy(),
-        counts=N,
-        reward_sums=Rsum,
-        final_state=int(istate[_I_STATE]),
-        evaluations=int(istate[_I_EVALS]),
-        nongreedy_actions=int(istate[_I_NONGREEDY]),
-        max_bellman_residual=float(fstate[_F_MAXRES]),
+        q_error=recorder.q_error,
+        policy_diff=recorder.policy_diff,
+        return_loss=recorder.return_loss,
+        settle_time=None if state.last_bad >= horizon else state.last_bad + 1,
+        final_q=work.Q.copy(),
+        counts=counts.N,
+        reward_sums=counts.Rsum,
+        final_state=state.state,
+        evaluations=state.evaluations,
+        nongreedy_actions=state.nongreedy,
+        max_bellman_residual=state.max_residual,
         horizon=horizon,
         gamma=model.gamma,
         snapshots={
-            int(t): {"q": snap_Q[i], "counts": snap_N[i], "reward_sums": snap_R[i]}
+            int(t): {
+                "q": recorder.snap_q[i],
+                "counts": recorder.snap_counts[i],
+                "reward_sums": recorder.snap_reward_sums[i],
+            }
             for i, t in enumerate(snap)
         },
     )
-
-
-# ---------------------------------------------------------------------------------------------
-# Plain reference implementation (for tests): same loop, same stream, from-scratch solves.
 
 
 def smoothed_model(
@@ -669,6 +707,7 @@ def smoothed_model(
 
     P^(s'|s,a) = (N(s,a,s') + alpha) / (N(s,a) + alpha*S); R^(s,a) = (Rsum(s,a) + alpha) /
     (N(s,a) + alpha). For alpha = 0 an unseen pair gets the limit values: uniform and 1.
+    The kernel updates one row at a time (``smoothed_row``); this is the whole-table form.
     """
     counts = np.asarray(counts, dtype=float)
     reward_sums = np.asarray(reward_sums, dtype=float)
@@ -682,72 +721,3 @@ def smoothed_model(
         P[unseen] = 1.0 / S
         R[unseen] = 1.0
     return P, R
-
-
-def _greedy_up_to_rounding(Q: np.ndarray) -> np.ndarray:
-    """argmax per state, counting values within 1e-12 relative of the best as ties (to the lowest).
-
-    numpy's matrix products may round two identical rows differently (memory alignment
-    picks the kernel); the compiled loop computes such exact ties bit-identically.
-    """
-    best = Q.max(axis=1, keepdims=True)
-    return np.argmax(Q >= best - 1e-12 * (1.0 + np.abs(best)), axis=1)
-
-
-def reference_run(
-    model: TrueModel,
-    epsilon: float,
-    alpha: float,
-    horizon: int,
-    record_times: np.ndarray,
-    seq: np.random.SeedSequence,
-) -> dict[str, object]:
-    """The same CE-OPO loop in plain Python, re-solving every step from scratch (slow; tests only).
-
-    Each step builds (P^, R^) from the counts with ``smoothed_model`` and solves it
-    with cold-start ``policy_iteration``; the greedy action is the argmax up to rounding.
-    """
-    S, n_actions = model.R.shape
-    rng = generator(seq)
-    U = rng.random((horizon, N_UNIFORMS))
-    counts = np.zeros((S, n_actions, S))
-    rsum = np.zeros((S, n_actions))
-    record = set(int(t) for t in record_times)
-    cum = np.cumsum(model.P, axis=2)
-    cum[:, :, -1] = 1.0
-    P_hat, R_hat = smoothed_model(counts, rsum, alpha)
-    Q, _, _ = policy_iteration(P_hat, R_hat, model.gamma)
-    out: dict[str, list] = {"t": [], "q_error": [], "policy_diff": [], "return_loss": []}
-    q_at: dict[int, np.ndarray] = {}
-    s = 0
-    for t in range(1, horizon + 1):
-        u = U[t - 1]
-        a = (
-            int(u[U_ACTION] * n_actions)
-            if u[U_EXPLORE] < epsilon
-            else int(_greedy_up_to_rounding(Q)[s])
-        )
-        nxt = int(np.searchsorted(cum[s, a], u[U_NEXT], side="right"))
-        nxt = min(nxt, S - 1)
-        r = 2.0 * u[U_REWARD] if model.noisy == (s, a) else model.R[s, a]
-        counts[s, a, nxt] += 1.0
-        rsum[s, a] += r
-        s = nxt
-        P_hat, R_hat = smoothed_model(counts, rsum, alpha)
-        Q, _, _ = policy_iteration(P_hat, R_hat, model.gamma)
-        if t in record:
-            pi = _greedy_up_to_rounding(Q)
-            _, Q_pi = policy_evaluation(model.P, model.R, model.gamma, pi)
-            out["t"].append(t)
-            out["q_error"].append(float(np.max(np.abs(model.q_star - Q))))
-            out["policy_diff"].append(int(sum(not model.optimal_mask[x, pi[x]] for x in range(S))))
-            out["return_loss"].append(float(model.q_star[0, 1] - Q_pi[0, 1]))
-            q_at[t] = Q.copy()
-    return {
-        **{k: np.array(v) for k, v in out.items()},
-        "counts": counts,
-        "reward_sums": rsum,
-        "final_state": s,
-        "final_q": Q,
-        "q_at": q_at,
-    }

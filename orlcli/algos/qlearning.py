@@ -27,91 +27,100 @@ the step from which it stays optimal to the end of the run.
 
 Randomness: three uniforms per step from a numpy Generator, drawn in chunks, so a
 caller can feed the same stream to several learners (common random numbers). The
-loop is compiled with numba when it is installed; the pure-Python loop computes the
-same numbers, only slower.
+action rules and the inverse-CDF draw of the next state are CE-OPO's
+(``orlcli.algos.primitives``). The chunk loop takes the true ``Model``, one
+``Learner``'s arrays and its ``Checkpoints``, and threads the learner's scalars
+through chunks as a ``LearnerState`` value. It is compiled with numba when numba is
+installed; the pure-Python loop computes the same numbers, only slower.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+
+from orlcli.algos.primitives import epsilon_greedy, greedy_action, sample_next, sampling_cdf
 
 #: Steps per chunk of pre-drawn uniforms (3 per step): bounds memory for long runs.
 CHUNK_STEPS = 1 << 16
 
 
+class Model(NamedTuple):
+    """The true MDP as the loop reads it, and what the metrics compare with."""
+
+    cdf: np.ndarray  # sampling_cdf(P)
+    R: np.ndarray  # S x A mean rewards
+    gamma: float
+    q_star: np.ndarray  # M's Q*
+    v_star: np.ndarray  # M's V*
+    optimal: np.ndarray  # S x A: is a an optimal action of M at s
+
+
+class Learner(NamedTuple):
+    """One learner's arrays, updated in place: its potential, Q', visit counts, wrong states."""
+
+    phi: np.ndarray  # potential per state
+    Q: np.ndarray  # Q' (S x A), in the learner's terms
+    N: np.ndarray  # visits N(s, a) (int64)
+    wrong: np.ndarray  # is the greedy action at s not optimal in M (bool, S)
+
+
+class Checkpoints(NamedTuple):
+    """The checkpoint steps and the metrics recorded at them."""
+
+    steps: np.ndarray
+    v_error: np.ndarray
+    q_error: np.ndarray
+    policy_diff: np.ndarray
+
+
+class LearnerState(NamedTuple):
+    """A learner's scalars between chunks."""
+
+    t: int  # steps done
+    state: int  # s_t
+    recorded: int  # checkpoints done
+    n_wrong: int  # states whose greedy action is not optimal
+    first_optimal: int  # first t whose greedy policy was optimal (-1: none yet)
+    last_wrong: int  # last t whose greedy policy was not optimal (-1: never)
+
+
 def _run_chunk(
-    cum_P: np.ndarray,
-    R: np.ndarray,
-    phi: np.ndarray,
-    gamma: float,
+    uniforms: np.ndarray,
     epsilon: float,
     omega: float,
-    optimal: np.ndarray,
-    qstar: np.ndarray,
-    vstar: np.ndarray,
-    uniforms: np.ndarray,
-    checkpoints: np.ndarray,
-    Q: np.ndarray,
-    N: np.ndarray,
-    wrong: np.ndarray,
-    counters: np.ndarray,
-    v_error: np.ndarray,
-    q_error: np.ndarray,
-    policy_diff: np.ndarray,
-) -> None:
-    """Advance one learner by ``len(uniforms)`` steps, in place.
-
-    ``counters`` = [t (steps done), state, next checkpoint index, n_wrong,
-    first_optimal_step (-1: none yet), last step count with a wrong policy (-1: never)].
-    Kept free of Python objects so numba compiles it in nopython mode.
-    """
+    model: Model,
+    learner: Learner,
+    checkpoints: Checkpoints,
+    state: LearnerState,
+) -> LearnerState:
+    """Advance one learner by ``len(uniforms)`` steps, in place; return its new scalars."""
+    # Arrays are taken out of their groups once, not read as fields at every step (compiled,
+    # each such read counts a reference to the array).
+    cdf, R, gamma, qstar, vstar, optimal = model
+    phi, Q, N, wrong = learner
+    steps, v_error, q_error, policy_diff = checkpoints
     S, A = Q.shape
-    t = counters[0]
-    s = counters[1]
-    ck = counters[2]
-    n_wrong = counters[3]
-    first_ok = counters[4]
-    last_wrong = counters[5]
-    n_ck = checkpoints.shape[0]
+    t = state.t
+    s = state.state
+    ck = state.recorded
+    n_wrong = state.n_wrong
+    first_ok = state.first_optimal
+    last_wrong = state.last_wrong
+    n_ck = steps.shape[0]
     for i in range(uniforms.shape[0]):
-        # epsilon-greedy action
-        if uniforms[i, 0] < epsilon:
-            a = int(uniforms[i, 1] * A)
-            if a >= A:
-                a = A - 1
-        else:
-            a = 0
-            best = Q[s, 0]
-            for b in range(1, A):
-                if Q[s, b] > best:
-                    best = Q[s, b]
-                    a = b
-        # transition by inverse CDF; zero-probability states are never chosen
-        u = uniforms[i, 2]
-        nxt = S - 1
-        for j in range(S):
-            if u < cum_P[s, a, j]:
-                nxt = j
-                break
+        a = epsilon_greedy(Q, s, epsilon, uniforms[i, 0], uniforms[i, 1])
+        nxt = sample_next(cdf, s, a, uniforms[i, 2])
         reward = R[s, a] + gamma * phi[nxt] - phi[s]
-        future = Q[nxt, 0]
-        for b in range(1, A):
-            if Q[nxt, b] > future:
-                future = Q[nxt, b]
+        future = Q[nxt, greedy_action(Q, nxt)]
         N[s, a] += 1
         alpha = 1.0 / N[s, a] ** omega
         Q[s, a] += alpha * (reward + gamma * future - Q[s, a])
         # only the greedy action at s can have changed
-        g = 0
-        best = Q[s, 0]
-        for b in range(1, A):
-            if Q[s, b] > best:
-                best = Q[s, b]
-                g = b
-        now_wrong = not optimal[s, g]
+        now_wrong = not optimal[s, greedy_action(Q, s)]
         if now_wrong != wrong[s]:
             n_wrong += 1 if now_wrong else -1
             wrong[s] = now_wrong
@@ -121,7 +130,7 @@ def _run_chunk(
             last_wrong = t
         elif first_ok < 0:
             first_ok = t
-        while ck < n_ck and checkpoints[ck] == t:
+        while ck < n_ck and steps[ck] == t:
             ve = 0.0
             qe = 0.0
             for x in range(S):
@@ -139,15 +148,10 @@ def _run_chunk(
             q_error[ck] = qe
             policy_diff[ck] = n_wrong
             ck += 1
-    counters[0] = t
-    counters[1] = s
-    counters[2] = ck
-    counters[3] = n_wrong
-    counters[4] = first_ok
-    counters[5] = last_wrong
+    return LearnerState(t, s, ck, n_wrong, first_ok, last_wrong)
 
 
-def _compiled() -> Callable[..., None]:
+def _compiled() -> Callable[..., LearnerState]:
     try:
         import numba
     except ImportError:  # numba is optional: same numbers, pure Python speed
@@ -155,10 +159,10 @@ def _compiled() -> Callable[..., None]:
     return numba.njit(cache=True, nogil=True)(_run_chunk)
 
 
-_KERNEL: Callable[..., None] | None = None
+_KERNEL: Callable[..., LearnerState] | None = None
 
 
-def kernel(use_numba: bool = True) -> Callable[..., None]:
+def kernel(use_numba: bool = True) -> Callable[..., LearnerState]:
     """The chunk loop: numba-compiled (once per process) when available and asked for."""
     global _KERNEL
     if not use_numba:
@@ -186,21 +190,6 @@ class QLearningRun:
     first_optimal_step: int | None  # first t whose greedy policy is optimal; None if never
     settled_step: int | None  # t from which the greedy policy stays optimal; None if not at the end
     q_final: np.ndarray  # final Q in M's terms (Q' + Phi)
-
-
-def sampling_cdf(P: np.ndarray) -> np.ndarray:
-    """Cumulative rows of P for inverse-CDF sampling, pinned to exactly 1.
-
-    A valid row may sum to 1 - 1e-9; an unpinned cumulative would then send a uniform
-    above its total to the fall-back (last) state even when that state has probability
-    zero. Pinning from each row's last positive entry on means u < 1 always stops at
-    a state with positive probability.
-    """
-    cum = np.cumsum(P, axis=2)
-    S = P.shape[2]
-    last_positive = S - 1 - np.argmax(P[:, :, ::-1] > 0.0, axis=2)
-    cum[np.arange(S) >= last_positive[..., None]] = 1.0
-    return cum
 
 
 def q_learning(
@@ -231,70 +220,40 @@ def q_learning(
         np.any(np.diff(checkpoints) <= 0) or checkpoints[0] < 1 or checkpoints[-1] > steps
     ):
         raise ValueError("checkpoints must be strictly increasing step counts in 1..steps")
-    cum_P = sampling_cdf(P)
-    vstar = qstar.max(axis=1)
+    model = Model(sampling_cdf(P), R, float(gamma), qstar, qstar.max(axis=1), optimal)
     run = kernel(use_numba)
-    states = []
+    n_ck = len(checkpoints)
+    runs = []
     for spec in learners:
         Q = np.zeros((S, A)) if spec.q0 is None else np.array(spec.q0, dtype=float)
-        greedy0 = np.argmax(Q, axis=1)
-        wrong = ~optimal[np.arange(S), greedy0]
+        wrong = ~optimal[np.arange(S), np.argmax(Q, axis=1)]
         n_wrong = int(wrong.sum())
-        counters = np.array(
-            [0, start_state, 0, n_wrong, -1 if n_wrong else 0, 0 if n_wrong else -1],
-            dtype=np.int64,
+        learner = Learner(
+            np.ascontiguousarray(spec.phi, dtype=float), Q, np.zeros((S, A), dtype=np.int64), wrong
         )
-        n_ck = len(checkpoints)
-        states.append(
-            (
-                np.ascontiguousarray(spec.phi, dtype=float),
-                Q,
-                np.zeros((S, A), dtype=np.int64),
-                wrong,
-                counters,
-                np.zeros(n_ck),
-                np.zeros(n_ck),
-                np.zeros(n_ck, dtype=np.int64),
-            )
+        trace = Checkpoints(checkpoints, np.zeros(n_ck), np.zeros(n_ck), np.zeros(n_ck, np.int64))
+        state = LearnerState(
+            0, int(start_state), 0, n_wrong, -1 if n_wrong else 0, 0 if n_wrong else -1
         )
+        runs.append([learner, trace, state])
     done = 0
     while done < steps:
         size = min(CHUNK_STEPS, steps - done)
         uniforms = rng.random((size, 3))
-        for phi, Q, N, wrong, counters, v_err, q_err, pdiff in states:
-            run(
-                cum_P,
-                R,
-                phi,
-                float(gamma),
-                float(epsilon),
-                float(omega),
-                optimal,
-                qstar,
-                vstar,
-                uniforms,
-                checkpoints,
-                Q,
-                N,
-                wrong,
-                counters,
-                v_err,
-                q_err,
-                pdiff,
-            )
+        for entry in runs:
+            learner, trace, state = entry
+            entry[2] = run(uniforms, float(epsilon), float(omega), model, learner, trace, state)
         done += size
     out = []
-    for phi, Q, _, _, counters, v_err, q_err, pdiff in states:
-        first_ok = int(counters[4])
-        settled = None if counters[3] > 0 else int(counters[5]) + 1
+    for learner, trace, state in runs:
         out.append(
             QLearningRun(
-                v_error=v_err,
-                q_error=q_err,
-                policy_diff=pdiff,
-                first_optimal_step=None if first_ok < 0 else first_ok,
-                settled_step=settled,
-                q_final=Q + phi[:, None],
+                v_error=trace.v_error,
+                q_error=trace.q_error,
+                policy_diff=trace.policy_diff,
+                first_optimal_step=None if state.first_optimal < 0 else state.first_optimal,
+                settled_step=None if state.n_wrong > 0 else state.last_wrong + 1,
+                q_final=learner.Q + learner.phi[:, None],
             )
         )
     return out

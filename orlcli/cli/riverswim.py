@@ -7,19 +7,17 @@ from typing import Annotated
 
 import typer
 
-from orlcli.cli.common import RunContext, execute, seed_of
+from orlcli.cli.common import check_dask, execute, run_seed
 from orlcli.cli.options import (
     CommonOptions,
-    ForceOption,
-    JsonOption,
-    OutOption,
-    PlotsOption,
-    QuietOption,
-    SeedOption,
+    ResumeOption,
     WorkersOption,
+    common_options,
     parse_count,
     resolve_workers,
 )
+
+COMMAND = "riverswim"
 
 
 class Variant(enum.StrEnum):
@@ -27,9 +25,7 @@ class Variant(enum.StrEnum):
     uniform_reward = "uniform-reward"
 
 
-METRICS_HEADER = ["variant", "run", "t", "q_error", "policy_diff", "return_loss"]
-
-
+@common_options
 def riverswim(
     states: Annotated[
         int, typer.Option(parser=parse_count, help="S, the number of states (2 to 1000).")
@@ -64,21 +60,27 @@ def riverswim(
         ),
     ] = "log:200",
     workers: WorkersOption = None,
-    seed: SeedOption = None,
-    out: OutOption = None,
-    force: ForceOption = False,
-    json: JsonOption = False,
-    quiet: QuietOption = False,
-    plots: PlotsOption = True,
+    dask: Annotated[
+        str | None,
+        typer.Option(
+            help="Run the trials on the Dask scheduler at tcp://HOST:PORT (pip install -e "
+            '".[dask]"); results equal a local run.',
+            show_default=False,
+        ),
+    ] = None,
+    resume: ResumeOption = None,
+    *,
+    common: CommonOptions,
 ) -> None:
     """Run CE-OPO on RiverSwim, re-solving the empirical MDP exactly at every step.
 
     Writes metrics.csv (Q error, PolicyDiff and ReturnLoss at each recorded time of
-    each run), one PNG per metric, and, with both variants, the part (iii) comparison.
+    each run), one PNG per metric, trials.jsonl (the resume log) and, with both
+    variants, the part (iii) comparison.
     """
-    from orlcli.experiments.riverswim import RiverSwimConfig
+    from orlcli.experiments.riverswim import RiverSwimConfig, run_riverswim
+    from orlcli.output.figures_riverswim import figures
 
-    options = CommonOptions(out, force, json, quiet, plots, seed)
     config = RiverSwimConfig(
         states=states,
         gamma=gamma,
@@ -88,38 +90,26 @@ def riverswim(
         variants=tuple(v.value for v in variant) if variant else ("standard",),
         runs=runs,
         record=record,
-        workers=resolve_workers(workers),
+        seed=run_seed(common, resume),
     )
-    run_seed = seed_of(options)
+    n_workers = resolve_workers(workers)
+    check_dask(dask)
     code = execute(
-        "riverswim",
-        options,
+        COMMAND,
+        common,
         config,
-        compute=lambda ctx: _compute(ctx, run_seed),
-        results_of=lambda result: result.results(),
-        write=_write,
+        lambda ctx: run_riverswim(
+            config,
+            workers=n_workers,
+            progress=ctx.progress,
+            log=ctx.trial_log(),
+            dask_address=dask,
+        ),
+        figures=figures,
         render=_render,
-        seed=run_seed,
+        resume_dir=resume,
     )
     raise typer.Exit(code)
-
-
-def _compute(ctx: RunContext, seed: int):
-    from orlcli.experiments.riverswim import run_riverswim
-
-    config = ctx.config
-    total = config.runs * len(config.variants)
-    with ctx.progress(f"CE-OPO, {total} runs of {config.horizon} steps", total) as advance:
-        return run_riverswim(config, seed, on_run=lambda i, r: advance(1))
-
-
-def _write(ctx: RunContext, result) -> None:
-    ctx.run_dir.write_csv("metrics.csv", METRICS_HEADER, result.metrics_rows())
-    if ctx.options.plots:
-        from orlcli.output import figures_riverswim as figures
-
-        for metric in figures.FIGURE_METRICS:
-            ctx.run_dir.save_figure(f"{metric}.png", figures.metric_figure(result, metric))
 
 
 def _render(console, result) -> None:
@@ -131,13 +121,8 @@ def _render(console, result) -> None:
         [s + 1, fmt(float(q[0]), 6), fmt(float(q[1]), 6), result.optimal_policy[s]]
         for s, q in enumerate(result.q_star)
     ]
-    console.print(
-        table(
-            f"Q* of {cfg.states}-state RiverSwim, gamma = {cfg.gamma} (state 1 = left bank)",
-            ["state", "Q*(s, left)", "Q*(s, right)", "pi*(s)"],
-            rows,
-        )
-    )
+    title = f"Q* of {cfg.states}-state RiverSwim, gamma = {cfg.gamma} (state 1 = left bank)"
+    console.print(table(title, ["state", "Q*(s, left)", "Q*(s, right)", "pi*(s)"], rows))
     res = result.results()
 
     def ci(pair) -> str:
@@ -145,25 +130,15 @@ def _render(console, result) -> None:
 
     rows = []
     for name, v in res["variants"].items():
-        for m in METRICS:
-            rows.append([name, m, fmt(v["final"][m]), ci(v["final_ci95"][m])])
+        rows += [[name, m, fmt(v["final"][m]), ci(v["final_ci95"][m])] for m in METRICS]
         settle = v["settle_time"]
-        rows.append(
-            [
-                name,
-                "settle time",
-                f"median {fmt(settle['median'])}",
-                f"{settle['n_settled']}/{cfg.runs} runs settle",
-            ]
-        )
-    console.print(
-        table(
-            f"At T = {cfg.horizon}: means over {cfg.runs} runs, 95% t-intervals; settle time = "
-            "first t after which the greedy policy stays optimal",
-            ["variant", "quantity", "mean", "95% CI"],
-            rows,
-        )
+        runs = f"{settle['n_settled']}/{cfg.runs} runs settle"
+        rows.append([name, "settle time", f"median {fmt(settle['median'])}", runs])
+    title = (
+        f"At T = {cfg.horizon}: means over {cfg.runs} runs, 95% t-intervals; settle time = "
+        "first t after which the greedy policy stays optimal"
     )
+    console.print(table(title, ["variant", "quantity", "mean", "95% CI"], rows))
     comparison = res["comparison"]
     if comparison is not None:
         a, b = comparison["variants"]
@@ -178,13 +153,8 @@ def _render(console, result) -> None:
             ]
             for r in comparison["rows"]
         ]
-        console.print(
-            table(
-                f"Part (iii): {b} - {a}",
-                ["quantity", "difference", "95% CI", "Welch p", "M-W p", "meaningful"],
-                rows,
-            )
-        )
+        header = ["quantity", "difference", "95% CI", "Welch p", "M-W p", "meaningful"]
+        console.print(table(f"Part (iii): {b} - {a}", header, rows))
         for r in comparison["rows"]:
             console.print(r["statement"], highlight=False)
         console.print(comparison["statement"], highlight=False)
@@ -197,4 +167,4 @@ def _render(console, result) -> None:
 
 
 def register(app: typer.Typer) -> None:
-    app.command("riverswim")(riverswim)
+    app.command(COMMAND)(riverswim)

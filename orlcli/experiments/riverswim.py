@@ -1,29 +1,33 @@
 """The `orl riverswim` engine: CE-OPO on RiverSwim, several runs per variant, and the comparison.
 
-``run_riverswim(config, seed)`` runs ``config.runs`` independent CE-OPO runs per
-variant (in parallel over ``config.workers`` processes), and returns a
-``RiverSwimResult``: the true Q* and pi*, the metrics of every run on the
-recording grid, per-run finals and settle times, and, when both variants ran,
-the part (iii) comparison with confidence intervals and tests.
+``run_riverswim(config)`` runs ``config.runs`` independent CE-OPO runs per variant,
+each a trial of ``orlcli.sweep.run_sweep`` keyed ``<variant>-<run>`` (e.g.
+``standard-3``), so an interrupted sweep resumes from its trial log. It returns a
+``RiverSwimResult``: the true Q* and pi*, every run's ``RunRecord`` (metrics on the
+recording grid, settle time, solver figures, visit counts) and, when both variants
+ran, the part (iii) comparison with confidence intervals and tests.
 
 Seeding: run ``i`` of variant ``v`` uses child ``i`` of stream ``VARIANTS.index(v)``
-of the seed (``orlcli.seeding.child_sequences``). A variant's runs are therefore the
-same whether it runs alone or beside the other, and whatever the number of workers.
+of ``config.seed`` (``orlcli.seeding.child_sequences``). A variant's runs are
+therefore the same whether it runs alone or beside the other, and whatever the
+number of workers or wherever they run.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from orlcli.envs.riverswim import ACTION_NAMES, VARIANTS, noisy_pair, riverswim_model
 from orlcli.errors import ConfigError
-from orlcli.stats import mann_whitney, t_interval, welch
+from orlcli.output.verdicts import RIVERSWIM_SETTLE_NOTE, riverswim_difference, riverswim_overall
+from orlcli.progress import SILENT, Progress
+from orlcli.records import Table
+from orlcli.stats import mann_whitney, mean_sd_ci, welch
 
 METRICS = ("q_error", "policy_diff", "return_loss")
 #: The most recorded times a run may keep (the grid's memory is the only part that grows).
@@ -37,7 +41,6 @@ MAX_TOTAL_RECORDS = 10_000_000
 MAX_STATES = 1000
 MAX_HORIZON = 1_000_000_000
 MAX_RUNS = 10_000
-MAX_WORKERS = 256
 #: The most runs x variants x states: summary.json keeps each run's visit counts (S x 2).
 MAX_RUN_STATES = 2_000_000
 #: gamma at most this: beyond it I - gamma P is too close to singular for an exact solve
@@ -138,14 +141,14 @@ def _check_int(field: str, value: object, low: int, high: int, example: str = ""
 
 @dataclass(frozen=True)
 class RiverSwimConfig:
-    """Everything `orl riverswim` computes from (besides the seed). Validated on construction.
+    """Everything `orl riverswim` computes from, the seed included. Validated on construction.
 
     Fields: ``states`` S in 2..1000; ``gamma`` in (0, 0.999999]; ``epsilon`` in [0, 1];
     ``alpha`` in [0, 1e9] (smoothing); ``horizon`` T in 1..1e9 steps per run; ``variants``,
     each of ``standard`` / ``uniform-reward`` at most once; ``runs`` in 1..10000 per
-    variant; ``record`` the recording grid (see ``RecordSpec``); ``workers`` in 1..256
-    processes (does not change any result). Runs x variants x recorded times is at most
-    1e7 and runs x variants x states at most 2e6, so memory and output stay bounded.
+    variant; ``record`` the recording grid (see ``RecordSpec``); ``seed`` in 0..2^32-1.
+    Runs x variants x recorded times is at most 1e7 and runs x variants x states at most
+    2e6, so memory and output stay bounded.
     """
 
     states: int = 4  # S, the number of states
@@ -156,7 +159,7 @@ class RiverSwimConfig:
     variants: tuple[str, ...] = ("standard",)  # which reward variants run
     runs: int = 10  # independent runs per variant
     record: str = "log:200"  # when metrics are recorded (RecordSpec syntax)
-    workers: int = 1  # worker processes (no effect on results)
+    seed: int = 0  # run seed; every run's stream derives from it
 
     def __post_init__(self) -> None:
         _check_int("states", self.states, 2, MAX_STATES)
@@ -168,7 +171,10 @@ class RiverSwimConfig:
             raise ConfigError("alpha", f"a number from 0 to {MAX_ALPHA:g}", self.alpha)
         _check_int("horizon", self.horizon, 1, MAX_HORIZON, " (e.g. 1e6)")
         _check_int("runs", self.runs, 1, MAX_RUNS)
-        _check_int("workers", self.workers, 1, MAX_WORKERS)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ConfigError("seed", "an integer from 0 to 2^32 - 1", self.seed)
+        if not 0 <= self.seed <= 2**32 - 1:
+            raise ConfigError("seed", "an integer from 0 to 2^32 - 1", self.seed)
         variants = tuple(self.variants)
         if not variants:
             raise ConfigError("variant", f"one or more of {', '.join(VARIANTS)}", "none")
@@ -216,15 +222,54 @@ class RiverSwimConfig:
 
 
 # ---------------------------------------------------------------------------------------------
-# One run (a module-level function of a picklable payload, for the process pool)
+# One run: a trial of the sweep (module-level functions of picklable specs, for any executor)
 
 
 @dataclass(frozen=True)
-class RunTask:
+class RunSpec:
+    """Run ``run`` of ``variant``, on its own seed sequence."""
+
     config: RiverSwimConfig
     variant: str
     run: int
     seq: np.random.SeedSequence
+
+    @property
+    def key(self) -> str:
+        return f"{self.variant}-{self.run}"
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One finished CE-OPO run, as the trial log keeps it (``to_json`` / ``from_json``).
+
+    The metric arrays hold one value per recorded time; ``visits`` is N(s, a) (S x 2).
+    ``settle_time`` is None when pi_T is not optimal; ``solve_error_bound`` bounds
+    ``||Q_t - Q^_*||_inf`` at every step from the run's largest Bellman residual.
+    """
+
+    variant: str
+    run: int
+    q_error: np.ndarray
+    policy_diff: np.ndarray
+    return_loss: np.ndarray
+    settle_time: int | None
+    evaluations_per_step: float
+    nongreedy_fraction: float
+    max_bellman_residual: float
+    solve_error_bound: float
+    visits: np.ndarray
+
+
+def run_specs(config: RiverSwimConfig) -> list[RunSpec]:
+    """Every run of every variant, variant by variant."""
+    from orlcli.seeding import child_sequences
+
+    return [
+        RunSpec(config, v, i, seq)
+        for v in config.variants
+        for i, seq in enumerate(child_sequences(config.seed, config.runs, VARIANTS.index(v)))
+    ]
 
 
 @functools.lru_cache(maxsize=4)
@@ -237,50 +282,30 @@ def true_riverswim(states: int, gamma: float, variant: str):
     return ceopo.true_model(P, R, gamma, noisy_pair(states, variant))
 
 
-def run_task(task: RunTask) -> dict[str, Any]:
-    """One CE-OPO run; returns plain arrays and numbers (cheap to pickle)."""
+def run_trial(spec: RunSpec) -> RunRecord:
+    """One CE-OPO run."""
     from orlcli.algos import ceopo
 
-    cfg = task.config
-    model = true_riverswim(cfg.states, cfg.gamma, task.variant)
-    result = ceopo.run(model, cfg.epsilon, cfg.alpha, cfg.horizon, cfg.record_times, task.seq)
-    return {
-        "variant": task.variant,
-        "run": task.run,
-        "q_error": result.q_error,
-        "policy_diff": result.policy_diff,
-        "return_loss": result.return_loss,
-        "settle_time": result.settle_time,
-        "evaluations_per_step": result.evaluations / cfg.horizon,
-        "nongreedy_fraction": result.nongreedy_actions / cfg.horizon,
-        "max_bellman_residual": result.max_bellman_residual,
-        "solve_error_bound": result.error_bound,
-        "visits": result.visits,
-        "final_q": result.final_q,
-    }
+    cfg = spec.config
+    model = true_riverswim(cfg.states, cfg.gamma, spec.variant)
+    result = ceopo.run(model, cfg.epsilon, cfg.alpha, cfg.horizon, cfg.record_times, spec.seq)
+    return RunRecord(
+        variant=spec.variant,
+        run=spec.run,
+        q_error=result.q_error,
+        policy_diff=result.policy_diff,
+        return_loss=result.return_loss,
+        settle_time=result.settle_time,
+        evaluations_per_step=result.evaluations / cfg.horizon,
+        nongreedy_fraction=result.nongreedy_actions / cfg.horizon,
+        max_bellman_residual=result.max_bellman_residual,
+        solve_error_bound=result.error_bound,
+        visits=result.visits,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
 # Statistics for the comparison
-
-
-def mean_ci(values: np.ndarray, level: float = 0.95) -> dict[str, Any]:
-    """Mean, sample standard deviation and a t-based confidence interval of the mean."""
-    x = np.asarray(values, dtype=float)
-    n = x.size
-    mean = float(x.mean()) if n else math.nan
-    if n < 2:
-        return {"n": n, "mean": mean, "sd": None, "ci95": None}
-    return {"n": n, "mean": mean, "sd": float(x.std(ddof=1)), "ci95": list(t_interval(x, level))}
-
-
-def _mann_whitney(a: np.ndarray, b: np.ndarray) -> float | None:
-    test = mann_whitney(a, b)
-    return None if test is None else test[1]
-
-
-def _fmt(x: float | None) -> str:
-    return "n/a" if x is None else f"{x:.3g}"
 
 
 def compare(
@@ -291,43 +316,38 @@ def compare(
     ``primary`` picks the test whose p-value decides "meaningful" at level ``ALPHA_TEST``.
     """
     p_welch, diff_ci = welch(a, b)
-    p_mw = _mann_whitney(a, b)
+    rank_test = mann_whitney(a, b)
+    p_mw = None if rank_test is None else rank_test[1]
     p = p_welch if primary == "welch" else p_mw
     meaningful = p is not None and p < ALPHA_TEST
     n_a, n_b = len(a), len(b)
     diff = float(np.mean(b) - np.mean(a)) if n_a and n_b else None
-    ci_text = "" if diff_ci is None else f", 95% CI [{_fmt(diff_ci[0])}, {_fmt(diff_ci[1])}]"
-    tests = f"Welch t-test p = {_fmt(p_welch)}; Mann-Whitney p = {_fmt(p_mw)}"
-    head = f"{name}: {names[1]} - {names[0]} = {_fmt(diff)}{ci_text} ({tests})"
     a_arr, b_arr = np.asarray(a, float), np.asarray(b, float)
-    if n_a and n_b and np.all(a_arr == a_arr[0]) and np.all(b_arr == a_arr[0]):
-        verdict = f"identical in every run (all {_fmt(float(a_arr[0]))}), so there is no difference"
-    elif p is None:
-        verdict = "too few runs to test a difference"
-    elif meaningful:
-        other, other_name = (p_mw, "Mann-Whitney") if primary == "welch" else (p_welch, "Welch")
-        verdict = (
-            f"a statistically meaningful difference at the {ALPHA_TEST:g} level "
-            f"with n = {n_a} and {n_b} runs"
-        )
-        if other is not None and other >= ALPHA_TEST:
-            verdict += f", but borderline: the {other_name} test does not confirm it"
-    else:
-        verdict = (
-            f"no meaningful difference detectable at the {ALPHA_TEST:g} level with n = {n_a} and "
-            f"{n_b} runs; differences inside the CI cannot be ruled out"
-        )
+    same = bool(n_a and n_b and np.all(a_arr == a_arr[0]) and np.all(b_arr == a_arr[0]))
+    statement = riverswim_difference(
+        name,
+        names,
+        diff,
+        diff_ci,
+        p_welch,
+        p_mw,
+        primary=primary,
+        meaningful=meaningful,
+        identical=float(a_arr[0]) if same else None,
+        n_runs=(n_a, n_b),
+        level=ALPHA_TEST,
+    )
     return {
         "metric": name,
-        names[0]: mean_ci(a),
-        names[1]: mean_ci(b),
+        names[0]: mean_sd_ci(a),
+        names[1]: mean_sd_ci(b),
         "difference": diff,
         "difference_ci95": diff_ci,
         "welch_p": p_welch,
         "mann_whitney_p": p_mw,
         "primary_test": "welch" if primary == "welch" else "mann-whitney",
         "meaningful": meaningful,
-        "statement": f"{head}: {verdict}.",
+        "statement": statement,
     }
 
 
@@ -336,7 +356,7 @@ def settle_stats(settle: list[int | None], horizon: int) -> dict[str, Any]:
     done = np.array([s for s in settle if s is not None], dtype=float)
     coded = np.array([horizon + 1 if s is None else s for s in settle], dtype=float)
     out = {"n_settled": int(done.size), "n_runs": len(settle), "per_run": list(settle)}
-    out.update({f"settled_{k}": v for k, v in mean_ci(done).items() if k != "n"})
+    out.update({f"settled_{k}": v for k, v in mean_sd_ci(done).items() if k != "n"})
     out["median"] = float(np.median(coded)) if coded.size and np.median(coded) <= horizon else None
     return out
 
@@ -345,50 +365,71 @@ def settle_stats(settle: list[int | None], horizon: int) -> dict[str, Any]:
 # The whole experiment
 
 
-@dataclass
+@dataclass(frozen=True)
+class MetricPoint:
+    """Row of metrics.csv: the three metrics of one run at one recorded time t."""
+
+    variant: str
+    run: int
+    t: int
+    q_error: float
+    policy_diff: int
+    return_loss: float
+
+
+@dataclass(frozen=True)
 class VariantResult:
-    """All runs of one variant: metric arrays are runs x recorded times."""
+    """All runs of one variant; its metric arrays are runs x recorded times."""
 
     name: str
-    q_error: np.ndarray
-    policy_diff: np.ndarray
-    return_loss: np.ndarray
-    runs: list[dict[str, Any]]
+    runs: tuple[RunRecord, ...]
 
     def metric(self, name: str) -> np.ndarray:
-        return getattr(self, name)
+        return np.stack([getattr(r, name) for r in self.runs])
+
+    @property
+    def q_error(self) -> np.ndarray:
+        return self.metric("q_error")
+
+    @property
+    def policy_diff(self) -> np.ndarray:
+        return self.metric("policy_diff")
+
+    @property
+    def return_loss(self) -> np.ndarray:
+        return self.metric("return_loss")
 
     def finals(self, name: str) -> np.ndarray:
-        return self.metric(name)[:, -1].astype(float)
+        return np.array([getattr(r, name)[-1] for r in self.runs], dtype=float)
 
     @property
     def settle_times(self) -> list[int | None]:
-        return [r["settle_time"] for r in self.runs]
+        return [r.settle_time for r in self.runs]
 
 
-@dataclass
+@dataclass(frozen=True)
 class RiverSwimResult:
+    """Q* and pi* of the true model, every run by variant, and the comparison (two variants)."""
+
     config: RiverSwimConfig
-    seed: int
     q_star: np.ndarray
-    optimal_policy: list[str]
+    optimal_policy: tuple[str, ...]
     times: np.ndarray
     variants: dict[str, VariantResult]
-    comparison: dict[str, Any] | None = field(default=None)
+    comparison: dict[str, Any] | None
 
-    def metrics_rows(self):
-        """Rows of metrics.csv: variant, run, t, q_error, policy_diff, return_loss."""
-        for name, vr in self.variants.items():
-            for i in range(vr.q_error.shape[0]):
-                for j, t in enumerate(self.times):
-                    yield (
-                        name,
-                        i,
-                        int(t),
-                        float(vr.q_error[i, j]),
-                        int(vr.policy_diff[i, j]),
-                        float(vr.return_loss[i, j]),
-                    )
+    def metric_points(self) -> list[MetricPoint]:
+        """Every recorded time of every run, variant by variant, run by run."""
+        times = [int(t) for t in self.times]
+        return [
+            MetricPoint(name, r.run, t, float(q), int(d), float(loss))
+            for name, vr in self.variants.items()
+            for r in vr.runs
+            for t, q, d, loss in zip(times, r.q_error, r.policy_diff, r.return_loss, strict=True)
+        ]
+
+    def tables(self) -> tuple[Table, ...]:
+        return (Table("metrics.csv", MetricPoint, self.metric_points()),)
 
     def results(self) -> dict[str, Any]:
         """The ``results`` object of summary.json, as plain JSON values."""
@@ -399,25 +440,25 @@ class RiverSwimResult:
         for name, vr in self.variants.items():
             variants[name] = {
                 "final": {m: float(vr.finals(m).mean()) for m in METRICS},
-                "final_ci95": {m: mean_ci(vr.finals(m))["ci95"] for m in METRICS},
+                "final_ci95": {m: mean_sd_ci(vr.finals(m))["ci95"] for m in METRICS},
                 "runs_with_policy_diff_zero": int((vr.finals("policy_diff") == 0).sum()),
                 "settle_time": settle_stats(vr.settle_times, cfg.horizon),
                 "runs": [
                     {
-                        "run": r["run"],
-                        "final": {m: float(vr.metric(m)[k, -1]) for m in METRICS},
-                        "settle_time": r["settle_time"],
-                        "evaluations_per_step": r["evaluations_per_step"],
-                        "nongreedy_fraction": r["nongreedy_fraction"],
-                        "max_bellman_residual": r["max_bellman_residual"],
-                        "solve_error_bound": r["solve_error_bound"],
-                        "visits": r["visits"],
+                        "run": r.run,
+                        "final": {m: float(getattr(r, m)[-1]) for m in METRICS},
+                        "settle_time": r.settle_time,
+                        "evaluations_per_step": r.evaluations_per_step,
+                        "nongreedy_fraction": r.nongreedy_fraction,
+                        "max_bellman_residual": r.max_bellman_residual,
+                        "solve_error_bound": r.solve_error_bound,
+                        "visits": r.visits,
                     }
-                    for k, r in enumerate(vr.runs)
+                    for r in vr.runs
                 ],
             }
         spec = cfg.record_spec
-        residual = max(r["max_bellman_residual"] for vr in self.variants.values() for r in vr.runs)
+        residual = max(r.max_bellman_residual for vr in self.variants.values() for r in vr.runs)
         return jsonable(
             {
                 "states": cfg.states,
@@ -429,7 +470,7 @@ class RiverSwimResult:
                 },
                 "q_star": self.q_star,
                 "v_star": self.q_star.max(axis=1),
-                "optimal_policy": self.optimal_policy,
+                "optimal_policy": list(self.optimal_policy),
                 "recording": {
                     "spec": spec.text,
                     "log_points": spec.log,
@@ -452,79 +493,71 @@ class RiverSwimResult:
         )
 
 
-def _comparison(result: RiverSwimResult) -> dict[str, Any] | None:
-    names = tuple(v for v in VARIANTS if v in result.variants)
+def compare_variants(
+    config: RiverSwimConfig, variants: dict[str, VariantResult]
+) -> dict[str, Any] | None:
+    """The part (iii) comparison of the two variants (None unless both ran)."""
+    names = tuple(v for v in VARIANTS if v in variants)
     if len(names) != 2:
         return None
-    a, b = (result.variants[n] for n in names)
-    horizon = result.config.horizon
+    a, b = (variants[n] for n in names)
+    horizon = config.horizon
     rows = [compare(f"final {m}", a.finals(m), b.finals(m), names) for m in METRICS]
-    code = lambda vr: np.array([horizon + 1 if s is None else s for s in vr.settle_times], float)  # noqa: E731
-    settle = compare("settle time", code(a), code(b), names, primary="mann-whitney")
-    settle["note"] = (
-        "settle time = first t after which the greedy policy stays optimal up to T; "
-        "an unsettled run counts as T + 1 (ranked last), so the Mann-Whitney test "
-        "decides"
-    )
+
+    def coded(vr: VariantResult) -> np.ndarray:
+        return np.array([horizon + 1 if s is None else s for s in vr.settle_times], float)
+
+    settle = compare("settle time", coded(a), coded(b), names, primary="mann-whitney")
+    settle["note"] = RIVERSWIM_SETTLE_NOTE
     for name, vr in ((names[0], a), (names[1], b)):
         settle[name] = settle_stats(vr.settle_times, horizon)
     rows.append(settle)
     meaningful = [r["metric"] for r in rows if r["meaningful"]]
-    n = result.config.runs
-    if n < 2:
-        overall = "With 1 run per variant no test is possible; use --runs 2 or more."
-    elif meaningful:
-        overall = (
-            f"With {n} runs per variant, meaningful differences (p < {ALPHA_TEST:g}) in: "
-            + ", ".join(meaningful)
-            + "."
-        )
-    else:
-        overall = (
-            f"With {n} runs per variant, no difference is meaningful at the {ALPHA_TEST:g} level."
-        )
     return {
         "variants": list(names),
-        "n_runs": n,
+        "n_runs": config.runs,
         "level": ALPHA_TEST,
         "rows": rows,
-        "statement": overall,
+        "statement": riverswim_overall(config.runs, meaningful, ALPHA_TEST),
     }
 
 
 def run_riverswim(
     config: RiverSwimConfig,
-    seed: int,
-    on_run: Callable[[int, dict[str, Any]], Any] | None = None,
+    *,
+    workers: int = 1,
+    progress: Progress = SILENT,
+    log: Any = None,
+    dask_address: str | None = None,
 ) -> RiverSwimResult:
-    """All runs of every variant, in parallel over ``config.workers`` processes."""
-    from orlcli.parallel import run_tasks
-    from orlcli.seeding import child_sequences
+    """All runs of every variant; the same config (seed included) gives the same result.
 
-    tasks = [
-        RunTask(config, v, i, seq)
-        for v in config.variants
-        for i, seq in enumerate(child_sequences(seed, config.runs, VARIANTS.index(v)))
-    ]
-    outs = run_tasks(run_task, tasks, workers=config.workers, on_result=on_run)
+    The runs go through ``orlcli.sweep.run_sweep``, on ``workers`` local processes or on
+    the Dask scheduler at ``dask_address``. ``log`` (a trial log, see ``run_sweep``) gets
+    every finished run, and the runs it already holds are not run again.
+    """
+    from orlcli.sweep import run_sweep
+
+    specs = run_specs(config)
+    records = run_sweep(
+        run_trial,
+        specs,
+        RunRecord,
+        workers=workers,
+        progress=progress,
+        log=log,
+        dask_address=dask_address,
+        description=f"CE-OPO, {len(specs)} runs of {config.horizon} steps",
+    )
     model = true_riverswim(config.states, config.gamma, "standard")
-    variants = {}
-    for v in config.variants:
-        mine = [o for o in outs if o["variant"] == v]
-        variants[v] = VariantResult(
-            name=v,
-            q_error=np.stack([o["q_error"] for o in mine]),
-            policy_diff=np.stack([o["policy_diff"] for o in mine]),
-            return_loss=np.stack([o["return_loss"] for o in mine]),
-            runs=mine,
-        )
-    result = RiverSwimResult(
+    variants = {
+        v: VariantResult(v, tuple(r for r in records if r.variant == v)) for v in config.variants
+    }
+    return RiverSwimResult(
         config=config,
-        seed=seed,
         q_star=model.q_star,
-        optimal_policy=[ACTION_NAMES[a] for a in model.optimal_policy],
+        optimal_policy=tuple(ACTION_NAMES[a] for a in model.optimal_policy),
         times=config.record_times,
         variants=variants,
+        comparison=compare_variants(config, variants),
     )
-    result.comparison = _comparison(result)
-    return result

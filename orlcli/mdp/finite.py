@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orlcli.errors import ConfigError
+from orlcli.errors import ConfigError, RunError
 
 #: Rows of P must sum to one within this (the `--mdp` file contract).
 ROW_SUM_TOLERANCE = 1e-9
@@ -81,7 +81,8 @@ def value_iteration(
     After sweep k, ``||Q_k - Q*||_inf <= gamma / (1 - gamma) * ||Q_k - Q_{k-1}||_inf``
     (the Bellman optimality operator is a gamma-contraction). Iteration stops as
     soon as that bound is at most ``tol``, so the returned Q is within ``tol`` of
-    Q* in every entry. Returns ``(Q, sweeps)``.
+    Q* in every entry. Returns ``(Q, sweeps)``; raises ``RunError`` if ``max_sweeps``
+    sweeps do not reach ``tol``.
     """
     Q = np.zeros_like(R, dtype=float) if q0 is None else np.array(q0, dtype=float)
     factor = gamma / (1.0 - gamma)
@@ -91,7 +92,7 @@ def value_iteration(
         Q = Q_next
         if factor * change <= tol:
             return Q, sweep
-    raise RuntimeError(f"value iteration did not reach tolerance {tol} in {max_sweeps} sweeps")
+    raise RunError(f"value iteration did not reach tolerance {tol} in {max_sweeps} sweeps")
 
 
 def policy_evaluation(
@@ -120,7 +121,8 @@ def policy_iteration(
     """Optimal (Q*, pi*) by Howard's policy iteration, exact up to rounding.
 
     A policy changes only where another action improves Q by more than a few ulps,
-    so ties cannot make it cycle. Returns ``(Q, policy, iterations)``.
+    so ties cannot make it cycle. Returns ``(Q, policy, iterations)``; raises ``RunError``
+    if it has not converged after ``max_iterations``.
     """
     policy = np.zeros(P.shape[0], dtype=np.int64) if policy0 is None else np.array(policy0)
     states = np.arange(P.shape[0])
@@ -131,7 +133,7 @@ def policy_iteration(
         if not improves.any():
             return Q, policy, iteration
         policy = np.where(improves, best, policy)
-    raise RuntimeError(f"policy iteration did not converge in {max_iterations} iterations")
+    raise RunError(f"policy iteration did not converge in {max_iterations} iterations")
 
 
 def optimal_action_sets(Q: np.ndarray, tol: float) -> list[frozenset[int]]:

@@ -9,9 +9,13 @@ gets a log y-axis, since it falls over orders of magnitude.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-FIGURE_METRICS = ("q_error", "policy_diff", "return_loss")
+from orlcli.experiments.riverswim import METRICS, RiverSwimResult
+from orlcli.output.plotting import subplots
+from orlcli.stats import t_band
 
 LABELS = {
     "q_error": r"$\|Q^* - Q_t\|_\infty$",
@@ -21,30 +25,17 @@ LABELS = {
 COLORS = {"standard": "tab:blue", "uniform-reward": "tab:orange"}
 
 
-def mean_band(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per column: the mean and the ends of its 95% t-interval (the mean itself for one run)."""
-    from orlcli.stats import t_band
-
-    return t_band(values, level)
-
-
-def metric_figure(result, metric: str):
-    """The figure of one metric for every variant of a ``RiverSwimResult``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
+def metric_figure(result: RiverSwimResult, metric: str) -> Any:
+    """The figure of one metric for every variant of a run."""
     cfg = result.config
     t = result.times
-    fig = Figure(figsize=(7.5, 4.5))
-    ax = fig.add_subplot()
+    fig, ax = subplots(figsize=(7.5, 4.5))
     for name, vr in result.variants.items():
         color = COLORS.get(name, None)
         values = vr.metric(metric).astype(float)
         for run in values:
             ax.plot(t, run, color=color, alpha=0.15, linewidth=0.7)
-        mean, lo, hi = mean_band(values)
+        mean, lo, hi = t_band(values)
         # the t-interval is clipped to the range the runs cover (it cannot go below a count of 0)
         lo, hi = np.maximum(lo, values.min(axis=0)), np.minimum(hi, values.max(axis=0))
         ax.fill_between(t, lo, hi, color=color, alpha=0.25, linewidth=0)
@@ -62,3 +53,8 @@ def metric_figure(result, metric: str):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     return fig
+
+
+def figures(result: RiverSwimResult) -> list[tuple[str, Any]]:
+    """One figure per metric: q_error.png, policy_diff.png, return_loss.png."""
+    return [(f"{metric}.png", metric_figure(result, metric)) for metric in METRICS]

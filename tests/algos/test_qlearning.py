@@ -84,6 +84,7 @@ def test_shaped_learner_equals_unshaped_learner_started_at_phi() -> None:
     np.testing.assert_array_equal(shaped.policy_diff, started.policy_diff)
 
 
+@pytest.mark.slow
 def test_converges_under_uniform_exploration() -> None:
     P, R, qstar, optimal = _setup()
     steps = 200_000
@@ -227,7 +228,7 @@ def test_zero_probability_state_is_never_sampled_when_a_row_sums_below_one(use_n
 
 
 def test_sampling_cdf_is_pinned_at_the_last_positive_entry() -> None:
-    from orlcli.algos.qlearning import sampling_cdf
+    from orlcli.algos.primitives import sampling_cdf
 
     P = np.array([[[0.3, 0.7 - 1e-9, 0.0], [1.0 - 1e-9, 0.0, 0.0], [0.2, 0.3, 0.5]]])
     cum = sampling_cdf(P)

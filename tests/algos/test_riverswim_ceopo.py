@@ -6,8 +6,11 @@ import numpy as np
 import pytest
 
 from orlcli.algos import ceopo
+from orlcli.algos.primitives import epsilon_greedy
 from orlcli.envs.riverswim import noisy_pair, riverswim_model
+from orlcli.errors import RunError
 from orlcli.mdp.finite import policy_evaluation, policy_iteration, value_iteration
+from orlcli.seeding import generator
 
 
 def model(S: int = 4, gamma: float = 0.98, variant: str = "standard") -> ceopo.TrueModel:
@@ -17,6 +20,71 @@ def model(S: int = 4, gamma: float = 0.98, variant: str = "standard") -> ceopo.T
 
 def log_grid(T: int, n: int = 60) -> np.ndarray:
     return np.unique(np.round(np.geomspace(1, T, n)).astype(np.int64))
+
+
+# --- the plain reference loop ---------------------------------------------------------------
+
+
+def _greedy_up_to_rounding(Q: np.ndarray) -> np.ndarray:
+    """argmax per state, counting values within 1e-12 relative of the best as ties (to the lowest).
+
+    numpy's matrix products may round two identical rows differently (memory alignment
+    picks the kernel); the compiled loop computes such exact ties bit-identically.
+    """
+    best = Q.max(axis=1, keepdims=True)
+    return np.argmax(Q >= best - 1e-12 * (1.0 + np.abs(best)), axis=1)
+
+
+def reference_run(
+    model: ceopo.TrueModel,
+    epsilon: float,
+    alpha: float,
+    horizon: int,
+    record_times: np.ndarray,
+    seq: np.random.SeedSequence,
+) -> dict[str, object]:
+    """The same CE-OPO loop in plain Python on the same stream, re-solving every step from
+    scratch: (P^, R^) from the counts by ``smoothed_model``, then cold-start
+    ``policy_iteration``; the greedy action is the argmax up to rounding."""
+    S, n_actions = model.R.shape
+    U = generator(seq).random((horizon, ceopo.N_UNIFORMS))
+    counts = np.zeros((S, n_actions, S))
+    rsum = np.zeros((S, n_actions))
+    record = set(int(t) for t in record_times)
+    cum = np.cumsum(model.P, axis=2)
+    cum[:, :, -1] = 1.0
+    P_hat, R_hat = ceopo.smoothed_model(counts, rsum, alpha)
+    Q, _, _ = policy_iteration(P_hat, R_hat, model.gamma)
+    out: dict[str, list] = {"t": [], "q_error": [], "policy_diff": [], "return_loss": []}
+    s = 0
+    for t in range(1, horizon + 1):
+        u = U[t - 1]
+        a = (
+            int(u[ceopo.U_ACTION] * n_actions)
+            if u[ceopo.U_EXPLORE] < epsilon
+            else int(_greedy_up_to_rounding(Q)[s])
+        )
+        nxt = min(int(np.searchsorted(cum[s, a], u[ceopo.U_NEXT], side="right")), S - 1)
+        r = 2.0 * u[ceopo.U_REWARD] if model.noisy == (s, a) else model.R[s, a]
+        counts[s, a, nxt] += 1.0
+        rsum[s, a] += r
+        s = nxt
+        P_hat, R_hat = ceopo.smoothed_model(counts, rsum, alpha)
+        Q, _, _ = policy_iteration(P_hat, R_hat, model.gamma)
+        if t in record:
+            pi = _greedy_up_to_rounding(Q)
+            _, Q_pi = policy_evaluation(model.P, model.R, model.gamma, pi)
+            out["t"].append(t)
+            out["q_error"].append(float(np.max(np.abs(model.q_star - Q))))
+            out["policy_diff"].append(int(sum(not model.optimal_mask[x, pi[x]] for x in range(S))))
+            out["return_loss"].append(float(model.q_star[0, 1] - Q_pi[0, 1]))
+    return {
+        **{k: np.array(v) for k, v in out.items()},
+        "counts": counts,
+        "reward_sums": rsum,
+        "final_state": s,
+        "final_q": Q,
+    }
 
 
 # --- smoothing ------------------------------------------------------------------------------
@@ -70,6 +138,7 @@ def test_compiled_row_update_equals_the_vectorised_formula(alpha: float) -> None
 # --- epsilon-greedy -------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("epsilon", [0.0, 0.15, 0.5, 1.0])
 def test_epsilon_greedy_action_frequencies(epsilon: float) -> None:
     """P(greedy) = 1 - epsilon/2 and P(other) = epsilon/2 with two actions (5 standard errors)."""
@@ -77,7 +146,7 @@ def test_epsilon_greedy_action_frequencies(epsilon: float) -> None:
     u = np.random.default_rng(1).random((100_000, 2))
     n = len(u)
     for s, greedy in ((0, 1), (1, 0), (2, 0)):
-        actions = np.array([ceopo.epsilon_greedy(Q, s, epsilon, x, y) for x, y in u])
+        actions = np.array([epsilon_greedy(Q, s, epsilon, x, y) for x, y in u])
         other = np.mean(actions != greedy)
         p = epsilon / 2
         se = np.sqrt(p * (1 - p) / n)
@@ -85,6 +154,7 @@ def test_epsilon_greedy_action_frequencies(epsilon: float) -> None:
         assert set(np.unique(actions)) <= {0, 1}
 
 
+@pytest.mark.slow
 def test_nongreedy_fraction_of_a_run_is_epsilon_over_two() -> None:
     """In the compiled loop, each step is non-greedy with probability epsilon/2, independently."""
     T = 200_000
@@ -143,7 +213,7 @@ def test_compiled_loop_equals_plain_reference(S, gamma, epsilon, alpha, variant)
     grid = log_grid(T, 40)
     seq = np.random.SeedSequence([S, 77])
     fast = ceopo.run(m, epsilon, alpha, T, grid, seq, chunk_steps=333)
-    slow = ceopo.reference_run(m, epsilon, alpha, T, grid, seq)
+    slow = reference_run(m, epsilon, alpha, T, grid, seq)
     np.testing.assert_array_equal(slow["counts"], fast.counts)  # same trajectory
     np.testing.assert_allclose(slow["reward_sums"], fast.reward_sums, rtol=1e-13)
     assert slow["final_state"] == fast.final_state
@@ -242,6 +312,7 @@ def test_policy_diff_ends_at_zero_in_most_runs_at_default_settings() -> None:
         assert sum(f == 0 for f in finals) >= 15, (variant, finals)
 
 
+@pytest.mark.slow
 def test_q_error_shrinks_over_a_run() -> None:
     T = 100_000
     grid = np.array([10, 100, 1_000, T])
@@ -261,21 +332,50 @@ def test_bad_times_are_refused() -> None:
         ceopo.run(model(), 0.1, 0.1, 10, np.array([11]), np.random.SeedSequence(0))
 
 
-def test_memory_does_not_grow_with_the_horizon() -> None:
-    """Peak traced allocations of a run are the same at T = 2e5 and T = 1e6 (chunk + grid)."""
-    import tracemalloc
+def test_a_solve_that_does_not_settle_is_a_run_error(monkeypatch) -> None:
+    """The kernel reports the step at which policy iteration failed; ``run`` raises RunError."""
+    monkeypatch.setattr(ceopo, "_run_chunk", lambda *args: args[-1]._replace(failed_at=7))
+    with pytest.raises(RunError, match="did not settle at step 7"):
+        ceopo.run(model(), 0.1, 0.1, 10, np.array([10]), np.random.SeedSequence(0))
 
-    m = model()
-    peaks = []
-    for T in (200_000, 1_000_000):
-        grid = np.unique(np.round(np.geomspace(1, T, 200)).astype(np.int64))
-        tracemalloc.start()
-        ceopo.run(m, 0.15, 0.1, T, grid, np.random.SeedSequence(0))
-        peaks.append(tracemalloc.get_traced_memory()[1])
-        tracemalloc.stop()
+
+_PEAKS = """
+import json, tracemalloc
+import numpy as np
+from orlcli.algos import ceopo
+from orlcli.envs.riverswim import noisy_pair, riverswim_model
+P, R = riverswim_model(4)
+m = ceopo.true_model(P, R, 0.98, noisy_pair(4, "standard"))
+peaks = []
+for T in (200_000, 1_000_000):
+    grid = np.unique(np.round(np.geomspace(1, T, 200)).astype(np.int64))
+    tracemalloc.start()
+    ceopo.run(m, 0.15, 0.1, T, grid, np.random.SeedSequence(0))
+    peaks.append(tracemalloc.get_traced_memory()[1])
+    tracemalloc.stop()
+print(json.dumps(peaks))
+"""
+
+
+@pytest.mark.slow
+def test_memory_does_not_grow_with_the_horizon() -> None:
+    """Peak traced allocations of a run are the same at T = 2e5 and T = 1e6 (chunk + grid).
+
+    Measured in a fresh interpreter: tracemalloc counts every thread's allocations, and
+    other tests leave threads running (the session's Dask cluster).
+    """
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", _PEAKS], capture_output=True, text=True, timeout=300, check=True
+    )
+    peaks = json.loads(done.stdout)
     assert peaks[1] <= 1.05 * peaks[0] + 4096, peaks
 
 
+@pytest.mark.slow
 def test_uniform_reward_run_sees_varying_rewards_at_L_right_only() -> None:
     T = 50_000
     L, right = 3, 1
@@ -342,7 +442,7 @@ def test_return_loss_is_exact_above_the_cache_limit_where_bit_keys_would_alias()
     expected = np.array(expected)
     assert np.ptp(expected) > 0.1  # the policies' values do differ
     np.testing.assert_allclose(r.return_loss, np.maximum(expected, 0.0), rtol=0, atol=1e-9)
-    slow = ceopo.reference_run(m, 0.3, 0.1, T, every, seq)
+    slow = reference_run(m, 0.3, 0.1, T, every, seq)
     np.testing.assert_array_equal(slow["counts"], r.counts)
     np.testing.assert_allclose(slow["return_loss"], r.return_loss, rtol=0, atol=1e-9)
 

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
+import time
 from pathlib import Path
 
 import pytest
 from orltest import load_summary, run_orl
+from typer.testing import CliRunner
 
 from orlcli.cli.app import app
 
@@ -42,6 +45,7 @@ def test_json_summary_files_and_csv(runner, tmp_path: Path) -> None:
         "q_error.png",
         "policy_diff.png",
         "return_loss.png",
+        "trials.jsonl",
         "summary.json",
     }
     for name in summary["files"]:
@@ -85,6 +89,7 @@ def test_default_variant_alone_has_no_comparison(runner, tmp_path: Path) -> None
     assert list(res["variants"]) == ["standard"] and res["comparison"] is None
 
 
+@pytest.mark.slow
 def test_same_seed_same_bytes_any_workers(runner, tmp_path: Path) -> None:
     outs = []
     for i, workers in enumerate(("1", "2", "1")):
@@ -99,6 +104,7 @@ def test_same_seed_same_bytes_any_workers(runner, tmp_path: Path) -> None:
     assert load_summary(outs[0])["results"] == load_summary(outs[1])["results"]
 
 
+@pytest.mark.slow
 def test_real_subprocess_json_is_pipeable(tmp_path: Path) -> None:
     done = run_orl("riverswim", *TINY, "--json", "--no-plots", "--out", str(tmp_path / "p"))
     assert done.returncode == 0, done.stderr
@@ -156,6 +162,8 @@ def test_real_subprocess_json_is_pipeable(tmp_path: Path) -> None:
         (["--record", "log:100000", "--runs", "101"], "--record"),  # 1e7 over all runs
         (["--workers", "1e12"], "--workers"),
         (["--workers", "257"], "--workers"),
+        (["--dask", "localhost"], "--dask"),
+        (["--resume", ""], "--resume"),
         (["--seed", "1e30"], "'--seed'"),
         (["--seed", "nan"], "'--seed'"),
         (["--seed", "-1"], "'--seed'"),
@@ -165,7 +173,9 @@ def test_bad_input_exit_2_one_line_no_run_dir(
     runner, tmp_path: Path, args: list[str], needle: str
 ) -> None:
     out = tmp_path / "never"
-    result = runner.invoke(app, ["riverswim", *args, "--out", str(out)])
+    # with a seed, so the only line on stderr is the error (a drawn seed is announced)
+    seed = [] if "--seed" in args else ["--seed", "0"]
+    result = runner.invoke(app, ["riverswim", *args, *seed, "--out", str(out)])
     assert result.exit_code == 2, result.output
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
@@ -175,14 +185,16 @@ def test_bad_input_exit_2_one_line_no_run_dir(
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_bad_input_in_a_real_subprocess(tmp_path: Path) -> None:
-    done = run_orl("riverswim", "--gamma", "1.2", "--out", str(tmp_path / "x"))
+    done = run_orl("riverswim", "--gamma", "1.2", "--seed", "0", "--out", str(tmp_path / "x"))
     assert done.returncode == 2
     assert done.stderr.strip() == (
         "orl riverswim: error: --gamma accepts a discount above 0 and at most 0.999999 (got 1.2)"
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -197,7 +209,7 @@ def test_huge_counts_exit_2_at_once_in_a_real_subprocess(
     """These used to overflow (exit 1), fail allocating after creating the run directory,
     or hang spawning 1e12 seed sequences."""
     out = tmp_path / "never"
-    done = run_orl("riverswim", *args, "--out", str(out), timeout=60)
+    done = run_orl("riverswim", *args, "--seed", "0", "--out", str(out), timeout=60)
     assert done.returncode == 2
     assert done.stderr.strip().startswith(f"orl riverswim: error: {message} (got ")
     assert not out.exists()
@@ -213,3 +225,87 @@ def test_the_bounds_themselves_are_accepted(runner, tmp_path: Path) -> None:
     res = json.loads(result.stdout)["results"]
     assert res["recording"]["times"] == [1]
     assert res["solver"]["max_bellman_residual"] < 1e-6
+
+
+# ----------------------------------------------------------------------------- resume and Dask
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory) -> tuple[Path, dict]:
+    """A finished two-variant run (2 runs each), serially, without figures."""
+    out = tmp_path_factory.mktemp("riverswim") / "local"
+    args = ["riverswim", *TINY, *BOTH, "--no-plots", "--workers", "1", "--json"]
+    result = CliRunner().invoke(app, [*args, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    return out, json.loads(result.stdout)
+
+
+def test_the_trial_log_holds_one_line_per_run(local_run) -> None:
+    out, summary = local_run
+    lines = [json.loads(x) for x in (out / "trials.jsonl").read_text().splitlines()]
+    assert lines[0]["kind"] == "header" and lines[0]["seed"] == 3
+    keys = sorted(x["key"] for x in lines[1:])
+    assert keys == ["standard-0", "standard-1", "uniform-reward-0", "uniform-reward-1"]
+    assert summary["files"][0] == "trials.jsonl"
+
+
+def test_resume_after_a_partial_log_gives_the_same_bytes(local_run, runner, tmp_path) -> None:
+    out, summary = local_run
+    cut = tmp_path / "cut"
+    shutil.copytree(out, cut)
+    lines = (out / "trials.jsonl").read_text().splitlines()
+    # the header, two finished runs and a torn third line; no CSV, no summary
+    (cut / "trials.jsonl").write_text("\n".join(lines[:3]) + "\n" + lines[3][:80])
+    for name in ("metrics.csv", "summary.json"):
+        (cut / name).unlink()
+    result = runner.invoke(app, ["riverswim", "--json", "--resume", str(cut)])  # options: the log's
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["results"] == summary["results"]
+    assert (cut / "metrics.csv").read_bytes() == (out / "metrics.csv").read_bytes()
+    log = (cut / "trials.jsonl").read_text().splitlines()
+    assert log[:3] == lines[:3]  # finished runs kept, not redone
+    redone = sorted(json.loads(x)["key"] for x in log[4:])
+    assert redone == sorted(json.loads(x)["key"] for x in lines[3:])
+    assert load_summary(cut)["seed"] == 3
+
+
+def test_resume_refuses_a_different_run(local_run, runner, tmp_path: Path) -> None:
+    out, _ = local_run
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    before = {p.name: p.read_bytes() for p in copy.iterdir()}
+    cases = [
+        (["--horizon", "3000", "--resume", str(copy)], "--resume"),
+        (["--seed", "4", "--resume", str(copy)], "--resume"),
+        (["--resume", str(tmp_path / "missing")], "--resume"),
+        (["--resume", str(copy), "--out", str(tmp_path / "o")], "--out"),
+    ]
+    for argv, option in cases:
+        result = runner.invoke(app, ["riverswim", *argv])
+        assert result.exit_code == 2, (argv, result.output)
+        assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert {p.name: p.read_bytes() for p in copy.iterdir()} == before
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_runs_through_dask_equal_a_local_run(local_run, dask_scheduler, runner, tmp_path) -> None:
+    out, summary = local_run
+    remote = tmp_path / "dask"
+    args = ["riverswim", *TINY, *BOTH, "--no-plots", "--json", "--dask", dask_scheduler]
+    result = runner.invoke(app, [*args, "--out", str(remote)])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["results"] == summary["results"]
+    assert (remote / "metrics.csv").read_bytes() == (out / "metrics.csv").read_bytes()
+
+
+def test_an_unreachable_dask_address_exits_2_quickly(runner, tmp_path, closed_port) -> None:
+    address = f"tcp://127.0.0.1:{closed_port}"
+    out = tmp_path / "never"
+    started = time.monotonic()
+    result = runner.invoke(app, ["riverswim", *TINY, "--dask", address, "--out", str(out)])
+    assert time.monotonic() - started < 15
+    assert result.exit_code == 2, result.output
+    line = result.stderr.strip()
+    assert len(line.splitlines()) == 1 and "--dask" in line and address in line
+    assert not out.exists()

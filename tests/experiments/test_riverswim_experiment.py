@@ -4,18 +4,24 @@ and the part (iii) comparison."""
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
 
 from orlcli.errors import ConfigError
 from orlcli.experiments.riverswim import (
+    MetricPoint,
     RecordSpec,
     RiverSwimConfig,
+    RunRecord,
     compare,
     parse_record,
     run_riverswim,
+    run_specs,
+    run_trial,
 )
+from orlcli.records import from_json, to_json
 
 
 @pytest.mark.parametrize(
@@ -32,7 +38,9 @@ from orlcli.experiments.riverswim import (
         ("alpha", float("inf")),
         ("horizon", 0),
         ("runs", 0),
-        ("workers", 0),
+        ("seed", -1),
+        ("seed", 2**32),
+        ("seed", 1.5),
         ("variants", ("standard", "muddy")),
         ("variants", ()),
         ("variants", ("standard", "standard")),
@@ -51,7 +59,6 @@ from orlcli.experiments.riverswim import (
         ("horizon", 10**30),  # was OverflowError
         ("runs", 10_001),
         ("runs", 10**12),  # used to hang spawning seed sequences
-        ("workers", 257),
         ("record", "every:1000000001"),
         ("record", "log:1000001"),
     ],
@@ -65,7 +72,7 @@ def test_config_refuses_bad_values_naming_the_field(field: str, value: object) -
 def test_config_accepts_the_edges() -> None:
     RiverSwimConfig(states=2, gamma=1e-6, epsilon=0.0, alpha=0.0, horizon=1)
     RiverSwimConfig(epsilon=1.0, gamma=0.999999, variants=("uniform-reward", "standard"))
-    RiverSwimConfig(states=1000, alpha=1e9, horizon=10**9, runs=2000, workers=256)
+    RiverSwimConfig(states=1000, alpha=1e9, horizon=10**9, runs=2000, seed=2**32 - 1)
     RiverSwimConfig(runs=10_000, record="log:500,every:1e9", horizon=10**9)
 
 
@@ -142,28 +149,29 @@ def small(**changes) -> RiverSwimConfig:
     return dataclasses.replace(base, **changes)
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_the_number_of_workers() -> None:
-    one = run_riverswim(small(workers=1), seed=12)
-    two = run_riverswim(small(workers=2), seed=12)
+    one = run_riverswim(small(seed=12), workers=1)
+    two = run_riverswim(small(seed=12), workers=2)
     assert one.results() == two.results()
-    assert list(one.metrics_rows()) == list(two.metrics_rows())
+    assert one.metric_points() == two.metric_points()
 
 
 def test_a_variant_is_the_same_alone_or_beside_the_other() -> None:
-    both = run_riverswim(small(), seed=5)
-    alone = run_riverswim(small(variants=("uniform-reward",)), seed=5)
+    both = run_riverswim(small(seed=5))
+    alone = run_riverswim(small(variants=("uniform-reward",), seed=5))
     np.testing.assert_array_equal(
         both.variants["uniform-reward"].q_error, alone.variants["uniform-reward"].q_error
     )
     assert alone.comparison is None
-    other = run_riverswim(small(variants=("uniform-reward",)), seed=6)
+    other = run_riverswim(small(variants=("uniform-reward",), seed=6))
     assert not np.array_equal(
         other.variants["uniform-reward"].q_error, alone.variants["uniform-reward"].q_error
     )
 
 
 def test_results_layout() -> None:
-    result = run_riverswim(small(), seed=1)
+    result = run_riverswim(small(seed=1))
     res = result.results()
     assert len(res["q_star"]) == 4 and all(len(row) == 2 for row in res["q_star"])
     assert res["optimal_policy"] == ["right"] * 4
@@ -186,9 +194,12 @@ def test_results_layout() -> None:
         "settle time",
     ]
     assert all(r["statement"] for r in comparison["rows"]) and comparison["statement"]
-    rows = list(result.metrics_rows())
+    rows = result.metric_points()
     assert len(rows) == 2 * 3 * result.times.size
-    assert rows[0][:3] == ("standard", 0, 1)
+    assert (rows[0].variant, rows[0].run, rows[0].t) == ("standard", 0, 1)
+    (table,) = result.tables()
+    assert table.file == "metrics.csv" and table.record_type is MetricPoint
+    assert table.header == ("variant", "run", "t", "q_error", "policy_diff", "return_loss")
     assert res["solver"]["error_bound"] < 1e-9
 
 
@@ -206,3 +217,81 @@ def test_comparison_wording() -> None:
     assert "n = 10" in near["statement"]
     single = compare("x", np.array([1.0]), np.array([2.0]), ("a", "b"))
     assert single["welch_p"] is None and "too few runs" in single["statement"]
+
+
+def test_a_run_record_survives_the_trial_log_exactly() -> None:
+    """A resumed sweep decodes its finished runs from JSON: every number and dtype comes back."""
+    spec = run_specs(small(states=5, seed=3))[4]
+    assert spec.key == "uniform-reward-1"
+    record = run_trial(spec)
+    back = from_json(RunRecord, json.loads(json.dumps(to_json(record))))
+    for name in ("q_error", "policy_diff", "return_loss", "visits"):
+        original, decoded = getattr(record, name), getattr(back, name)
+        assert decoded.dtype == original.dtype and decoded.shape == original.shape, name
+        assert decoded.tobytes() == original.tobytes(), name
+    assert to_json(back) == to_json(record)
+    assert (back.variant, back.run, back.settle_time) == (
+        record.variant,
+        record.run,
+        record.settle_time,
+    )
+
+
+class MemoryLog:
+    """A trial log in memory (the ``TrialSink`` protocol of ``orlcli.sweep``)."""
+
+    def __init__(self, finished: dict | None = None) -> None:
+        self.entries = dict(finished or {})
+        self.appended: list[str] = []
+
+    def finished(self) -> dict:
+        return dict(self.entries)
+
+    def append(self, key: str, result) -> None:
+        self.entries[key] = json.loads(json.dumps(result))
+        self.appended.append(key)
+
+
+def test_a_resumed_sweep_runs_only_the_missing_runs_and_gives_the_same_result() -> None:
+    config = small(seed=8)
+    full = MemoryLog()
+    whole = run_riverswim(config, log=full)
+    assert sorted(full.appended) == sorted(s.key for s in run_specs(config))
+    kept = {key: full.entries[key] for key in ("standard-0", "uniform-reward-2")}
+    partial = MemoryLog(kept)
+    resumed = run_riverswim(config, log=partial)
+    assert sorted(partial.appended) == sorted(set(full.appended) - set(kept))
+    assert resumed.results() == whole.results()
+    assert resumed.metric_points() == whole.metric_points()
+
+
+def test_the_docs_from_python_snippet(tmp_path, monkeypatch) -> None:
+    """docs/riverswim.md "From Python", run as written (in a scratch directory)."""
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "riverswim.md").read_text()
+    section = page.split("## From Python", 1)[1].split("\n## ", 1)[0]
+    blocks = [part.split("```", 1)[0] for part in section.split("```python\n")[1:]]
+    assert len(blocks[0].strip().splitlines()) == 3  # the whole run in three lines
+    code = "".join(blocks)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "docs/riverswim.md", "exec"), {})
+    assert (
+        (tmp_path / "out" / "metrics.csv")
+        .read_text()
+        .startswith("variant,run,t,q_error,policy_diff,return_loss\n")
+    )
+
+
+def test_figures_are_one_figure_object_per_metric() -> None:
+    from matplotlib.figure import Figure
+
+    from orlcli.output.figures_riverswim import figures
+
+    result = run_riverswim(small(horizon=500, runs=2, record="log:10", seed=2))
+    made = figures(result)
+    assert [name for name, _ in made] == ["q_error.png", "policy_diff.png", "return_loss.png"]
+    for _, figure in made:
+        assert isinstance(figure, Figure)
+        (ax,) = figure.axes
+        assert ax.get_xscale() == "log" and len(ax.get_legend().get_texts()) == 2

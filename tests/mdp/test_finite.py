@@ -9,6 +9,7 @@ import pytest
 from scipy.optimize import linprog
 
 from orlcli.envs.riverswim import riverswim_model
+from orlcli.errors import RunError
 from orlcli.mdp.finite import (
     FiniteMDP,
     greedy,
@@ -112,8 +113,14 @@ def test_value_iteration_warm_start_and_failure() -> None:
     q_star, _, _ = policy_iteration(P, R, 0.98)
     q, sweeps = value_iteration(P, R, 0.98, tol=1e-9, q0=q_star)
     assert sweeps == 1 and np.max(np.abs(q - q_star)) <= 1e-9
-    with pytest.raises(RuntimeError, match="did not reach"):
+    with pytest.raises(RunError, match="did not reach"):
         value_iteration(P, R, 0.98, tol=1e-12, max_sweeps=3)
+
+
+def test_policy_iteration_failure_is_a_run_error() -> None:
+    P, R = riverswim_model(6)
+    with pytest.raises(RunError, match="did not converge in 1 iterations"):
+        policy_iteration(P, R, 0.98, max_iterations=1)
 
 
 @pytest.mark.parametrize(("kind", "param", "gamma"), CASES)
@@ -140,7 +147,7 @@ def test_policy_evaluation_matches_the_neumann_series(kind: str, param: int, gam
 
 
 def test_riverswim_reference_solution() -> None:
-    """SPEC.md: with S = 4 and gamma = 0.98, pi* is 'always right'."""
+    """The assignment: with S = 4 and gamma = 0.98, pi* is 'always right'."""
     P, R = riverswim_model(4)
     q_star, pi, _ = policy_iteration(P, R, 0.98)
     assert pi.tolist() == [1, 1, 1, 1]
