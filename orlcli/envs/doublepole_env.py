@@ -1,8 +1,8 @@
-"""Double-pole balancing as a Gymnasium environment, ``orl/DoublePole-v0`` (``register_envs``).
+"""Double-pole balancing as a Gymnasium environment, ``orl/DoublePole-v0``.
 
-The physics is the compiled kernel's (``orlcli.envs.doublepole.control_step``); this
-module only wraps it in the Gymnasium API, so an episode stepped here equals the
-kernel's ``trajectory`` state for state.
+Importing ``orlcli.envs`` registers it. The physics is the compiled kernel's
+(``orlcli.envs.doublepole.control_step``); this module only wraps it in the Gymnasium
+API, so an episode stepped here equals the kernel's ``trajectory`` state for state.
 """
 
 from __future__ import annotations
@@ -15,6 +15,14 @@ from gymnasium import spaces
 
 from orlcli.envs import doublepole as dp
 
+#: The largest speed the observation space admits: m/s for the cart, rad/s for each pole.
+#: The force is unbounded, so the dynamics bound no speed; this is a documented choice
+#: (``DoublePoleEnv``, "Observation Space").
+SPEED_LIMIT = 5000.0
+#: Bounds of the raw state ``[x, xdot, th1, th1dot, th2, th2dot]`` in the observation space:
+#: the failure region for the positions, ``SPEED_LIMIT`` for the speeds.
+STATE_LIMIT = (dp.X_LIMIT, SPEED_LIMIT, dp.ANGLE_LIMIT, SPEED_LIMIT, dp.ANGLE_LIMIT, SPEED_LIMIT)
+
 
 class DoublePoleEnv(gym.Env):
     """
@@ -24,36 +32,48 @@ class DoublePoleEnv(gym.Env):
     keep both poles up for 20 s. This is the benchmark of Heidrich-Meisner & Igel,
     "Evolution Strategies for Direct Policy Search" (PPSN 2008), in the set-up of the
     authors' own simulator, later published in the Shark library as ``DoublePole``
-    ("based on code written by Verena Heidrich-Meisner"), which is the definition
-    (docs/paper.md, "What was set up"); the dynamics are those of the compiled kernel
-    ``orlcli.envs.doublepole`` (one function, shared with the batched evaluation).
+    (``DoublePole.h``, "based on code written by Verena Heidrich-Meisner"), which is the
+    definition (docs/paper.md, "What was set up"); the dynamics are those of the
+    compiled kernel ``orlcli.envs.doublepole`` (one function, shared with the batched
+    evaluation).
 
     ## Action Space
-    ``Box(-inf, inf, (1,), float64)``: the force on the cart in newtons, applied as
-    given (never clipped). The bounds are infinite on purpose: the paper's linear
-    policy ``F = (s_n . theta - 0.5) * 20`` is unbounded (theta* itself pushes with
-    up to ~290 N), and a finite box that the dynamics ignore would misstate the task.
-    ``gymnasium``'s checker passes; it only warns that the bounds are infinite and not
-    normalised to [-1, 1]. An agent that needs a finite box can wrap the env in a
-    small ``gymnasium.ActionWrapper`` that maps, say, [-1, 1] to newtons.
+    ``Box(0, 1, (1,), float64)``: the controller output ``a``. The force on the cart is
+    ``F = (a - 0.5) * 20`` newtons, as in Shark's ``DoublePole::move``, which "expects
+    values in [0,1]": the box is a push of -10 N to 10 N. A value outside the box is
+    applied as given, never clipped, because the paper's linear policy
+    ``a = s_n . theta`` is unbounded (theta* itself pushes with up to ~294 N). So
+    ``env.step(np.array([a]))`` with ``a = orlcli.envs.doublepole.policy_output(theta,
+    info["state"])`` is that policy, to the last bit.
 
     ## Observation Space
-    ``Box(-inf, inf, (6,), float64)``: the normalised state ``s_n``, the state divided
+    ``Box(-high, high, (6,), float64)``: the normalised state ``s_n``, the state divided
     elementwise by ``(4.8, 2, 0.52, 2, 0.52, 2)``, exactly what the paper's policy sees.
-    The bounds are infinite because the velocities are unbounded and the state after
-    the failing step lies outside the failure box by any amount.
 
-    | Num | Observation                         | state unit | divisor | fails outside (state) |
-    |-----|-------------------------------------|------------|---------|-----------------------|
-    | 0   | cart position x / 4.8               | m          | 4.8     | (-2.4, 2.4)           |
-    | 1   | cart velocity / 2                   | m/s        | 2       |                       |
-    | 2   | angle of pole 1 (long) / 0.52       | rad        | 0.52    | +-0.628329 (36 deg)   |
-    | 3   | angular velocity of pole 1 / 2      | rad/s      | 2       |                       |
-    | 4   | angle of pole 2 (short) / 0.52      | rad        | 0.52    | +-0.628329 (36 deg)   |
-    | 5   | angular velocity of pole 2 / 2      | rad/s      | 2       |                       |
+    | Num | Observation                     | state unit | divisor | state bound      | high     |
+    |-----|---------------------------------|------------|---------|------------------|----------|
+    | 0   | cart position x / 4.8           | m          | 4.8     | 2.4 (fails)      | 0.5      |
+    | 1   | cart velocity / 2               | m/s        | 2       | 5000             | 2500     |
+    | 2   | angle of pole 1 (long) / 0.52   | rad        | 0.52    | 0.628329 (fails) | 1.208325 |
+    | 3   | angular velocity of pole 1 / 2  | rad/s      | 2       | 5000             | 2500     |
+    | 4   | angle of pole 2 (short) / 0.52  | rad        | 0.52    | 0.628329 (fails) | 1.208325 |
+    | 5   | angular velocity of pole 2 / 2  | rad/s      | 2       | 5000             | 2500     |
 
-    Angles are from vertical. ``info["state"]`` carries the raw (unnormalised) state
-    ``[x, xdot, th1, th1dot, th2, th2dot]`` and ``info["steps"]`` the steps taken.
+    Angles are from vertical; 0.628329 rad is 36 degrees. ``info["state"]`` carries the
+    raw (unnormalised) state ``[x, xdot, th1, th1dot, th2, th2dot]`` and
+    ``info["steps"]`` the steps taken. The observation is never clipped.
+
+    The position and angle bounds are the failure region, so every observation before
+    the end of an episode lies inside them, exactly. No speed bound follows from the
+    dynamics, because the force is unbounded: shaking the cart with alternating pushes
+    of growing size roughly triples the speeds at every step until the state fails. The
+    speed bound ``SPEED_LIMIT`` = 5000 is therefore a choice: about ten times the
+    fastest non-failed state that random linear policies (80000, theta in [-c, c]^6 for
+    c = 1, 10, 50, 1000: 79 m/s, 111 and 295 rad/s) and an adversarial search (CMA-ES
+    maximising one speed over linear policies and over free force sequences: 227 m/s,
+    235 and 521 rad/s) reached.
+    The observation of the step that fails is the failed state, which lies outside the
+    box by any amount (it is not finite after an overflowing force).
 
     ## Transitions
     Deterministic. Cart 1 kg; pole 1 half-length 0.5 m, mass 0.1 kg; pole 2
@@ -77,7 +97,8 @@ class DoublePoleEnv(gym.Env):
     ## Starting State
     ``[0, 0, 1 degree, 0, 0, 0]`` (deterministic; ``seed`` changes nothing). For tests
     and experiments ``reset(options={"state": s})`` starts from a custom raw state
-    ``s`` (6 finite numbers) instead.
+    ``s`` instead: 6 finite numbers within the state bounds above (a state that has
+    not failed), so that the first observation lies in the observation space.
 
     ## Episode End
     - Termination: after a step, |x| > 2.4 or |th1| > 0.628329 or |th2| > 0.628329
@@ -94,13 +115,14 @@ class DoublePoleEnv(gym.Env):
     - ``render_mode``: only None (no rendering).
 
     >>> import gymnasium, numpy as np
-    >>> from orlcli.envs import register_envs
-    >>> register_envs()
+    >>> import orlcli.envs  # registers orl/DoublePole-v0
     >>> env = gymnasium.make("orl/DoublePole-v0")
     >>> obs, info = env.reset(seed=0)
     >>> obs.round(4).tolist()
     [0.0, 0.0, 0.0336, 0.0, 0.0, 0.0]
-    >>> obs, reward, terminated, truncated, info = env.step(np.array([0.0]))
+    >>> bool(env.observation_space.contains(obs))
+    True
+    >>> obs, reward, terminated, truncated, info = env.step(np.array([0.5]))  # no push
     >>> reward, terminated, truncated, info["steps"]
     (1.0, False, False, 1)
 
@@ -116,8 +138,10 @@ class DoublePoleEnv(gym.Env):
                 f"render_mode must be None (DoublePole does not render), got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(dp.N_STATE,), dtype=np.float64)
-        self.action_space = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64)
+        # Divided like the observation itself, so a state inside STATE_LIMIT maps inside high.
+        high = dp.normalise(np.array(STATE_LIMIT))
+        self.observation_space = spaces.Box(-high, high, dtype=np.float64)
+        self.action_space = spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float64)
         self.max_steps = dp.MAX_STEPS
         self._state = np.array(dp.START_STATE, dtype=np.float64)
         self._steps = 0
@@ -132,9 +156,12 @@ class DoublePoleEnv(gym.Env):
             self._state = np.array(dp.START_STATE, dtype=np.float64)
         else:
             s = np.array(start, dtype=np.float64)
-            if s.shape != (dp.N_STATE,) or not np.all(np.isfinite(s)):
+            # "not <=" also refuses NaN, whose comparisons are all false.
+            if s.shape != (dp.N_STATE,) or not np.all(np.abs(s) <= np.array(STATE_LIMIT)):
                 raise ValueError(
-                    f"options['state'] must be {dp.N_STATE} finite numbers, got {start!r}"
+                    f"options['state'] must be {dp.N_STATE} finite numbers with "
+                    f"|x| <= {dp.X_LIMIT}, |angles| <= {dp.ANGLE_LIMIT} and "
+                    f"|speeds| <= {SPEED_LIMIT:g}, got {start!r}"
                 )
             self._state = s
         self._steps = 0
@@ -146,8 +173,8 @@ class DoublePoleEnv(gym.Env):
             raise RuntimeError("the episode has ended (or never started): call reset() first")
         a = np.asarray(action, dtype=np.float64)
         if a.size != 1:
-            raise ValueError(f"action must be one force in newtons, shape (1,), got {a.shape}")
-        failed = bool(dp.control_step(float(a.reshape(-1)[0]), self._state))
+            raise ValueError(f"action must be one controller output, shape (1,), got {a.shape}")
+        failed = bool(dp.control_step(dp.force_of(float(a.reshape(-1)[0])), self._state))
         self._steps += 1
         truncated = self._steps >= self.max_steps
         self._done = failed or truncated

@@ -1,4 +1,7 @@
-"""RiverSwim as a Gymnasium environment, ``orl/RiverSwim-v0`` (registered by ``register_envs``)."""
+"""RiverSwim as a Gymnasium environment, ``orl/RiverSwim-v0``.
+
+Importing ``orlcli.envs`` registers it.
+"""
 
 from __future__ import annotations
 
@@ -17,8 +20,9 @@ class RiverSwimEnv(gym.Env):
     A swimmer in a river of ``n_states`` segments, numbered 1..S from the left bank
     (observations are 0..S-1). Swimming left (downstream) always works; swimming right
     (upstream) often fails. The left bank pays a little, the right bank ("state L")
-    pays a lot, so exploration matters. Definition: the course's code and slides
-    (docs/riverswim.md, "The MDP"); the model is ``orlcli.envs.riverswim.riverswim_model``.
+    pays a lot, so exploration matters. Definition: the assignment's RiverSwim (part 2),
+    from the course's code and slides (docs/riverswim.md, "The MDP"); the model is
+    ``orlcli.envs.riverswim.riverswim_model``.
 
     ## Action Space
     ``Discrete(2)``: 0 = left, 1 = right.
@@ -59,9 +63,10 @@ class RiverSwimEnv(gym.Env):
     uniform draw picks the next state (inverse CDF of ``P[s, a]``), a second one the reward.
 
     >>> import gymnasium
-    >>> from orlcli.envs import register_envs
-    >>> register_envs()
+    >>> import orlcli.envs  # registers orl/RiverSwim-v0
     >>> env = gymnasium.make("orl/RiverSwim-v0", n_states=4)
+    >>> env.observation_space, env.action_space
+    (Discrete(4), Discrete(2))
     >>> env.reset(seed=0)
     (0, {})
 

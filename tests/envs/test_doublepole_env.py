@@ -1,53 +1,32 @@
-"""The Gymnasium environment ``orl/DoublePole-v0`` against the compiled kernel."""
+"""The Gymnasium environment ``orl/DoublePole-v0`` against the compiled kernel.
+
+Registration and Gymnasium's checker are tests/envs/test_registration.py.
+"""
 
 from __future__ import annotations
-
-import warnings
 
 import gymnasium
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
+from orlcli.envs import DOUBLEPOLE_ID
 from orlcli.envs import doublepole as dp
-from orlcli.envs import register_envs
-from orlcli.envs.doublepole_env import DoublePoleEnv
-
-# The only warnings the checker may give: the documented infinite, unnormalised bounds.
-EXPECTED_WARNINGS = (
-    "A Box action space minimum value is -infinity",
-    "A Box action space maximum value is infinity",
-    "For Box action spaces, we recommend using a symmetric and normalized space",
-    "A Box observation space minimum value is -infinity",
-    "A Box observation space maximum value is infinity",
-)
+from orlcli.envs.doublepole_env import SPEED_LIMIT, STATE_LIMIT, DoublePoleEnv
 
 
 def make(**kwargs) -> gymnasium.Env:
-    register_envs()
-    return gymnasium.make("orl/DoublePole-v0", **kwargs)
+    return gymnasium.make(DOUBLEPOLE_ID, **kwargs)
 
 
-def test_passes_gymnasium_checker() -> None:
+def test_spec_and_spaces() -> None:
     env = make()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_env(env.unwrapped)
-    messages = [str(w.message) for w in caught]
-    unexpected = [m for m in messages if not any(e in m for e in EXPECTED_WARNINGS)]
-    assert unexpected == []
-    assert len(messages) == len(EXPECTED_WARNINGS)
-    env.close()
-
-
-def test_registration_is_idempotent_and_visible_in_the_spec() -> None:
-    register_envs()
-    register_envs()
-    env = make()
-    assert env.spec.max_episode_steps == 1000
+    assert env.spec.max_episode_steps == dp.MAX_STEPS == 1000
     assert isinstance(env.unwrapped, DoublePoleEnv)
-    assert env.observation_space == gymnasium.spaces.Box(-np.inf, np.inf, (6,), np.float64)
-    assert env.action_space == gymnasium.spaces.Box(-np.inf, np.inf, (1,), np.float64)
+    high = np.array([0.5, 2500.0, 0.628329 / 0.52, 2500.0, 0.628329 / 0.52, 2500.0])
+    assert env.observation_space == gymnasium.spaces.Box(-high, high, (6,), np.float64)
+    assert np.all(np.isfinite(env.observation_space.low))
+    assert env.action_space == gymnasium.spaces.Box(0.0, 1.0, (1,), np.float64)
+    assert STATE_LIMIT == (2.4, SPEED_LIMIT, 0.628329, SPEED_LIMIT, 0.628329, SPEED_LIMIT)
     env.close()
 
 
@@ -58,23 +37,29 @@ def test_reset_is_the_start_state() -> None:
         np.testing.assert_array_equal(info["state"], dp.START_STATE)
         np.testing.assert_array_equal(obs, np.array(dp.START_STATE) / np.array(dp.STATE_SCALE))
         assert obs.dtype == np.float64 and info["steps"] == 0
+        assert env.observation_space.contains(obs)
 
 
-def linear_force(theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
-    """F = (obs . theta - 0.5) * 20, the sum taken left to right like the kernel's policy."""
+def linear_output(theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
+    """a = obs . theta, the sum taken left to right like the kernel's policy."""
     a = 0.0
     for t, o in zip(theta.tolist(), obs.tolist(), strict=True):
         a += t * o
-    return np.array([(a - 0.5) * 20.0])
+    return np.array([a])
 
 
 def run_linear(env: gymnasium.Env, theta: np.ndarray, **reset_kwargs):
-    """Steps, states and flags of one episode of the linear policy on ``env``."""
+    """Steps, states and flags of one episode of the linear policy on ``env``.
+
+    Every observation before the end lies in the observation space.
+    """
     obs, info = env.reset(**reset_kwargs)
     states, flags, total = [info["state"]], [], 0.0
     while True:
-        obs, reward, terminated, truncated, info = env.step(linear_force(theta, obs))
+        obs, reward, terminated, truncated, info = env.step(linear_output(theta, obs))
         np.testing.assert_array_equal(obs, dp.normalise(info["state"]))
+        if not terminated:
+            assert env.observation_space.contains(obs), (theta, info)
         states.append(info["state"])
         flags.append((terminated, truncated))
         total += reward
@@ -112,9 +97,9 @@ def test_theta_star_is_truncated_at_1000() -> None:
         assert total == 1000 and len(states) == 1001
         assert flags[-1] == (False, True)
         with pytest.raises(RuntimeError, match="reset"):
-            env.unwrapped.step(np.array([0.0]))
+            env.unwrapped.step(np.array([0.5]))
         env.reset()
-        env.step(np.array([0.0]))  # a new episode after reset
+        env.step(np.array([0.5]))  # a new episode after reset
 
 
 def test_custom_start_state_equals_the_kernel() -> None:
@@ -128,16 +113,32 @@ def test_custom_start_state_equals_the_kernel() -> None:
     np.testing.assert_array_equal(info["state"], dp.START_STATE)
     _, info = env.reset(options={})
     np.testing.assert_array_equal(info["state"], dp.START_STATE)
+    # A start on the edge of the bounds is accepted, and observed inside the box.
+    obs, _ = env.reset(options={"state": np.array(STATE_LIMIT)})
+    assert env.observation_space.contains(obs)
+    obs, _ = env.reset(options={"state": -np.array(STATE_LIMIT)})
+    assert env.observation_space.contains(obs)
+
+
+def test_action_is_the_controller_output_of_shark() -> None:
+    """F = (a - 0.5) * 20 N: the action box [0, 1] pushes with -10 N to 10 N."""
+    env = DoublePoleEnv()
+    for a, force in ((0.0, -10.0), (0.5, 0.0), (1.0, 10.0), (0.75, 5.0)):
+        env.reset()
+        _, _, terminated, _, info = env.step(np.array([a]))
+        y = np.array(dp.START_STATE)
+        assert terminated == dp.control_step(force, y)
+        np.testing.assert_array_equal(info["state"], y)
 
 
 def test_force_is_not_clipped_and_overflow_terminates() -> None:
     env = DoublePoleEnv()
     seen = []
-    for force in (50.0, 500.0, 1e6):  # any force is applied as given, however large
+    for a in (3.0, 25.5, 5e4):  # outside the action box, applied as given
         env.reset()
-        _, _, terminated, _, info = env.step(np.array([force]))
+        _, _, terminated, _, info = env.step(np.array([a]))
         y = np.array(dp.START_STATE)
-        assert terminated == dp.control_step(force, y)
+        assert terminated == dp.control_step((a - 0.5) * 20.0, y)
         np.testing.assert_array_equal(info["state"], y)
         seen.append(info["state"][1])
     assert seen[0] < seen[1]  # not clipped: a harder push moves the cart faster
@@ -147,14 +148,86 @@ def test_force_is_not_clipped_and_overflow_terminates() -> None:
     assert not np.all(np.isfinite(info["state"]))
 
 
+def episode_observations(env: DoublePoleEnv, act) -> tuple[list[np.ndarray], bool]:
+    """The observations of one episode under ``act(obs)``, and whether the last one failed."""
+    obs, _ = env.reset()
+    seen = [obs]
+    while True:
+        obs, _, terminated, truncated, _ = env.step(act(obs))
+        seen.append(obs)
+        if terminated or truncated:
+            return seen, terminated
+
+
+def assert_inside_until_the_end(env: DoublePoleEnv, act) -> int:
+    seen, failed = episode_observations(env, act)
+    inside = seen[:-1] if failed else seen
+    for obs in inside:
+        assert env.observation_space.contains(obs), obs
+    return len(seen) - 1
+
+
+def test_observations_stay_in_the_box_over_random_policies() -> None:
+    """Every non-terminal observation lies in the box, whatever the policy pushes with."""
+    env = DoublePoleEnv()
+    rng = np.random.default_rng(8)
+    lengths = []
+    # theta*, linear policies near it and in the paper's search box
+    star = np.array(dp.THETA_STAR)
+    thetas = [star, *rng.normal(star, 1.0, (20, 6)), *rng.uniform(-dp.BOX, dp.BOX, (150, 6))]
+    for theta in thetas:
+        lengths.append(assert_inside_until_the_end(env, lambda obs, t=theta: linear_output(t, obs)))
+    # random outputs in the action box (forces within +-10 N), and far outside it
+    env.action_space.seed(9)
+    for _ in range(20):
+        lengths.append(assert_inside_until_the_end(env, lambda obs: env.action_space.sample()))
+    for _ in range(20):
+        lengths.append(assert_inside_until_the_end(env, lambda obs: rng.uniform(-30, 30, 1)))
+    assert max(lengths) == 1000 and min(lengths) < 10  # both ends of the episode are covered
+
+
+def has_failed(states: np.ndarray) -> np.ndarray:
+    """The kernel's failure test, row by row (NaN compares false, so it fails)."""
+    inside = (
+        (np.abs(states[:, 0]) <= dp.X_LIMIT)
+        & (np.abs(states[:, 2]) <= dp.ANGLE_LIMIT)
+        & (np.abs(states[:, 4]) <= dp.ANGLE_LIMIT)
+    )
+    return ~inside
+
+
+def test_speeds_of_random_linear_policies_stay_far_below_the_bound() -> None:
+    """Over 20000 random linear policies (the kernel, same dynamics), the fastest non-failed
+    state is far below SPEED_LIMIT, and every non-failed state lies within STATE_LIMIT."""
+    rng = np.random.default_rng(10)
+    limit = np.array(STATE_LIMIT)
+    fastest = np.zeros(3)
+    for scale in (1.0, 10.0, dp.BOX, 1000.0):
+        for theta in rng.uniform(-scale, scale, (5000, 6)):
+            states = dp.trajectory(theta)[1:]
+            before = states[~has_failed(states)]
+            if len(before):
+                assert np.all(np.abs(before) <= limit)
+                fastest = np.maximum(fastest, np.abs(before[:, 1::2]).max(axis=0))
+    assert np.all(fastest < SPEED_LIMIT / 10), fastest
+
+
 def test_bad_input_is_refused() -> None:
     env = DoublePoleEnv()
     with pytest.raises(RuntimeError, match="reset"):
-        env.step(np.array([0.0]))  # before the first reset
+        env.step(np.array([0.5]))  # before the first reset
     env.reset()
     with pytest.raises(ValueError, match="action"):
         env.step(np.array([0.0, 1.0]))
-    for bad in ([0.0] * 5, [0.0, 0.0, np.nan, 0.0, 0.0, 0.0]):
+    bad_starts = (
+        [0.0] * 5,
+        [0.0, 0.0, np.nan, 0.0, 0.0, 0.0],
+        [2.5, 0.0, 0.0, 0.0, 0.0, 0.0],  # outside the track: already failed
+        [0.0, 0.0, 0.0, 0.0, -0.7, 0.0],  # pole 2 beyond 36 degrees
+        [0.0, 0.0, 0.0, 2 * SPEED_LIMIT, 0.0, 0.0],
+        [0.0, np.inf, 0.0, 0.0, 0.0, 0.0],
+    )
+    for bad in bad_starts:
         with pytest.raises(ValueError, match="state") as caught:
             env.reset(options={"state": bad})
         assert type(caught.value) is ValueError  # a library error, not the CLI's ConfigError
@@ -166,7 +239,7 @@ def test_bad_input_is_refused() -> None:
 def test_returned_arrays_are_copies() -> None:
     env = DoublePoleEnv()
     obs0, info0 = env.reset()
-    obs1, _, _, _, info1 = env.step(np.array([1.0]))
+    obs1, _, _, _, info1 = env.step(np.array([0.55]))
     np.testing.assert_array_equal(obs0, np.array(dp.START_STATE) / np.array(dp.STATE_SCALE))
     np.testing.assert_array_equal(info0["state"], dp.START_STATE)
     assert not np.shares_memory(obs1, info1["state"])

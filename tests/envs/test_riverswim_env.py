@@ -1,16 +1,16 @@
-"""The RiverSwim model (arrays) and its Gymnasium environment ``orl/RiverSwim-v0``."""
+"""The RiverSwim model (arrays) and its Gymnasium environment ``orl/RiverSwim-v0``.
+
+Registration and Gymnasium's checker are tests/envs/test_registration.py.
+"""
 
 from __future__ import annotations
-
-import warnings
 
 import gymnasium
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 from orlcli.algos import ceopo
-from orlcli.envs import register_envs
+from orlcli.envs import RIVERSWIM_ID
 from orlcli.envs.riverswim import LEFT, RIGHT, noisy_pair, riverswim_model
 from orlcli.envs.riverswim_env import RiverSwimEnv
 
@@ -45,29 +45,14 @@ def test_noisy_pair_is_state_L_right() -> None:
     assert type(caught.value) is ValueError
 
 
-@pytest.mark.parametrize("variant", ["standard", "uniform-reward"])
-@pytest.mark.parametrize("S", [2, 4, 7])
-def test_passes_gymnasium_checker(S: int, variant: str) -> None:
-    """Gymnasium's checker passes with every warning turned into an error."""
-    register_envs()
-    for render_mode in (None, "ansi"):
-        env = gymnasium.make(
-            "orl/RiverSwim-v0", n_states=S, variant=variant, render_mode=render_mode
-        )
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            check_env(env.unwrapped)
-        env.close()
-
-
-def test_registered_and_made_by_id() -> None:
-    register_envs()
-    register_envs()  # idempotent
-    env = gymnasium.make("orl/RiverSwim-v0", n_states=5, variant="uniform-reward")
+def test_made_by_id() -> None:
+    env = gymnasium.make(RIVERSWIM_ID, n_states=5, variant="uniform-reward")
+    assert isinstance(env.unwrapped, RiverSwimEnv)
+    assert (env.unwrapped.n_states, env.unwrapped.variant) == (5, "uniform-reward")
     assert env.observation_space == gymnasium.spaces.Discrete(5)
     assert env.action_space == gymnasium.spaces.Discrete(2)
     assert env.reset(seed=3) == (0, {})
-    check_env(env.unwrapped)
+    assert env.spec.max_episode_steps is None  # no episodes: a time limit is the caller's
     env.close()
 
 
