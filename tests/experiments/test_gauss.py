@@ -106,3 +106,27 @@ def test_weights_imply_m() -> None:
     assert GaussConfig(weights=(1.0, 2.0, 3.0)).m_values == (3,)
     assert GaussConfig(dim=5).m_values == (2, 5, 10)
     assert GaussConfig(dim=1).m_values == (1, 2)
+
+
+def test_the_from_python_snippets_of_the_docs_run_and_match_the_cli(
+    runner, tmp_path, monkeypatch, capsys
+) -> None:
+    import re
+    from pathlib import Path
+
+    from orlcli.cli.app import app
+
+    docs = Path(__file__).resolve().parents[2] / "docs"
+    monkeypatch.chdir(tmp_path)
+    for page in ("gauss.md", "architecture.md"):
+        section = (docs / page).read_text().split("## From Python", 1)[1]
+        snippet = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+        exec(compile(snippet, f"docs/{page}", "exec"), {})
+    assert capsys.readouterr().out == "True\n"
+    cli = tmp_path / "cli"
+    argv = ["gauss", "--dim", "5", "--samples", "1e4", "--seed", "1", "--no-plots", "-q"]
+    result = runner.invoke(app, [*argv, "--out", str(cli)])
+    assert result.exit_code == 0, result.output
+    library = tmp_path / "runs" / "gauss-py"
+    for csv in ("claims.csv", "rank_by_m.csv", "covariance_zw.csv"):
+        assert (library / csv).read_bytes() == (cli / csv).read_bytes(), csv
