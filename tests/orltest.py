@@ -112,3 +112,45 @@ def gymnasium_episode(
     return GymEpisode(
         np.array(states), np.array(observations), np.array(actions), rewards, bool(truncated)
     )
+
+
+# ----------------------------------------------------------------------------- figures
+# Figures are plain matplotlib Figures (no pyplot): Agg lays them out and renders them.
+
+
+def png_bytes(figure: object) -> bytes:
+    """``figure`` rendered as a PNG, as ``orl`` writes it; fails if it cannot be drawn."""
+    import io
+
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    data = buffer.getvalue()
+    assert data.startswith(b"\x89PNG"), "not a PNG"
+    return data
+
+
+def tick_labels(ax: object, axis: str = "y") -> list[str]:
+    """The non-empty major tick labels of ``ax``'s ``axis`` that lie inside its view."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(ax.figure).draw()
+    which = ax.xaxis if axis == "x" else ax.yaxis
+    low, high = sorted(ax.get_xlim() if axis == "x" else ax.get_ylim())
+    index = 0 if axis == "x" else 1
+    return [
+        label.get_text()
+        for label in which.get_majorticklabels()
+        if label.get_text() and low <= label.get_position()[index] <= high
+    ]
+
+
+def texts_on(ax: object) -> list[str]:
+    """The free texts written on ``ax`` (notes such as "no trial solved")."""
+    return [text.get_text() for text in ax.texts]
+
+
+def whole_numbers(labels: list[str]) -> bool:
+    """Whether every tick label is a whole number (matplotlib writes minus as U+2212)."""
+    return all(
+        label.replace(",", "").replace("\u2212", "-").lstrip("-").isdigit() for label in labels
+    )

@@ -7,7 +7,7 @@ a saved policy. The engine is ``orlcli.experiments.neuroevo``.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -25,8 +25,8 @@ from orlcli.cli.options import (
 from orlcli.errors import ConfigError
 
 COMMAND = "neuroevo"
-#: The options ``--evaluate`` goes with; every other one trains, and is refused beside it.
-EVALUATE_OPTIONS = ("test_episodes", "evaluate", "seed", "out", "force", "json", "quiet")
+#: ``--evaluate`` goes with ``--test-episodes`` and every shared option; the others train.
+EVALUATE_OPTIONS = ("test_episodes", "evaluate", *(f.name for f in fields(CommonOptions)))
 
 
 def _count(text: str) -> typer.models.OptionInfo:

@@ -4,15 +4,22 @@ One panel per optimizer in the run (the paper's Fig. 1a CMA-ES, 1b random search
 1c eNAC; with ``--start-radius`` the eNAC panel is Fig. 1d). Each line is one
 setting: the median over its trials of the best episode length so far, the band
 its 25-75% quartiles. The x axis is logarithmic so the early episodes, where
-most of the differences are, stay readable.
+most of the differences are, stay readable. The legend gives each setting's
+successes, and a panel where no trial solved says so.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from orlcli.experiments.doublepole import CurveSummary, DoublePoleResult
-from orlcli.output.plotting import plain_log_ticks, subplots
+from orlcli.experiments.doublepole import CurveSummary, DoublePoleResult, SettingSummary
+from orlcli.output.plotting import (
+    at_least_zero,
+    integer_ticks,
+    note_on_axes,
+    plain_log_ticks,
+    subplots,
+)
 
 #: Lines per panel at most; eNAC's 40-setting grid is cut to one step size.
 MAX_LINES = 12
@@ -34,13 +41,14 @@ def _panel_curves(curves: list[CurveSummary]) -> tuple[list[CurveSummary], str]:
     return [c for c in curves if c.setting.value == alpha], f", alpha = {alpha:g} only"
 
 
-def _legend(curve: CurveSummary) -> str:
+def _legend(curve: CurveSummary, summary: SettingSummary) -> str:
     s = curve.setting
+    solved = f" ({summary.successes}/{summary.trials} solved)"
     if s.optimizer == "cma":
-        return f"sigma0 = {s.value:g}"
+        return f"sigma0 = {s.value:g}" + solved
     if s.optimizer == "random":
-        return f"theta_max = {s.value:g}"
-    return f"alpha = {s.value:g}, sigma = {s.nac_sigma:g}"
+        return f"theta_max = {s.value:g}" + solved
+    return f"alpha = {s.value:g}, sigma = {s.nac_sigma:g}" + solved
 
 
 def figure1(result: DoublePoleResult) -> Any:
@@ -52,12 +60,27 @@ def figure1(result: DoublePoleResult) -> Any:
         1, len(optimizers), figsize=(5.2 * len(optimizers), 4.2), squeeze=False, sharey=True
     )
     cmap = colormaps["viridis"]
+    summaries = {s.label: s for s in result.settings}
     for ax, name in zip(axes[0], optimizers, strict=True):
         curves, cut = _panel_curves([c for c in result.curves if c.setting.optimizer == name])
         for i, c in enumerate(curves):
             color = cmap(i / max(1, len(curves) - 1))
-            ax.plot(c.episodes, c.median, color=color, lw=1.5, label=_legend(c))
-            ax.fill_between(c.episodes, c.q25, c.q75, color=color, alpha=0.15, lw=0)
+            summary = summaries[c.setting.label]
+            # a budget of 1 leaves one point per curve, on the axis' edge: a line through it
+            # would not show, a marker clipped there would show half
+            single = len(c.episodes) == 1
+            ax.plot(
+                c.episodes,
+                c.median,
+                color=color,
+                lw=1.5,
+                marker="o" if single else None,
+                clip_on=not single,
+                label=_legend(c, summary),
+            )
+            ax.fill_between(c.episodes, at_least_zero(c.q25), c.q75, color=color, alpha=0.15, lw=0)
+        if not any(summaries[c.setting.label].successes for c in curves):
+            note_on_axes(ax, "no trial solved", x=0.75, y=0.95)
         title = TITLES[name]
         if name == "nac" and result.config.start_radius is not None:
             radius = result.config.start_radius
@@ -67,12 +90,14 @@ def figure1(result: DoublePoleResult) -> Any:
         ax.set_xlim(1, max(2, result.config.budget))  # a budget of 1 would be a singular axis
         plain_log_ticks(ax)
         ax.set_ylim(0, 1050)
+        integer_ticks(ax, "y")
         ax.set_xlabel("episodes")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper left")
     axes[0][0].set_ylabel("best steps balanced so far (median, 25-75%)")
     trials = result.config.trials
-    fig.suptitle(f"Double-pole balancing, {trials} trials per setting", fontsize=11)
+    per = f"{trials} trial{'s' if trials != 1 else ''} per setting"
+    fig.suptitle(f"Double-pole balancing, {per}", fontsize=11)
     fig.tight_layout()
     return fig
 

@@ -8,22 +8,25 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.gauss import GaussResult
-from orlcli.output.plotting import subplots
+from orlcli.output.plotting import integer_ticks, note_on_axes, subplots
 
 
 def likelihood_figure(result: GaussResult) -> Any:
     """L(s^2) of the observation a = a_1, with its maximum at s^2 = a^2 marked."""
     a = float(result.a[0])
-    variances = np.geomspace(a * a / 50.0, a * a * 50.0, 400)
-    likelihood = np.exp(-(a * a) / (2 * variances)) / np.sqrt(2 * math.pi * variances)
     fig, ax = subplots(figsize=(6, 4))
-    ax.plot(variances, likelihood, label=r"$L(\sigma^2)$")
-    ax.axvline(a * a, color="C3", linestyle="--", label=rf"$\sigma^2 = a^2 = {a * a:.3g}$")
-    ax.set_xscale("log")
+    if a == 0.0:  # L grows without bound as s^2 -> 0: there is no maximum to draw
+        note_on_axes(ax, "a = 0: L(σ²) has no maximum (it grows as σ² → 0)")
+    else:
+        variances = np.geomspace(a * a / 50.0, a * a * 50.0, 400)
+        likelihood = np.exp(-(a * a) / (2 * variances)) / np.sqrt(2 * math.pi * variances)
+        ax.plot(variances, likelihood, label=r"$L(\sigma^2)$")
+        ax.axvline(a * a, color="C3", linestyle="--", label=rf"$\sigma^2 = a^2 = {a * a:.3g}$")
+        ax.set_xscale("log")
+        ax.legend()
     ax.set_xlabel(r"$\sigma^2$")
     ax.set_ylabel("likelihood of one observation")
     ax.set_title(f"Likelihood of a = {a:.3g} under N(0, σ²)")
-    ax.legend()
     return fig
 
 
@@ -53,26 +56,30 @@ def projections_figure(result: GaussResult) -> Any:
 
 
 def covariance_figure(result: GaussResult) -> Any:
-    """Empirical covariance of z_w beside (sum w_i^2) I, per m."""
+    """Empirical covariance of z_w beside (sum w_i^2) I, per m; coordinates numbered from 1."""
+    n = result.config.dim
     rows = len(result.sums)
-    fig, axes = subplots(rows, 2, figsize=(8, 3.6 * rows), squeeze=False)
+    fig, axes = subplots(rows, 2, figsize=(9, 3.6 * rows), squeeze=False)
     for row, sums in enumerate(result.sums):
-        theory = float(sums.weights @ sums.weights) * np.eye(result.config.dim)
+        theory = float(sums.weights @ sums.weights) * np.eye(n)
         empirical = result.empirical_cov_zw[sums.m]
         vmax = float(max(theory.max(), empirical.max()))
         for col, (title, matrix) in enumerate((("empirical", empirical), ("theory", theory))):
             ax = axes[row][col]
-            image = ax.imshow(matrix, vmin=-vmax, vmax=vmax, cmap="RdBu_r")
+            # cells centred on 1..n, the numbering of covariance_zw.csv
+            extent = (0.5, n + 0.5, n + 0.5, 0.5)
+            image = ax.imshow(matrix, vmin=-vmax, vmax=vmax, cmap="RdBu_r", extent=extent)
             ax.set_title(f"{title} Cov(z_w), m = {sums.m}")
-            fig.colorbar(image, ax=ax, shrink=0.8)
+            ax.set_xlabel("coordinate j")
+            ax.set_ylabel("coordinate i")
+            integer_ticks(ax)
+            fig.colorbar(image, ax=ax, shrink=0.8, label="covariance")
     fig.tight_layout()
     return fig
 
 
 def rank_figure(result: GaussResult) -> Any:
     """Rank of sum_{i<=m} x_i x_i^T against m, with the line min(m, n); integer ticks."""
-    from matplotlib.ticker import MaxNLocator
-
     ms = [m for m, _ in result.rank_curve]
     ranks = [r for _, r in result.rank_curve]
     n = result.config.dim
@@ -80,8 +87,8 @@ def rank_figure(result: GaussResult) -> Any:
     ax.plot(ms, [min(m, n) for m in ms], color="C3", label="min(m, n)")
     ax.plot(ms, ranks, "o", label="SVD rank")
     ax.set_xlabel("m (number of vectors)")
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    integer_ticks(ax)
+    ax.set_ylim(bottom=0)
     ax.set_ylabel(r"rank of $\sum_i x_i x_i^T$")
     ax.set_title(f"n = {n}")
     ax.legend()

@@ -8,13 +8,17 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.landscape import LandscapeResult, SliceResult
-from orlcli.output.plotting import plain_log_ticks, subplots
+from orlcli.output.plotting import NOTE_COLOR, plain_log_ticks, subplots
 
 
 def _edges(values: np.ndarray) -> tuple[float, float]:
     """Outer cell edges of an evenly spaced axis, so each cell is centred on its value."""
     half = (values[-1] - values[0]) / (2 * (values.size - 1))
     return float(values[0] - half), float(values[-1] + half)
+
+
+def _steps(count: int) -> str:
+    return f"{count} step" if count == 1 else f"{count} steps"
 
 
 def _panel(ax: Any, piece: SliceResult, norm: Any, center: tuple[float, ...], star: bool) -> Any:
@@ -41,7 +45,7 @@ def _panel(ax: Any, piece: SliceResult, norm: Any, center: tuple[float, ...], st
         markersize=12,
         markeredgewidth=2,
         linestyle="none",
-        label=f"{label} ({piece.center_steps} steps)",
+        label=f"{label} ({_steps(piece.center_steps)})",
     )
     # Zoomed slices have long tick labels (-13.2605...); few ticks keep them apart.
     ax.xaxis.set_major_locator(MaxNLocator(5))
@@ -49,6 +53,17 @@ def _panel(ax: Any, piece: SliceResult, norm: Any, center: tuple[float, ...], st
     ax.set_xlabel(f"$\\theta_{piece.i}$")
     ax.set_ylabel(f"$\\theta_{piece.j}$")
     ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
+    if piece.steps.min() == piece.steps.max():
+        # one colour over the whole panel reads as "no data" unless it says what it is
+        ax.text(
+            0.5,
+            0.12,
+            f"every cell: {_steps(int(piece.steps.flat[0]))}",
+            transform=ax.transAxes,
+            ha="center",
+            color=NOTE_COLOR,
+            bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none"},
+        )
     return image
 
 
@@ -78,15 +93,17 @@ def landscape_figure(result: LandscapeResult) -> Any:
         image = _panel(ax, piece, norm, cfg.center, star)
         share = float(np.mean(piece.steps == cfg.max_steps))
         ax.set_title(
-            f"$\\theta_{piece.i}$ x $\\theta_{piece.j}$: {100 * share:.2g}% of cells "
+            f"$\\theta_{piece.i}$ x $\\theta_{piece.j}$: {100 * share:.3g}% of cells "
             f"balance {cfg.max_steps}",
             fontsize=10,
         )
     for k in range(n, rows * cols):
         axes[k // cols][k % cols].set_visible(False)
     fixed = "others fixed at θ*" if star else "others fixed at the center"
+    between = "\n" if cols == 1 else ", "  # one panel is too narrow for one line
     fig.suptitle(
-        f"Double-pole fitness (steps balanced), {cfg.grid}x{cfg.grid} grid per slice, {fixed}",
+        f"Double-pole fitness (steps balanced){between}{cfg.grid}x{cfg.grid} grid per slice, "
+        f"{fixed}",
         fontsize=11,
     )
     bar = fig.colorbar(image, ax=axes, shrink=0.9, label="steps balanced (log scale)")

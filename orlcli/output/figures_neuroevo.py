@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.neuroevo import NeuroevoResult, architecture_name
-from orlcli.output.plotting import plain_log_ticks, subplots
+from orlcli.output.plotting import integer_ticks, note_at_category, plain_log_ticks, subplots
 
 
 def _label(bias: bool, n_params: int) -> str:
@@ -34,8 +34,10 @@ def curves_figure(result: NeuroevoResult) -> Any:
                 color=line.get_color() if t.solved else "k",
             )
         ax.axhline(500, color="grey", ls=":", lw=1)
-        ax.set_xscale("log")
+        ax.set_ylim(0, 525)  # episode lengths run from 0 to CartPole-v1's 500
+        ax.set_xscale("log")  # every trial ran at least one generation
         plain_log_ticks(ax, "x")
+        integer_ticks(ax, "y")
         ax.set_xlabel("evaluations (episodes)")
         solved = f"{summary.solved}/{summary.trials} solved"
         ax.set_title(f"{_label(summary.bias, summary.parameters)}: {solved}")
@@ -49,13 +51,22 @@ def curves_figure(result: NeuroevoResult) -> Any:
 
 
 def _strip(ax: Any, groups: list[np.ndarray], labels: list[str], log: bool) -> None:
-    data = [g if g.size else np.array([np.nan]) for g in groups]
-    ax.boxplot(data, widths=0.5, showfliers=False)
+    """A box and the points of each group; an empty group says "no trial solved" instead.
+
+    The log scale is used only when some group has values (an empty log axis has no
+    limits matplotlib can draw).
+    """
+    filled = [i for i, g in enumerate(groups, start=1) if g.size]
+    if filled:
+        ax.boxplot([groups[i - 1] for i in filled], positions=filled, widths=0.5, showfliers=False)
     jitter = np.random.default_rng(0)  # fixed jitter: figures are reproducible too
     for i, g in enumerate(groups, start=1):
         ax.plot(i + jitter.uniform(-0.12, 0.12, g.size), g, "o", alpha=0.7, ms=5)
+        if not g.size:
+            note_at_category(ax, i, "no trial solved")
     ax.set_xticks(range(1, len(labels) + 1), labels)
-    if log:
+    ax.set_xlim(0.5, len(labels) + 0.5)
+    if log and filled:
         ax.set_yscale("log")
         plain_log_ticks(ax, "y")
 
@@ -74,10 +85,13 @@ def distributions_figure(result: NeuroevoResult) -> Any:
     ]
     fig, (left, right) = subplots(1, 2, figsize=(11, 4.2))
     _strip(left, evals, labels, log=True)
+    if not any(g.size for g in evals):
+        left.set_yticks([])  # no value, so no scale: the notes say why
     left.set_ylabel("evaluations to solve")
     left.set_title("Evaluations to the first 500-step episode (solved trials)")
     _strip(right, lengths, labels, log=False)
     right.axhline(500, color="grey", ls=":", lw=1)
+    right.set_ylim(0, 525)  # a mean episode length lies in [0, 500]
     right.set_ylabel("mean steps balanced from random starts")
     right.set_title("Solutions tested from random starts")
     for ax, groups in ((left, evals), (right, lengths)):

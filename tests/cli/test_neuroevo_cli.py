@@ -417,12 +417,42 @@ def test_evaluate_refuses_training_options(runner, tmp_path: Path) -> None:
         ["--sigma0", "0.01"],  # even a value equal to the default was given explicitly
         ["--workers", "1"],
         ["--dask", "tcp://127.0.0.1:8786"],
-        ["--no-plots"],
     ):
         result = runner.invoke(app, [*base, *extra])
         assert result.exit_code == 2, (extra, result.output)
         assert extra[0].split("/")[0].replace("--no-", "--") in result.stderr.replace("--no-", "--")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("plots", ["--plots", "--no-plots"])
+def test_evaluate_takes_every_shared_option(runner, tmp_path: Path, plots: str) -> None:
+    path = tmp_path / "policy.json"
+    path.write_text(_policy_text("good"))
+    out = tmp_path / "ev"
+    out.mkdir()
+    (out / "stale.txt").write_text("x")  # so --force is needed, and used
+    shared = ["--seed", "5", "--out", str(out), "--force", "--json", "--quiet", plots]
+    argv = ["neuroevo", "--evaluate", str(path), "--test-episodes", "3", *shared]
+    result = runner.invoke(app, argv)
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)  # --json: the summary and nothing else
+    assert summary["seed"] == 5 and summary["results"]["test"]["episodes"] == 3
+    assert load_summary(out) == summary
+    assert (out / "test_episodes.csv").is_file()
+    assert not list(out.glob("*.png"))  # a re-test draws no figure either way
+    assert result.stderr == ""  # --quiet
+
+
+@pytest.mark.slow
+def test_a_run_where_no_trial_solves_writes_its_summary_and_both_figures(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    done = run_orl("neuroevo", "--trials", "3", "--budget", "300", "--seed", "1", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    summary = load_summary(out)
+    assert summary["results"]["by_architecture"]["bias"]["solved"] == 0  # still the repro
+    assert {"curves.png", "distributions.png", "summary.json"} <= set(summary["files"])
+    for name in ("curves.png", "distributions.png"):
+        assert (out / name).read_bytes().startswith(b"\x89PNG")
 
 
 @pytest.mark.slow
