@@ -18,6 +18,7 @@ import os
 import signal
 import sys
 import threading
+import traceback
 from typing import Any
 
 import typer
@@ -76,6 +77,16 @@ def _interrupted(prefix: str, error: BaseException | None) -> int:
 class OrlGroup(TyperGroup):
     """Runs the app in non-standalone mode so every error ends as one line and an exit code."""
 
+    #: The interrupt of the running command: Typer turns it into a bare exit code 130.
+    _interruption: KeyboardInterrupt | None = None
+
+    def invoke(self, ctx: Any) -> Any:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as interruption:
+            self._interruption = interruption
+            raise
+
     def main(self, args: Any = None, prog_name: str | None = None, **extra: Any) -> Any:  # type: ignore[override]
         extra.pop("standalone_mode", None)
         argv = list(sys.argv[1:] if args is None else args)
@@ -86,10 +97,11 @@ class OrlGroup(TyperGroup):
             record_invocation(argv[argv.index(subcommand) + 1 :])
         in_main_thread = threading.current_thread() is threading.main_thread()
         previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
+        self._interruption = None
         try:
             code = super().main(args=args, prog_name=program, standalone_mode=False, **extra)
             if code == EXIT_SIGINT:  # Typer turns Ctrl-C into this exit code without a word
-                code = _interrupted(prefix, None)
+                code = _interrupted(prefix, self._interruption)
         except UsageError as error:
             message = error.format_message()
             if not message:  # bare `orl`: the help was printed, which is not an error
@@ -109,13 +121,11 @@ class OrlGroup(TyperGroup):
         except (KeyboardInterrupt, typer.Abort) as error:
             code = _interrupted(prefix, error)
         except Exception as error:  # a bug: say so in one line; ORL_DEBUG=1 shows the traceback
-            if os.environ.get("ORL_DEBUG"):
-                raise
-            _error_line(
-                prefix,
-                f"internal error: {type(error).__name__}: {error} "
-                "(run again with ORL_DEBUG=1 for the traceback)",
-            )
+            debug = bool(os.environ.get("ORL_DEBUG"))
+            if debug:
+                traceback.print_exc()  # and still exit 70: the code means "a bug" either way
+            hint = "" if debug else " (run again with ORL_DEBUG=1 for the traceback)"
+            _error_line(prefix, f"internal error: {type(error).__name__}: {error}{hint}")
             code = EXIT_INTERNAL
         finally:
             if in_main_thread:
@@ -152,9 +162,18 @@ def root(
 
 def _register() -> None:
     # One line per command module; each exposes ``register(app)``.
-    from orlcli.cli import assignment, doublepole, gauss, landscape, neuroevo, riverswim, shape
+    from orlcli.cli import (
+        assignment,
+        doublepole,
+        gauss,
+        landscape,
+        neuroevo,
+        report,
+        riverswim,
+        shape,
+    )
 
-    for module in (assignment, doublepole, gauss, landscape, neuroevo, riverswim, shape):
+    for module in (assignment, doublepole, gauss, landscape, neuroevo, riverswim, shape, report):
         module.register(app)
 
 

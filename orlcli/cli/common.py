@@ -22,7 +22,7 @@ from orlcli.errors import ConfigError
 from orlcli.output import atomic
 from orlcli.output.console import ConsoleProgress, stdout_console
 from orlcli.output.rundir import RunDir, check_run_dir, default_run_dir
-from orlcli.output.summary import build_summary, jsonable
+from orlcli.output.summary import build_summary, jsonable, utc_now
 from orlcli.output.trial_log import LOG_NAME
 from orlcli.output.writers import write_result
 
@@ -117,7 +117,7 @@ def execute(
         out, created = default_run_dir(command), True
     check_run_dir(out, common.force, resume=resume_dir is not None)
     run_dir = RunDir(Path(out))
-    started = time.perf_counter()
+    started, started_at = time.perf_counter(), utc_now()
     run_dir.open(command, force=common.force, resume=resume_dir is not None, created=created)
     try:
         quiet = common.quiet or common.json
@@ -136,7 +136,16 @@ def execute(
         write_result(run_dir, result, figures if common.plots else None)
         files = [*run_dir.files, "summary.json"]
         wall = time.perf_counter() - started
-        summary = build_summary(command, config, config.seed, result.results(), files, wall)
+        summary = build_summary(
+            command,
+            config,
+            config.seed,
+            result.results(),
+            files,
+            wall,
+            started=started_at,
+            argv=["orl", command, *invocation()],
+        )
         run_dir.commit(force=common.force)
         atomic.write_json(run_dir.path / "summary.json", summary)
     except BaseException:
@@ -144,10 +153,16 @@ def execute(
         raise
     finally:
         run_dir.close()
+    if common.report:  # derived from the files just written, so not listed in summary.json
+        from orlcli.report import write_report
+
+        reports = write_report(run_dir.path)
     if common.json:
         print(atomic.json_text(summary), end="")
     else:
         if render is not None:
             render(stdout_console(), result)
         progress.note(f"wrote {len(files)} files to {run_dir.path}")
+        if common.report:
+            progress.note(f"wrote the report: {', '.join(p.name for p in reports)}")
     return 0 if exit_code_of is None else exit_code_of(result)

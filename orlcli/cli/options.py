@@ -113,6 +113,14 @@ QuietOption = Annotated[bool, typer.Option("--quiet", "-q", help="No progress ba
 PlotsOption = Annotated[
     bool, typer.Option("--plots/--no-plots", help="Write PNG figures (matplotlib).")
 ]
+ReportOption = Annotated[
+    bool,
+    typer.Option(
+        "--report",
+        help="At the end, write report.html, report.md and report.pdf into the run directory "
+        "(as orl report DIR does).",
+    ),
+]
 SeedOption = Annotated[
     int | None,
     typer.Option(
@@ -147,6 +155,43 @@ ResumeOption = Annotated[
 ]
 
 
+#: Longest wait a duration option takes: a day.
+MAX_SECONDS = 86400
+
+
+def parse_seconds(text: object) -> float:
+    """A duration in seconds: a number > 0 and at most a day, e.g. ``30`` or ``2.5``."""
+    try:
+        value = float(str(text).strip())
+    except ValueError:
+        raise typer.BadParameter(f"{text!r} is not a number of seconds (e.g. 30)") from None
+    if not 0 < value <= MAX_SECONDS:  # also refuses nan
+        raise typer.BadParameter(f"{text!r} is not a number of seconds from 0 to {MAX_SECONDS}")
+    return value
+
+
+DaskOption = Annotated[
+    str | None,
+    typer.Option(
+        "--dask",
+        help="Run the trials on the Dask scheduler at tcp://HOST:PORT (pip install -e "
+        '".[dask]"); results equal a local run.',
+        show_default=False,
+    ),
+]
+#: ``--dask-timeout``'s default, in seconds (``orlcli.parallel.DASK_WORKER_TIMEOUT_S``).
+DASK_TIMEOUT_DEFAULT = 30.0
+DaskTimeoutOption = Annotated[
+    float,
+    typer.Option(
+        "--dask-timeout",
+        parser=parse_seconds,
+        help="With --dask: seconds to wait for the scheduler to answer and for a worker to "
+        "join it before giving up (exit 2).",
+    ),
+]
+
+
 #: Most worker processes any command starts.
 MAX_WORKERS = 256
 
@@ -173,6 +218,7 @@ class CommonOptions:
     quiet: bool = False
     plots: bool = True
     seed: int | None = None
+    report: bool = False
 
 
 #: The shared options in the order ``--help`` lists them, after a command's own.
@@ -183,11 +229,12 @@ _COMMON = (
     ("json", JsonOption, False),
     ("quiet", QuietOption, False),
     ("plots", PlotsOption, True),
+    ("report", ReportOption, False),
 )
 
 
 def common_options(command: Callable[..., Any]) -> Callable[..., Any]:
-    """Give ``command`` the six shared options, delivered as one ``common: CommonOptions``.
+    """Give ``command`` the shared options, delivered as one ``common: CommonOptions``.
 
     The options are declared once, here; Typer sees them appended to the command's own
     parameters, and the command receives them by keyword as ``common``.
@@ -214,7 +261,20 @@ def common_options(command: Callable[..., Any]) -> Callable[..., Any]:
 #: Options that say how or where a run goes, not what it computes: never taken from the
 #: interrupted run, and free to differ from it (the seed is checked on its own).
 RUN_OPTIONS = frozenset(
-    {"resume", "out", "force", "json", "quiet", "plots", "workers", "dask", "seed", "ctx"}
+    {
+        "resume",
+        "out",
+        "force",
+        "json",
+        "quiet",
+        "plots",
+        "report",
+        "workers",
+        "dask",
+        "dask_timeout",
+        "seed",
+        "ctx",
+    }
 )
 #: The arguments of the command being run (after its name), for the trial log's header.
 _INVOCATION: list[list[str]] = []

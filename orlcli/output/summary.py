@@ -3,7 +3,9 @@
 Keys: ``command``, ``version``, ``config`` (every resolved option), ``seed``,
 ``results``, ``files`` (relative paths), ``environment`` and ``timing``. Only
 ``timing`` (and ``environment`` across machines) may differ between two runs
-with the same seed and options.
+with the same seed and options. A command's own summary also records, for its
+report's title page, ``environment.argv`` (the command line as typed) and
+``timing.started`` (ISO-8601 UTC).
 """
 
 from __future__ import annotations
@@ -63,7 +65,15 @@ def build_summary(
     results: Any,
     files: list[str],
     wall_seconds: float,
+    *,
+    started: str | None = None,
+    argv: list[str] | None = None,
 ) -> dict[str, Any]:
+    environment = environment_info()
+    if argv is not None:
+        environment["argv"] = list(argv)
+    timing: dict[str, Any] = {} if started is None else {"started": started}
+    timing["wall_seconds"] = round(wall_seconds, 3)
     return {
         "command": command,
         "version": __version__,
@@ -71,6 +81,14 @@ def build_summary(
         "seed": seed,
         "results": jsonable(results),
         "files": list(files),
-        "environment": environment_info(),
-        "timing": {"wall_seconds": round(wall_seconds, 3)},
+        "environment": environment,
+        "timing": timing,
     }
+
+
+def utc_now() -> str:
+    """The current time as ISO-8601 UTC to the second, e.g. ``2025-01-31T12:00:00Z``."""
+    import datetime
+
+    now = datetime.datetime.now(datetime.UTC).replace(microsecond=0)
+    return now.isoformat().replace("+00:00", "Z")
