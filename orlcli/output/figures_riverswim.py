@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.riverswim import METRICS, RiverSwimResult
-from orlcli.output.plotting import subplots
+from orlcli.output.plotting import integer_ticks, note_on_axes, plain_log_ticks, subplots
 from orlcli.stats import t_band
 
 LABELS = {
@@ -39,10 +39,19 @@ def metric_figure(result: RiverSwimResult, metric: str) -> Any:
         # the t-interval is clipped to the range the runs cover (it cannot go below a count of 0)
         lo, hi = np.maximum(lo, values.min(axis=0)), np.minimum(hi, values.max(axis=0))
         ax.fill_between(t, lo, hi, color=color, alpha=0.25, linewidth=0)
-        ax.plot(t, mean, color=color, linewidth=2, label=f"{name}: mean of {values.shape[0]} runs")
+        runs = values.shape[0]
+        label = f"{name}: mean of {runs} runs" if runs > 1 else f"{name}: 1 run (no band)"
+        # a line through one or two recorded times would be invisible: mark the points
+        marker = "o" if len(t) < 3 else None
+        ax.plot(t, mean, color=color, linewidth=2, marker=marker, label=label)
     ax.set_xscale("log")
-    if metric == "q_error":
+    if metric == "q_error" and np.all(np.asarray(result_values(result, metric)) > 0):
         ax.set_yscale("log")
+    if len(t) < 3:
+        note_on_axes(ax, f"only {len(t)} recorded time{'s' if len(t) > 1 else ''}", y=0.9)
+    if metric == "policy_diff":
+        integer_ticks(ax, "y")
+    plain_log_ticks(ax, "x")
     ax.set_xlabel("t (steps)")
     ax.set_ylabel(LABELS[metric])
     ax.set_title(
@@ -53,6 +62,11 @@ def metric_figure(result: RiverSwimResult, metric: str) -> Any:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     return fig
+
+
+def result_values(result: RiverSwimResult, metric: str) -> np.ndarray:
+    """Every recorded value of ``metric``, all variants and runs together."""
+    return np.concatenate([vr.metric(metric).ravel() for vr in result.variants.values()])
 
 
 def figures(result: RiverSwimResult) -> list[tuple[str, Any]]:
