@@ -1,7 +1,8 @@
 """``orl doublepole``: CMA-ES, random search and eNAC on double-pole balancing (the paper).
 
 A sibling of ``orl neuroevo``, not an ``--env`` of it: their options differ (a sweep over
-lists here, one CartPole architecture there). The engine is ``orlcli.experiments.doublepole``.
+lists here, one CartPole architecture there). The engine is ``orlcli.experiments.doublepole``;
+``--replay THETA`` trains nothing and replays one policy (``orlcli.cli.replay``).
 """
 
 from __future__ import annotations
@@ -12,7 +13,10 @@ import typer
 
 from orlcli.cli.common import check_dask, execute, run_seed
 from orlcli.cli.options import (
+    DASK_TIMEOUT_DEFAULT,
     CommonOptions,
+    DaskOption,
+    DaskTimeoutOption,
     ResumeOption,
     WorkersOption,
     common_options,
@@ -20,6 +24,7 @@ from orlcli.cli.options import (
     parse_float_list,
     resolve_workers,
 )
+from orlcli.cli.replay import MaxFramesOption, RenderOption, ReplayOption, exit_if_replay
 from orlcli.errors import ConfigError
 
 COMMAND = "doublepole"
@@ -49,6 +54,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 @common_options
 def doublepole(
+    ctx: typer.Context,
     optimizer: Annotated[
         str,
         typer.Option(
@@ -109,15 +115,12 @@ def doublepole(
         ),
     ] = False,
     workers: WorkersOption = None,
-    dask: Annotated[
-        str | None,
-        typer.Option(
-            help="Run the trials on the Dask scheduler at tcp://HOST:PORT (pip install -e "
-            '".[dask]"); results equal a local run.',
-            show_default=False,
-        ),
-    ] = None,
+    dask: DaskOption = None,
+    dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
     resume: ResumeOption = None,
+    replay: ReplayOption = None,
+    render: RenderOption = None,
+    max_frames: MaxFramesOption = None,
     *,
     common: CommonOptions,
 ) -> None:
@@ -129,6 +132,7 @@ def doublepole(
     from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
     from orlcli.output.figures_doublepole import figures
 
+    exit_if_replay(ctx, replay, render, max_frames, common)  # --replay trains nothing
     n_workers = resolve_workers(workers)
     given = {"sigma0": sigma0, "theta_max": theta_max, "alpha": alpha, "nac_sigma": nac_sigma}
     lists = {name: _numbers(text, name) for name, text in given.items() if text is not None}
@@ -144,17 +148,13 @@ def doublepole(
         seed=run_seed(common, resume),
         **lists,
     )
-    check_dask(dask)
+    check_dask(dask, dask_timeout)
     code = execute(
         COMMAND,
         common,
         config,
         lambda ctx: run_doublepole(
-            config,
-            workers=n_workers,
-            progress=ctx.progress,
-            log=ctx.trial_log(),
-            dask_address=dask,
+            config, workers=n_workers, progress=ctx.progress, log=ctx.trial_log(), dask_address=dask
         ),
         figures=figures,
         render=_render,

@@ -2,12 +2,13 @@
 
 Three modes: a new run (``--bias``, ``--no-bias`` or ``--compare``), ``--resume DIR``
 to finish an interrupted run from its trial log, and ``--evaluate FILE`` to re-test
-a saved policy. The engine is ``orlcli.experiments.neuroevo``.
+a saved policy (and, with ``--render``, animate one episode: ``orlcli.cli.replay``).
+The engine is ``orlcli.experiments.neuroevo``.
 """
 
 from __future__ import annotations
 
-from dataclasses import fields, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -22,11 +23,12 @@ from orlcli.cli.options import (
     parse_count,
     resolve_workers,
 )
+from orlcli.cli.replay import MaxFramesOption, RenderOption, StartSeedOption
 from orlcli.errors import ConfigError
 
 COMMAND = "neuroevo"
-#: ``--evaluate`` goes with ``--test-episodes`` and every shared option; the others train.
-EVALUATE_OPTIONS = ("test_episodes", "evaluate", *(f.name for f in fields(CommonOptions)))
+#: ``--evaluate`` goes with these and every shared option; the others train.
+EVALUATE_OPTIONS = ("test_episodes", "evaluate", "render", "start_seed", "max_frames")
 
 
 def _count(text: str) -> typer.models.OptionInfo:
@@ -84,6 +86,9 @@ def neuroevo(
             show_default=False,
         ),
     ] = None,
+    render: RenderOption = None,
+    start_seed: StartSeedOption = None,
+    max_frames: MaxFramesOption = None,
     *,
     common: CommonOptions,
 ) -> None:
@@ -96,8 +101,9 @@ def neuroevo(
     from orlcli.output.figures_neuroevo import figures
 
     cores = resolve_workers(workers)
-    if evaluate is not None:
-        raise typer.Exit(_evaluate(ctx, evaluate, test_episodes, common))
+    if evaluate is not None or (render, start_seed, max_frames) != (None, None, None):
+        rendering = (render, start_seed, max_frames)
+        raise typer.Exit(_evaluate(ctx, evaluate, test_episodes, common, rendering))
     config = NeuroevoConfig(
         bias=bias,
         compare=compare,
@@ -156,27 +162,16 @@ def _render(console, result) -> None:
 # ----------------------------------------------------------------------------- --evaluate
 
 
-def _evaluate(ctx: typer.Context, path: Path, episodes: int, common: CommonOptions) -> int:
+def _evaluate(ctx: typer.Context, path: Path | None, episodes: int, common, rendering) -> int:
     """Re-test the policy file ``path``; a training option given beside it is refused."""
+    from orlcli.cli.replay import given_options, read_policy, render_policy
     from orlcli.experiments.neuroevo import RetestConfig, retest_policy
-    from orlcli.policies.layout import read_policy_file
 
-    # compared by name: typer ships its own copy of click, whose ParameterSource this is
-    given = [
-        "/".join([*param.opts, *param.secondary_opts])
-        for param in ctx.command.params
-        if param.name not in EVALUATE_OPTIONS
-        and getattr(ctx.get_parameter_source(param.name), "name", "DEFAULT")
-        not in ("DEFAULT", "DEFAULT_MAP")
-    ]
+    given = given_options(ctx, EVALUATE_OPTIONS)
     if given:
-        accepts = "only --test-episodes and the shared options beside it (it trains nothing)"
+        accepts = "only --test-episodes, --render and the shared options (it trains nothing)"
         raise ConfigError("evaluate", accepts, ", ".join(given))
-    try:
-        vector, bias, solved_seed = read_policy_file(path)
-    except ValueError as error:
-        accepts = f"a policy JSON file written by orl neuroevo ({error})"
-        raise ConfigError("evaluate", accepts, str(path)) from None
+    vector, bias, solved_seed = read_policy(path)
     config = replace(RetestConfig(file=str(path), test_episodes=episodes), seed=run_seed(common))
 
     def render(console, result) -> None:
@@ -188,6 +183,11 @@ def _evaluate(ctx: typer.Context, path: Path, episodes: int, common: CommonOptio
         row = [fmt(bias), s.episodes, fmt(s.mean), fmt(s.std), fmt(s.median), s.min, s.max]
         row += [fmt(s.frac_500, 3), replay]
         console.print(table(f"Policy {path}", [*columns, "replay of solved seed"], [row]))
+
+    if rendering != (None, None, None):
+        return render_policy(
+            COMMAND, common, config, rendering, (vector, bias, solved_seed), render
+        )
 
     def run(ctx):
         return retest_policy(config, vector, bias, solved_seed, progress=ctx.progress)

@@ -111,8 +111,15 @@ class DoublePoleEnv(gym.Env):
       passed to ``gymnasium.make`` cannot lengthen an episode. ``step`` after the end
       raises ``RuntimeError`` until ``reset``.
 
+    ## Rendering
+    ``render_mode="rgb_array"``: ``render()`` returns the current state drawn as a
+    (200, 560, 3) uint8 frame: the cart, both poles to scale, the +-2.4 m track limits,
+    the 36 degree failure angles and the step count and last force
+    (``orlcli.output.animation``, matplotlib's Agg canvas, no pygame). ``render_fps`` is
+    50, one frame per 0.02 s step.
+
     ## Arguments
-    - ``render_mode``: only None (no rendering).
+    - ``render_mode``: None (no rendering) or ``"rgb_array"``.
 
     >>> import gymnasium, numpy as np
     >>> import orlcli.envs  # registers orl/DoublePole-v0
@@ -130,14 +137,14 @@ class DoublePoleEnv(gym.Env):
     - v0: first version.
     """
 
-    metadata = {"render_modes": [], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": round(1 / (dp.SUBSTEPS * dp.TAU))}
 
     def __init__(self, render_mode: str | None = None) -> None:
-        if render_mode is not None:
-            raise ValueError(
-                f"render_mode must be None (DoublePole does not render), got {render_mode!r}"
-            )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
+        self._stage: Any = None  # the drawing, made by the first render()
+        self._force: float | None = None  # the last step's push, shown by render()
         # Divided like the observation itself, so a state inside STATE_LIMIT maps inside high.
         high = dp.normalise(np.array(STATE_LIMIT))
         self.observation_space = spaces.Box(-high, high, dtype=np.float64)
@@ -166,6 +173,7 @@ class DoublePoleEnv(gym.Env):
             self._state = s
         self._steps = 0
         self._done = False
+        self._force = None
         return self._obs(), self._info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -174,7 +182,8 @@ class DoublePoleEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.size != 1:
             raise ValueError(f"action must be one controller output, shape (1,), got {a.shape}")
-        failed = bool(dp.control_step(dp.force_of(float(a.reshape(-1)[0])), self._state))
+        self._force = float(dp.force_of(float(a.reshape(-1)[0])))
+        failed = bool(dp.control_step(self._force, self._state))
         self._steps += 1
         truncated = self._steps >= self.max_steps
         self._done = failed or truncated
@@ -186,5 +195,20 @@ class DoublePoleEnv(gym.Env):
     def _info(self) -> dict[str, Any]:
         return {"state": self._state.copy(), "steps": self._steps}
 
-    def render(self) -> None:
-        return None
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._stage is None:
+            # Imported here, as gymnasium's own environments import pygame: only to render.
+            from orlcli.output.animation import Stage
+
+            self._stage = Stage("doublepole")
+        steps = self._steps
+        time_s = steps * dp.SUBSTEPS * dp.TAU
+        return self._stage.draw(
+            self._state, step=steps, steps=self.max_steps, time_s=time_s, force=self._force
+        )
+
+    def close(self) -> None:
+        self._stage = None
+        super().close()

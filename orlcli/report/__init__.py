@@ -32,6 +32,7 @@ def write_report(
     run_dir = Path(run_dir)
     target = run_dir if out is None else Path(out)
     chosen = [f for f in FORMATS if f in set(formats)]
+    add_policy_media(run_dir)
     report = read_report(run_dir)
     written = []
     for kind in chosen:
@@ -49,6 +50,44 @@ def write_report(
 
             atomic.write_bytes(path, render_pdf(report, run_dir))
         written.append(path)
+    return written
+
+
+#: The animation of a run's best policy, and the filmstrip that stands in for it on paper.
+MEDIA_NAME, FILMSTRIP_NAME = "best_policy.gif", "best_policy_filmstrip.png"
+#: Steps animated in a report (10 s at 50 fps): enough to see a policy hold or fall.
+MEDIA_FRAMES = 500
+
+
+def add_policy_media(run_dir: Path) -> list[Path]:
+    """Animate the best policy of every neuroevo or doublepole (part) directory of the run.
+
+    Written once, beside the run's figures (``best_policy.gif`` and its 8-frame filmstrip);
+    an existing animation is kept, so reports of the same run stay byte-identical.
+    """
+    import json
+
+    from orlcli.output import atomic
+
+    written = []
+    for summary in sorted(run_dir.glob("**/summary.json")):
+        directory = summary.parent
+        if (directory / MEDIA_NAME).exists():
+            continue
+        try:
+            command = json.loads(summary.read_text(encoding="utf-8")).get("command")
+        except (OSError, ValueError, AttributeError):
+            continue
+        if command not in ("neuroevo", "doublepole"):
+            continue
+        from orlcli.output.animation import best_policy_media
+
+        media = best_policy_media(directory, max_frames=MEDIA_FRAMES)
+        if media is None:
+            continue
+        written.append(atomic.write_bytes(directory / MEDIA_NAME, media.gif))
+        written.append(atomic.write_bytes(directory / FILMSTRIP_NAME, media.filmstrip))
+        atomic.write_text(directory / "best_policy.txt", media.caption + "\n")
     return written
 
 

@@ -1,0 +1,279 @@
+"""Animations: frames drawn from the kernels' states, read back from their pixels; GIF, MP4, size.
+
+Angles are measured in the frames' pixels (``framecheck``), not taken from the drawing
+code: a pole that balances is upright in frames 1, 250 and 500, and the last frame of a
+failed episode shows it past the failure angle.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import stat
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from framecheck import POLE_1, POLE_2, pole_angle
+
+from orlcli.envs import cartpole
+from orlcli.envs import doublepole as dp
+from orlcli.errors import ConfigError
+from orlcli.experiments.replay import cartpole_episode, doublepole_episode
+from orlcli.output import animation as an
+
+#: A bias-free 4-5-1 network that balances CartPole-v1 from every start tried: one hidden
+#: unit pushes towards the side the pole leans to (a PD law on x, x_dot, theta, theta_dot).
+BALANCER = np.zeros(25)
+BALANCER[0:4] = (0.05, 0.2, 1.0, 0.3)
+BALANCER[20] = 1.0
+CARTPOLE_LIMIT = math.degrees(cartpole.THETA_THRESHOLD)  # 12
+DOUBLE_LIMIT = math.degrees(dp.ANGLE_LIMIT)  # 36
+
+
+def gif_frames(data: bytes, wanted: list[int]) -> dict[int, np.ndarray]:
+    """Frames ``wanted`` (1-based) of a GIF, as RGB arrays, and the frame count under key 0."""
+    from PIL import Image
+
+    image = Image.open(io.BytesIO(data))
+    out = {0: image.n_frames}
+    for k in wanted:
+        image.seek(k - 1)
+        out[k] = np.asarray(image.convert("RGB"))
+    return out
+
+
+@pytest.fixture(scope="module")
+def balanced_cartpole():
+    episode = cartpole_episode(BALANCER, False, 7)
+    assert episode.length == 500 and episode.failure is None
+    return episode
+
+
+@pytest.fixture(scope="module")
+def theta_star():
+    episode = doublepole_episode(np.array(dp.THETA_STAR))
+    assert episode.length == 1000 and episode.failure is None
+    return episode
+
+
+def test_cartpole_frames_1_250_500_show_the_pole_upright(balanced_cartpole) -> None:
+    stage = an.Stage("cartpole")
+    for k in (1, 250, 500):
+        frame = stage.frame(balanced_cartpole, k)
+        assert frame.shape == (an.HEIGHT, an.WIDTH, 3) and frame.dtype == np.uint8
+        measured = pole_angle(frame, POLE_1)
+        assert measured == pytest.approx(math.degrees(balanced_cartpole.states[k][2]), abs=0.5)
+        assert abs(measured) < CARTPOLE_LIMIT - 1
+
+
+def test_cartpole_last_frame_of_a_failed_episode_is_past_12_degrees() -> None:
+    episode = cartpole_episode(np.zeros(25), False, 1)  # always pushes left: the pole falls right
+    assert (
+        episode.length
+        == cartpole.rollout_policy(np.zeros(25), False, cartpole.reset_states([1]))[0]
+    )
+    assert episode.failure == "pole past 12 deg"
+    frame = an.Stage("cartpole").frame(episode, episode.length)
+    assert pole_angle(frame, POLE_1) > CARTPOLE_LIMIT
+    assert pole_angle(an.Stage("cartpole").frame(episode, 1), POLE_1) < CARTPOLE_LIMIT
+
+
+def test_double_pole_frames_1_250_500_show_both_poles_upright(theta_star) -> None:
+    stage = an.Stage("doublepole", width=1120)  # twice the default: the short pole is 0.1 m
+    for k in (1, 250, 500):
+        frame = stage.frame(theta_star, k)
+        long_pole, short_pole = (pole_angle(frame, c) for c in (POLE_1, POLE_2))
+        assert long_pole == pytest.approx(math.degrees(theta_star.states[k][2]), abs=0.5)
+        assert short_pole == pytest.approx(math.degrees(theta_star.states[k][4]), abs=5)
+        assert abs(long_pole) < 10 and abs(short_pole) < 10
+
+
+def test_double_pole_last_frame_of_a_failed_episode_is_past_36_degrees() -> None:
+    episode = doublepole_episode(np.zeros(6))
+    assert episode.length == dp.episode_length(np.zeros(6)) == 5
+    assert episode.failure == "pole 2 past 36 deg"
+    frame = an.Stage("doublepole").frame(episode, episode.length)
+    assert pole_angle(frame, POLE_2) > DOUBLE_LIMIT
+    assert abs(pole_angle(frame, POLE_1)) < DOUBLE_LIMIT
+
+
+def test_drawn_poles_are_to_scale() -> None:
+    state = np.array([0.3, 0.0, 0.2, 0.0, -0.4, 0.0])
+    long_pole, short_pole = an.poles_of("doublepole", state)
+    for pole, length in ((long_pole, 2 * dp.LENGTH_1), (short_pole, 2 * dp.LENGTH_2)):
+        assert math.dist(pole.hinge, pole.tip) == pytest.approx(length)
+    assert long_pole.tip[0] > long_pole.hinge[0] and short_pole.tip[0] < short_pole.hinge[0]
+    (pole,) = an.poles_of("cartpole", np.array([-1.0, 0.0, 0.1, 0.0]))
+    assert math.dist(pole.hinge, pole.tip) == pytest.approx(2 * cartpole.LENGTH)
+
+
+def test_frame_steps_caps_and_drops_frames_keeping_the_last() -> None:
+    assert an.frame_steps(5) == [1, 2, 3, 4, 5]
+    assert an.frame_steps(500, max_frames=3) == [1, 2, 3]
+    assert an.frame_steps(10, stride=4) == [4, 8, 10]
+    assert an.frame_steps(3, max_frames=10) == [1, 2, 3]
+
+
+def test_overlay_numbers_fill_the_gaps_of_the_labels() -> None:
+    labels, numbers, ends = an._overlay(250, 500, 5.0, -10.0)
+    assert labels == "step    /500  t =       s  F =         N"
+    assert numbers == ["250", "5.00", "-10.0"]
+    line = list(labels)
+    for number, end in zip(numbers, ends, strict=True):
+        line[end - len(number) : end] = number
+    assert "".join(line) == "step 250/500  t =  5.00 s  F =   -10.0 N"
+
+
+def test_short_gif_has_one_frame_per_step_and_real_time_delays() -> None:
+    from PIL import Image
+
+    episode = doublepole_episode(np.zeros(6))
+    data, info = an.animation_bytes(episode)
+    image = Image.open(io.BytesIO(data))
+    assert image.format == "GIF" and image.n_frames == info.frames == episode.length
+    assert image.info["duration"] == 20 and image.info["loop"] == 0  # 0.02 s: 50 fps
+    assert (info.stride, info.fps, info.width, info.height) == (1, 50.0, 560, 200)
+    assert info.bytes == len(data)
+    image.seek(episode.length - 1)
+    assert pole_angle(np.asarray(image.convert("RGB")), POLE_2) > DOUBLE_LIMIT
+
+
+def test_frames_are_dropped_to_keep_a_file_small_and_real_time() -> None:
+    episode = cartpole_episode(BALANCER, False, 3)
+    _, full = an.animation_bytes(episode, max_frames=60)
+    data, small = an.animation_bytes(episode, max_frames=60, max_bytes=full.bytes // 2)
+    assert small.bytes == len(data) <= full.bytes // 2
+    assert small.stride >= 2 and small.fps == pytest.approx(50 / small.stride)
+    assert small.frames == len(an.frame_steps(60, None, small.stride))
+
+
+def test_filmstrip_is_eight_frames_four_to_a_row(theta_star) -> None:
+    from PIL import Image
+
+    png = an.filmstrip_png(theta_star)
+    image = Image.open(io.BytesIO(png))
+    height = an.frame_height(420)
+    assert image.format == "PNG" and image.size == (4 * 420 + 3 * 4, 2 * height + 4)
+    last = np.asarray(image.convert("RGB"))[height + 4 :, 3 * 424 :]  # frame 8: step 1000
+    assert pole_angle(last, POLE_1) == pytest.approx(math.degrees(theta_star.states[-1][2]), abs=1)
+
+
+def test_state_frame_draws_gymnasium_cartpole_without_pygame() -> None:
+    import gymnasium
+
+    env = gymnasium.make("CartPole-v1")
+    env.reset(seed=11)
+    for _ in range(6):
+        assert not env.step(0)[2]
+    state = np.array(env.unwrapped.state)
+    frame = an.state_frame("cartpole", state, step=6)
+    assert frame.shape == (200, 560, 3) and frame.dtype == np.uint8
+    assert pole_angle(frame, POLE_1) == pytest.approx(math.degrees(state[2]), abs=0.5)
+    env.close()
+
+
+# ----------------------------------------------------------------------------- files
+
+
+def test_check_animation_path_refuses_what_it_cannot_write(tmp_path: Path, monkeypatch) -> None:
+    for bad in ("out.png", "out", "out.gif.txt"):
+        with pytest.raises(ConfigError, match="gif or .mp4") as caught:
+            an.check_animation_path(tmp_path / bad)
+        assert caught.value.option == "--render"
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    with pytest.raises(ConfigError, match="ffmpeg"):
+        an.check_animation_path(tmp_path / "out.mp4")
+    existing = tmp_path / "old.gif"
+    existing.write_bytes(b"GIF89a")
+    with pytest.raises(ConfigError, match="--force"):
+        an.check_animation_path(existing)
+    assert an.check_animation_path(existing, force=True) == existing
+    (tmp_path / "dir.gif").mkdir()
+    with pytest.raises(ConfigError, match="directory"):
+        an.check_animation_path(tmp_path / "dir.gif")
+
+
+def fake_ffmpeg(directory: Path) -> Path:
+    """An ``ffmpeg`` that checks the raw frames it is piped and writes its arguments as output."""
+    script = directory / "ffmpeg"
+    script.write_text(
+        f"#!{sys.executable}\n"
+        "import sys, json\n"
+        "args = sys.argv[1:]\n"
+        "w, h = map(int, args[args.index('-s') + 1].split('x'))\n"
+        "data = sys.stdin.buffer.read()\n"
+        "assert len(data) % (w * h * 3) == 0, len(data)\n"
+        "frames = len(data) // (w * h * 3)\n"
+        "open(args[-1], 'w').write(json.dumps({'args': args, 'frames': frames}))\n"
+    )
+    script.chmod(script.stat().st_mode | stat.S_IEXEC)
+    return script
+
+
+def test_mp4_goes_through_ffmpeg_at_the_episode_frame_rate(tmp_path: Path, monkeypatch) -> None:
+    import json
+
+    fake_ffmpeg(tmp_path)
+    monkeypatch.setenv("PATH", f"{tmp_path}{os.pathsep}{os.environ['PATH']}")
+    episode = doublepole_episode(np.zeros(6))
+    info = an.write_animation(tmp_path / "fall.mp4", episode)
+    written = json.loads((tmp_path / "fall.mp4").read_text())
+    assert written["frames"] == info.frames == episode.length
+    args = written["args"]
+    assert args[args.index("-r") + 1] == "50" and args[args.index("-s") + 1] == "560x200"
+    assert "libx264" in args and info.file == str((tmp_path / "fall.mp4").resolve())
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(an.ffmpeg_binary() is None, reason="no ffmpeg binary on PATH")
+def test_real_ffmpeg_writes_an_mp4(tmp_path: Path, theta_star) -> None:
+    info = an.write_animation(tmp_path / "dp.mp4", theta_star, max_frames=100)
+    head = (tmp_path / "dp.mp4").read_bytes()[:12]
+    assert head[4:8] == b"ftyp" and info.frames == 100 and info.bytes < an.MAX_BYTES
+
+
+@pytest.mark.slow
+def test_full_cartpole_gif_500_frames_under_5_mb(balanced_cartpole, tmp_path: Path) -> None:
+    info = an.write_animation(tmp_path / "pole.gif", balanced_cartpole)
+    data = (tmp_path / "pole.gif").read_bytes()
+    frames = gif_frames(data, [1, 250, 500])
+    assert frames[0] == info.frames == balanced_cartpole.length == 500
+    assert info.stride == 1 and len(data) == info.bytes < an.MAX_BYTES
+    for k in (1, 250, 500):
+        measured = pole_angle(frames[k], POLE_1)
+        assert measured == pytest.approx(math.degrees(balanced_cartpole.states[k][2]), abs=0.5)
+
+
+@pytest.mark.slow
+def test_full_double_pole_gif_1000_frames_under_5_mb(theta_star, tmp_path: Path) -> None:
+    info = an.write_animation(tmp_path / "dp.gif", theta_star)
+    data = (tmp_path / "dp.gif").read_bytes()
+    frames = gif_frames(data, [1, 250, 500, 1000])
+    assert frames[0] == info.frames == theta_star.length == 1000
+    assert info.stride == 1 and len(data) == info.bytes < an.MAX_BYTES
+    for k in (1, 250, 500, 1000):
+        long_pole, short_pole = (pole_angle(frames[k], c) for c in (POLE_1, POLE_2))
+        assert long_pole == pytest.approx(math.degrees(theta_star.states[k][2]), abs=0.5)
+        assert short_pole == pytest.approx(math.degrees(theta_star.states[k][4]), abs=6)
+        assert abs(long_pole) < DOUBLE_LIMIT and abs(short_pole) < DOUBLE_LIMIT
+
+
+def doc_snippets() -> list[str]:
+    text = (Path(__file__).resolve().parents[2] / "docs" / "animation.md").read_text()
+    return [block.split("```", 1)[0] for block in text.split("```python\n")[1:]]
+
+
+def test_the_docs_python_snippets_run(tmp_path: Path, monkeypatch, capsys) -> None:
+    from PIL import Image
+
+    monkeypatch.chdir(tmp_path)
+    gym_snippet, _signature, from_python = doc_snippets()
+    namespace: dict = {}
+    exec(gym_snippet, namespace)
+    assert namespace["frame"].shape == (200, 560, 3)
+    exec(from_python, {})
+    assert capsys.readouterr().out == "1000 100\n"
+    assert Image.open(tmp_path / "dp.gif").n_frames == 100
