@@ -5,7 +5,9 @@ Steps (assignment part 3, "Potential-based reward shaping"; Ng, Harada & Russell
 1. the MDP: S-state RiverSwim (``orlcli.envs.riverswim``) or a JSON file
    (``orlcli.mdp.mdpfile``); the discount is ``gamma``;
 2. the potential: an expression in s (numbered from ``index_base``) and n
-   (``orlcli.mdp.potential``), or ``vstar`` for Phi = V*_M;
+   (``orlcli.mdp.potential``), or ``vstar`` for Phi = V*_M; refused when it is so large
+   that float64 cannot verify the identities at ``tolerance`` (its rounding in M' would
+   exceed M's tolerance, and "holds" would mean nothing);
 3. R' = R + gamma P Phi - Phi (``orlcli.mdp.shaping``), and the checks: the optimal
    policy sets coincide, V*_{M'} = V*_M - Phi, and V*_{M'} = 0 when Phi = V*_M;
 4. with ``learn``: tabular Q-learning (``orlcli.algos.qlearning``) for Phi = 0, the
@@ -33,9 +35,15 @@ from orlcli.errors import ConfigError
 from orlcli.mdp.potential import VSTAR, parse_potential
 from orlcli.mdp.shaping import (
     DEFAULT_TOLERANCE,
+    ROUNDING_FACTOR,
     ShapingCheck,
+    largest_verifiable_potential,
+    optimal_tolerance,
+    rounding_allowance,
     shaped_reward,
+    solve_q,
     tolerance_rule,
+    verifiable_potential,
     verify_shaping,
 )
 from orlcli.progress import SILENT, Progress
@@ -118,6 +126,7 @@ class ShapeProblem:
     state_names: tuple[str, ...] | None  # from the file, if it names them
     action_names: tuple[str, ...]
     index_base: int
+    q_star: np.ndarray  # Q*_M, solved once: the check of Phi's size needs it, verify reuses it
 
     @property
     def n_states(self) -> int:
@@ -129,7 +138,8 @@ class ShapeProblem:
 
 
 def load_problem(config: ShapeConfig) -> ShapeProblem:
-    """Build the MDP and evaluate Phi; every input problem is a ``ConfigError`` here."""
+    """Build the MDP, solve it and evaluate Phi; every input problem is a ``ConfigError`` here,
+    including a potential too large for float64 to verify the identities at the tolerance."""
     if config.mdp is not None:
         from orlcli.mdp.mdpfile import load_mdp
 
@@ -141,14 +151,40 @@ def load_problem(config: ShapeConfig) -> ShapeProblem:
 
         P, R = riverswim_model(config.states or DEFAULT_STATES)
         source, state_names, action_names = "riverswim", None, ACTION_NAMES
+    q_star = solve_q(P, R, config.gamma)
     if config.is_vstar:
-        from orlcli.mdp.shaping import optimal_value
-
-        phi = optimal_value(P, R, config.gamma)
+        phi = q_star.max(axis=1)
     else:
         phi = parse_potential(config.phi).values(P.shape[0], config.index_base)
+    if not verifiable_potential(q_star, config.gamma, phi, config.tolerance):
+        raise _unverifiable(config, q_star, phi)
     return ShapeProblem(
-        P, R, float(config.gamma), phi, source, state_names, tuple(action_names), config.index_base
+        P,
+        R,
+        float(config.gamma),
+        phi,
+        source,
+        state_names,
+        tuple(action_names),
+        config.index_base,
+        q_star,
+    )
+
+
+def _unverifiable(config: ShapeConfig, q_star: np.ndarray, phi: np.ndarray) -> ConfigError:
+    """Why float64 cannot verify this Phi at ``--tolerance``, in one line."""
+    size = float(np.max(np.abs(phi)))
+    allowance = rounding_allowance(config.gamma, phi)
+    tol_m = optimal_tolerance(q_star, config.tolerance)
+    limit = largest_verifiable_potential(q_star, config.gamma, config.tolerance)
+    return ConfigError(
+        "phi",
+        "a potential small enough for float64 to verify the identities at --tolerance "
+        f"{config.tolerance:g}: max|Phi| = {size:.3g} brings rounding of up to {allowance:.3g} "
+        f"({ROUNDING_FACTOR:g} * eps * max|Phi| / (1 - gamma)) into M', above M's tolerance "
+        f"{tol_m:.3g} (--tolerance * max(1, max|Q*_M|)), so 'holds' would mean nothing; "
+        f"use max|Phi| <= {limit:.3g} or a larger --tolerance",
+        config.phi.strip(),
     )
 
 
@@ -642,7 +678,9 @@ def run_shape(
     if problem is None:
         problem = load_problem(config)
     R_shaped = shaped_reward(problem.P, problem.R, problem.gamma, problem.phi)
-    check = verify_shaping(problem.P, problem.R, problem.gamma, problem.phi, config.tolerance)
+    check = verify_shaping(
+        problem.P, problem.R, problem.gamma, problem.phi, config.tolerance, q=problem.q_star
+    )
     learning = None
     if config.learn:
         runs = run_sweep(

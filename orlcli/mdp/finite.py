@@ -100,9 +100,15 @@ def policy_evaluation(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact (V^pi, Q^pi) of a deterministic policy by one S x S linear solve."""
     states = np.arange(P.shape[0])
-    P_pi = P[states, policy]
-    R_pi = R[states, policy]
-    V = np.linalg.solve(np.eye(P.shape[0]) - gamma * P_pi, R_pi)
+    # I - gamma * P_pi built in place in the gathered copy: the same roundings (and signs of
+    # zero) as np.eye(S) - gamma * P_pi, without two more S x S temporaries (at S = 5000
+    # they took 1.4 s next to a 2 s solve)
+    system = P[states, policy]
+    system *= gamma
+    diagonal = 1.0 - system.diagonal()
+    np.subtract(0.0, system, out=system)
+    system[states, states] = diagonal
+    V = np.linalg.solve(system, R[states, policy])
     return V, bellman_q(P, R, gamma, V)
 
 

@@ -12,8 +12,9 @@ which satisfies M''s Bellman optimality equation when Q*_M satisfies M's):
 - the sets of optimal policies of M and M' coincide. Compared through the action
   gaps max_b Q(s, b) - Q(s, a): an action is optimal exactly when its gap is 0, and
   the gaps of M and M' are equal, so the verdict is "the gaps agree within the
-  tolerance". A near-tie (a gap of 1e-13 in one MDP and 0 in the other) therefore
-  cannot flip it, as comparing two argmax policies could;
+  tolerance, and so do the optimal action sets computed from them". A near-tie (a gap
+  of 1e-13 in one MDP and 0 in the other) therefore cannot flip it, as comparing two
+  argmax policies could; and the verdict never holds while the sets it reports differ;
 - V*_{M'}(s) = V*_M(s) - Phi(s) for every s, so with Phi = V*_M, V*_{M'} = 0.
 
 Q* of both MDPs comes from policy iteration (exact linear solves) followed by a few
@@ -30,8 +31,9 @@ machine epsilon):
   Phi = V*_M) and M''s optimal-action sets add the rounding that a potential of size
   max|Phi| brings into M''s numbers: ``ROUNDING_FACTOR * eps * max|Phi| / (1 - gamma)``.
   Rounding is relative to the numbers, so this grows with Phi by machine precision, not
-  by ``tolerance``. When the allowance is larger than a real action gap of M, float64
-  cannot resolve that gap in M' and M''s set may list the worse action too.
+  by ``tolerance``. A potential whose allowance exceeds M's tolerance cannot be verified
+  at the tolerance asked for (``verifiable_potential`` says so; ``orl shape`` refuses it):
+  at Phi = 1e307 s the allowance was 4e295 and "holds" meant nothing.
 """
 
 from __future__ import annotations
@@ -64,6 +66,11 @@ def shaped_reward(P: np.ndarray, R: np.ndarray, gamma: float, phi: np.ndarray) -
     return R + shaping_term(P, gamma, phi)
 
 
+def optimal_tolerance(q: np.ndarray, tolerance: float) -> float:
+    """``tolerance * max(1, max|Q*_M|)``: the gap below which an action of M is optimal."""
+    return tolerance * max(1.0, float(np.max(np.abs(q))))
+
+
 @dataclass(frozen=True)
 class ShapingCheck:
     """Q*, V* and optimal policies of M and M', and how well the identities hold."""
@@ -85,8 +92,13 @@ class ShapingCheck:
 
     @property
     def policy_invariant(self) -> bool:
-        """The sets of optimal policies coincide: the action gaps agree within tolerance."""
-        return self.action_gap_max_difference <= self.tolerance
+        """The sets of optimal policies coincide: the action gaps agree within tolerance and
+        M and M' have the same optimal actions in every state (never "holds" while the two
+        sets shown differ)."""
+        return (
+            self.action_gap_max_difference <= self.tolerance
+            and self.optimal_actions == self.shaped_optimal_actions
+        )
 
     @property
     def value_identity_holds(self) -> bool:
@@ -124,6 +136,18 @@ def rounding_allowance(gamma: float, phi: np.ndarray) -> float:
     return ROUNDING_FACTOR * float(np.finfo(float).eps) * size / (1.0 - gamma)
 
 
+def verifiable_potential(q: np.ndarray, gamma: float, phi: np.ndarray, tolerance: float) -> bool:
+    """Can float64 verify the identities for ``phi`` at ``tolerance``? Only while the rounding
+    Phi brings into M' stays within M's own tolerance (``q`` is Q*_M)."""
+    return rounding_allowance(gamma, phi) <= optimal_tolerance(q, tolerance)
+
+
+def largest_verifiable_potential(q: np.ndarray, gamma: float, tolerance: float) -> float:
+    """The max|Phi| at which ``verifiable_potential`` stops holding."""
+    eps = float(np.finfo(float).eps)
+    return optimal_tolerance(q, tolerance) * (1.0 - gamma) / (ROUNDING_FACTOR * eps)
+
+
 def tolerance_rule(tolerance: float) -> str:
     """The tolerance rule in words (summary.json, docs)."""
     return (
@@ -139,20 +163,23 @@ def verify_shaping(
     gamma: float,
     phi: np.ndarray,
     tolerance: float = DEFAULT_TOLERANCE,
+    q: np.ndarray | None = None,
 ) -> ShapingCheck:
     """Solve M and M' exactly and measure both identities.
 
     M's optimal sets use ``tolerance * max(1, max|Q*_M|)`` (M's own scale, never Phi's);
     the comparisons with M' add ``rounding_allowance(gamma, phi)`` (see the module
-    docstring), so a large Phi cannot make a worse action "optimal" in M.
+    docstring), so a large Phi cannot make a worse action "optimal" in M. ``q`` is Q*_M
+    when the caller has solved M already (``solve_q``), so it is not solved twice.
     """
     phi = np.asarray(phi, dtype=float)
     R_shaped = shaped_reward(P, R, gamma, phi)
-    q = solve_q(P, R, gamma)
+    if q is None:
+        q = solve_q(P, R, gamma)
     q_shaped = solve_q(P, R_shaped, gamma)
     v = q.max(axis=1)
     v_shaped = q_shaped.max(axis=1)
-    tol_m = tolerance * max(1.0, float(np.max(np.abs(q))))
+    tol_m = optimal_tolerance(q, tolerance)
     allowance = rounding_allowance(gamma, phi)
     tol = tol_m + allowance
     return ShapingCheck(
@@ -171,8 +198,3 @@ def verify_shaping(
         optimal_tolerance=tol_m,
         rounding_allowance=allowance,
     )
-
-
-def optimal_value(P: np.ndarray, R: np.ndarray, gamma: float) -> np.ndarray:
-    """V*_M by policy iteration (the hindsight potential Phi = V*_M)."""
-    return solve_q(P, R, gamma).max(axis=1)

@@ -21,22 +21,36 @@ def plain(text: str) -> str:
     return str(text).replace("$", r"\$")
 
 
+#: Most states drawn as bars; beyond, R and R' are lines (16 000 bars at S = 2000 and A = 4
+#: took 20 s to draw).
+MAX_BAR_STATES = 60
+
+
 def rewards_figure(result: ShapeResult) -> Any:
-    """Grouped bars of R(s, a) and R'(s, a) by state, one panel per action."""
+    """Grouped bars of R(s, a) and R'(s, a) by state (lines for many states), one panel per
+    action."""
     problem = result.problem
     S, A = problem.R.shape
     numbers = np.array(problem.state_numbers)
     fig, axes = subplots(1, A, figsize=(min(4.5 * A, 18), 3.6), squeeze=False, sharey=True)
     width = 0.4
     for a, ax in enumerate(axes[0]):
-        ax.bar(numbers - width / 2, problem.R[:, a], width, label="R (original)", color="#4c72b0")
-        ax.bar(
-            numbers + width / 2,
-            result.shaped_reward[:, a],
-            width,
-            label="R' (shaped)",
-            color="#dd8452",
-        )
+        if S > MAX_BAR_STATES:
+            ax.plot(numbers, problem.R[:, a], label="R (original)", color="#4c72b0", lw=0.8)
+            ax.plot(
+                numbers, result.shaped_reward[:, a], label="R' (shaped)", color="#dd8452", lw=0.8
+            )
+        else:
+            ax.bar(
+                numbers - width / 2, problem.R[:, a], width, label="R (original)", color="#4c72b0"
+            )
+            ax.bar(
+                numbers + width / 2,
+                result.shaped_reward[:, a],
+                width,
+                label="R' (shaped)",
+                color="#dd8452",
+            )
         ax.axhline(0.0, color="black", linewidth=0.6)
         ax.set_title(f"action {plain(problem.action_names[a])}")
         ax.set_xlabel(f"state s (numbered from {problem.index_base})")

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import resource
+import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
-from orltest import load_summary, run_orl
+from orltest import load_summary, orl_command, run_orl
 
 from orlcli.cli.app import app
 
@@ -325,11 +328,11 @@ def test_values_csv_states_its_numbering(runner, tmp_path: Path) -> None:
 
 
 def test_large_potential_does_not_make_a_worse_action_optimal(runner, tmp_path: Path) -> None:
-    # Phi = 1e7 s: the old tolerance 1e-8 * max|Phi| = 0.6 exceeded the gap of left at
-    # state 1 (0.36 below right), so left counted as optimal and invariance held trivially
-    result = runner.invoke(
-        app, ["shape", "--phi", "1e7*s", "--json", "--no-plots", "--out", str(tmp_path / "b")]
-    )
+    # Phi = 1e7 s: the old tolerance 1e-5 * max|Phi| = 600 exceeded the gap of left at
+    # state 1 (0.36 below right), so left counted as optimal and invariance held trivially.
+    # (At the default 1e-8 float64 cannot verify this Phi: refused, see below.)
+    args = ["shape", "--phi", "1e7*s", "--tolerance", "1e-5", "--json", "--no-plots"]
+    result = runner.invoke(app, [*args, "--out", str(tmp_path / "b")])
     assert result.exit_code == 0, result.output
     results = json.loads(result.stdout)["results"]
     assert results["optimal_actions"] == [["right"]] * 6
@@ -337,6 +340,81 @@ def test_large_potential_does_not_make_a_worse_action_optimal(runner, tmp_path: 
     assert results["policy_invariant"] is True
     assert results["tolerance"] < 1e-3
     assert "max|Q*_M|" in results["tolerance_rule"] and "eps" in results["tolerance_rule"]
+
+
+@pytest.mark.parametrize("phi", ["1e307*s", "1e7*s", "vstar"])
+def test_potentials_float64_cannot_verify_exit_2(runner, tmp_path: Path, phi: str) -> None:
+    # --phi 1e307*s printed "all identities hold" with a tolerance of 4e295 while pi*_M' was
+    # all left and pi*_M all right
+    out = tmp_path / "never"
+    extra = ["--gamma", "0.9999999"] if phi == "vstar" else []
+    result = runner.invoke(app, ["shape", "--phi", phi, *extra, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    line = result.stderr.strip()
+    assert "\n" not in line and line.startswith("orl shape: error: --phi accepts a potential")
+    assert "float64" in line and "--tolerance" in line and "rounding" in line
+    assert "holds" not in result.stdout and not out.exists()
+
+
+@pytest.mark.parametrize(
+    "name", ["a\x1b[31mred", "two\nlines", "tab\there", "csi\x9bm", "bell\x07", "rtl\u202e"]
+)
+@pytest.mark.parametrize("key", ["states", "actions"])
+def test_control_characters_in_names_never_reach_the_terminal_or_files(
+    runner, tmp_path: Path, key: str, name: str
+) -> None:
+    # ESC sequences once reached stdout and values.csv raw, and a newline split the table
+    names = {"states": ["low", "high"], "actions": ["wait", "work"]}
+    names[key][1] = name
+    path = _write_mdp(
+        tmp_path, [[[0.5, 0.5], [1.0, 0.0]], [[0.0, 1.0], [0.5, 0.5]]], [[0, 1], [2, 0]], **names
+    )
+    out = tmp_path / "never"
+    result = runner.invoke(app, ["shape", "--mdp", str(path), "--learn", "--out", str(out)])
+    assert result.exit_code == 2
+    line = result.stderr_bytes.decode().rstrip("\n")
+    assert line.isprintable(), repr(line)  # escaped: no ESC, newline or other control byte
+    assert line.startswith(f"orl shape: error: --mdp accepts a JSON MDP file with '{key}' names")
+    assert f"{key}[1] {name!r}" in line and "index" in line
+    assert result.stdout_bytes == b"" and not out.exists()
+
+
+def test_an_integer_too_large_for_a_float_exits_2(runner, tmp_path: Path) -> None:
+    # a 5000-digit literal made the JSON decoder raise ValueError: "internal error", exit 70
+    path = tmp_path / "big.json"
+    path.write_text('{"P": [[[1]]], "R": [[' + "1" * 5000 + "]]}")
+    result = runner.invoke(app, ["shape", "--mdp", str(path), "--out", str(tmp_path / "never")])
+    assert result.exit_code == 2
+    line = result.stderr.strip()
+    assert "\n" not in line and line.startswith("orl shape: error: --mdp accepts")
+    assert "R[0][0]" in line and "internal error" not in line and len(line) < 300
+
+
+def _run_limited(*args: str, timeout: float) -> subprocess.CompletedProcess:
+    """``orl`` in a child that may use at most 2 GB, killed after ``timeout`` seconds."""
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
+
+    return subprocess.run(
+        [*orl_command(), *args], capture_output=True, text=True, timeout=timeout, preexec_fn=limit
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["/dev/zero", "fifo"])
+def test_devices_and_fifos_are_refused_at_once(tmp_path: Path, kind: str) -> None:
+    # /dev/zero grew to 4 GB in 10 s, and a FIFO hung waiting for a writer
+    path = Path(kind) if kind.startswith("/") else tmp_path / "pipe.json"
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif not path.exists():
+        pytest.skip(f"no {kind}")
+    out = tmp_path / "never"
+    done = _run_limited("shape", "--mdp", str(path), "--out", str(out), timeout=60)
+    assert done.returncode == 2, done.stderr
+    assert "a regular file (not a FIFO, device or directory)" in done.stderr
+    assert not out.exists()
 
 
 def test_user_text_is_not_markup_or_mathtext(runner, tmp_path: Path) -> None:

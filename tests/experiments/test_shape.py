@@ -167,8 +167,10 @@ def test_learning_mask_uses_the_optimal_sets_of_m_at_any_potential() -> None:
     # Phi = 1e7 s once widened M's optimal sets (left "optimal" at state 1), so Q-learning's
     # PolicyDiff did not count left there. Q starts at 0 (greedy = left everywhere) and one
     # step cannot make right greedy at 5 of the states: PolicyDiff(1) is at least 5 of 6
-    # wrong, and all 6 with the mask of M alone (state 1 is the only one updated)
-    result = run_shape(ShapeConfig(phi="1e7*s", learn=True, runs=1, steps=1))
+    # wrong, and all 6 with the mask of M alone (state 1 is the only one updated). At the
+    # default tolerance 1e-8 this Phi is refused (see below); 1e-5 makes it verifiable
+    config = ShapeConfig(phi="1e7*s", tolerance=1e-5, learn=True, runs=1, steps=1)
+    result = run_shape(config)
     assert result.check.optimal_actions == [frozenset({1})] * 6
     for setting in result.learning.settings:
         assert setting.policy_diff_mean[0] >= 5
@@ -177,13 +179,43 @@ def test_learning_mask_uses_the_optimal_sets_of_m_at_any_potential() -> None:
 
 
 def test_results_state_the_tolerance_rule() -> None:
-    block = run_shape(ShapeConfig(phi="1e7*s")).results()
+    block = run_shape(ShapeConfig(phi="1e7*s", tolerance=1e-5)).results()
     assert block["optimal_actions"] == [["right"]] * 6
-    assert block["optimal_actions_tolerance"] < 1e-5
+    # M's tolerance stays at M's scale (1e-5 * max|Q*_M|), not Phi's (1e-5 * 6e7 = 600)
+    assert block["optimal_actions_tolerance"] < 1e-3
     assert block["tolerance"] == pytest.approx(
         block["optimal_actions_tolerance"] + block["rounding_allowance"]
     )
     assert "max(1, max|Q*_M|)" in block["tolerance_rule"]
+
+
+@pytest.mark.parametrize(
+    ("fields", "fragment"),
+    [
+        ({"phi": "1e307*s"}, "max|Phi| = 6e+307"),  # once "verified" with a tolerance of 4e295
+        ({"phi": "1e7*s"}, "max|Phi| = 6e+07"),
+        ({"phi": "vstar", "gamma": 0.9999999}, "--tolerance 1e-08"),
+    ],
+)
+def test_potentials_float64_cannot_verify_are_refused(fields: dict, fragment: str) -> None:
+    config = ShapeConfig(**fields)
+    with pytest.raises(ConfigError) as info:
+        load_problem(config)
+    message = info.value.message()
+    assert info.value.field == "phi" and message.startswith("--phi accepts a potential small")
+    assert "float64" in message and "rounding" in message and fragment in message
+    assert "\n" not in message
+    with pytest.raises(ConfigError):
+        run_shape(config)
+
+
+def test_the_largest_verifiable_potential_is_accepted() -> None:
+    # max|Phi| = 6c with c just inside the limit the refusal names (3.4e5 on RiverSwim 6)
+    with pytest.raises(ConfigError, match=r"use max\|Phi\| <= ([0-9.e+]+)") as info:
+        load_problem(ShapeConfig(phi="1e6*s"))
+    limit = float(re.search(r"<= ([0-9.e+]+)", info.value.message()).group(1))
+    result = run_shape(ShapeConfig(phi=f"{0.99 * limit / 6:.6g}*s"))
+    assert result.identities_hold and result.check.policy_invariant
 
 
 def test_learning_bands_stay_in_the_range_of_the_metric() -> None:

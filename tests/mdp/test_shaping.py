@@ -11,11 +11,17 @@ from orlcli.envs.riverswim import riverswim_model
 from orlcli.mdp.finite import policy_evaluation
 from orlcli.mdp.shaping import (
     action_gaps,
-    optimal_value,
+    largest_verifiable_potential,
     shaped_reward,
     shaping_term,
+    solve_q,
+    verifiable_potential,
     verify_shaping,
 )
+
+
+def optimal_value(P: np.ndarray, R: np.ndarray, gamma: float) -> np.ndarray:
+    return solve_q(P, R, gamma).max(axis=1)
 
 
 def test_two_state_table_by_hand() -> None:
@@ -159,7 +165,10 @@ def test_optimal_sets_of_m_do_not_depend_on_phi() -> None:
         check = verify_shaping(P, R, 0.98, scale * np.arange(1, 7))
         assert check.optimal_actions == small.optimal_actions
         assert check.optimal_tolerance == small.optimal_tolerance
-        assert check.policy_invariant and check.value_identity_holds
+        assert check.value_identity_holds
+        # at 1e11 the rounding allowance (0.43) exceeds the gap of left at state 1 (0.36):
+        # float64 cannot tell the actions apart in M', and the verdict says so
+        assert check.policy_invariant == (scale < 1e11)
 
 
 def test_tolerance_rule_names_both_parts() -> None:
@@ -181,10 +190,54 @@ def mdps_large_phi(draw):
 @given(mdps_large_phi())
 def test_property_large_potentials_verify_with_the_rounding_allowance(case) -> None:
     # rounding grows with |Phi|; the allowance c * eps * max|Phi| / (1 - gamma) must cover
-    # it, while M's own optimal sets keep M's tolerance
+    # it, while M's own optimal sets keep M's tolerance. The relative tolerance 1e-3 lets
+    # most of these potentials be verifiable; the others are what orl shape refuses
+    P, R, phi, gamma = case
+    check = verify_shaping(P, R, gamma, phi, tolerance=1e-3)
+    assert check.value_identity_holds
+    reference = verify_shaping(P, R, gamma, np.zeros_like(phi), tolerance=1e-3)
+    assert check.optimal_actions == reference.optimal_actions
+    if verifiable_potential(check.q, gamma, phi, 1e-3):
+        assert check.policy_invariant
+
+
+@st.composite
+def mdps_any_phi(draw):
+    """Random MDPs with potentials from 1 to 1e300 in size, verifiable or not."""
+    P, R, phi, gamma = draw(mdps())
+    return P, R, phi * 10.0 ** draw(st.integers(0, 300)), gamma
+
+
+@settings(max_examples=200, deadline=None)
+@given(mdps_any_phi())
+def test_property_invariance_never_holds_while_the_optimal_sets_differ(case) -> None:
+    # Phi = 1e307 s once "verified" invariance with a tolerance of 4e295 while pi*_M' was
+    # all left and pi*_M all right: the verdict must never hold while the optimal action
+    # sets it reports differ, nor while a greedy policy of one MDP is not optimal in the other
     P, R, phi, gamma = case
     check = verify_shaping(P, R, gamma, phi)
-    assert check.policy_invariant
-    assert check.value_identity_holds
-    reference = verify_shaping(P, R, gamma, np.zeros_like(phi))
-    assert check.optimal_actions == reference.optimal_actions
+    if check.policy_invariant:
+        assert check.optimal_actions == check.shaped_optimal_actions
+        pairs = zip(check.optimal_policy, check.shaped_optimal_policy, strict=True)
+        for s, (a, b) in enumerate(pairs):
+            assert a in check.shaped_optimal_actions[s] and b in check.optimal_actions[s]
+
+
+def test_phi_1e307_on_riverswim_is_not_verifiable_and_does_not_hold() -> None:
+    P, R = riverswim_model(6)
+    phi = 1e307 * np.arange(1, 7)
+    check = verify_shaping(P, R, 0.98, phi)
+    assert check.optimal_policy.tolist() != check.shaped_optimal_policy.tolist()
+    assert not check.policy_invariant
+    assert not verifiable_potential(check.q, 0.98, phi, 1e-8)
+
+
+def test_the_verifiable_potentials_end_at_the_stated_size() -> None:
+    # allowance 64 eps max|Phi| / (1 - gamma) against M's tolerance 1e-8 max(1, max|Q*_M|)
+    P, R = riverswim_model(6)
+    q = solve_q(P, R, 0.98)
+    limit = largest_verifiable_potential(q, 0.98, 1e-8)
+    assert limit == pytest.approx(1e-8 * np.max(np.abs(q)) * 0.02 / (64 * np.finfo(float).eps))
+    assert verifiable_potential(q, 0.98, np.array([0.99 * limit]), 1e-8)
+    assert not verifiable_potential(q, 0.98, np.array([1.01 * limit]), 1e-8)
+    assert verifiable_potential(q, 0.98, np.array([1.01 * limit]), 1e-7)
