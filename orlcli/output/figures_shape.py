@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.shape import ShapeResult
-from orlcli.output.plotting import subplots
+from orlcli.output.plotting import integer_ticks, note_on_axes, plain_log_ticks, subplots
 
 
 def plain(text: str) -> str:
@@ -75,11 +75,13 @@ def learning_figure(result: ShapeResult) -> Any:
     learning = result.learning
     t = learning.checkpoints
     fig, (left, right) = subplots(1, 2, figsize=(11, 4))
+    # a line through one or two checkpoints would be invisible: mark the points
+    marker = "o" if len(t) < 3 else None
     for setting in learning.settings:
         label = plain(setting.name)
-        line = left.plot(t, setting.policy_diff_mean, label=label)[0]
+        line = left.plot(t, setting.policy_diff_mean, label=label, marker=marker)[0]
         left.fill_between(t, *setting.policy_diff_band, color=line.get_color(), alpha=0.2)
-        line = right.plot(t, setting.v_error_mean, label=label)[0]
+        line = right.plot(t, setting.v_error_mean, label=label, marker=marker)[0]
         right.fill_between(t, *setting.v_error_band, color=line.get_color(), alpha=0.2)
     runs = len(learning.settings[0].settled_steps)
     for ax, label in ((left, "PolicyDiff(t)"), (right, "||V* - V_t||_inf (in M's terms)")):
@@ -87,11 +89,17 @@ def learning_figure(result: ShapeResult) -> Any:
         ax.set_xlabel("step t")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+        plain_log_ticks(ax, "x")
+        if len(t) < 3:
+            note_on_axes(ax, f"only {len(t)} checkpoint{'s' if len(t) > 1 else ''}", y=0.9)
+    integer_ticks(left, "y")
     left.set_ylim(bottom=0.0)
     right.set_ylim(bottom=0.0)
     left.legend(fontsize=8)
     fig.suptitle(
         f"Q-learning with and without shaping: mean and 95% band over {runs} runs "
+        if runs > 1
+        else "Q-learning with and without shaping: 1 run (no band) "
         f"(epsilon = {result.config.epsilon:g}, alpha = 1/N(s,a)^{result.config.step_exponent:g})",
         fontsize=10,
     )
