@@ -168,12 +168,23 @@ def _register() -> None:
         gauss,
         landscape,
         neuroevo,
+        paper,
         report,
         riverswim,
         shape,
     )
 
-    for module in (assignment, doublepole, gauss, landscape, neuroevo, riverswim, shape, report):
+    for module in (
+        assignment,
+        doublepole,
+        gauss,
+        landscape,
+        neuroevo,
+        paper,
+        riverswim,
+        shape,
+        report,
+    ):
         module.register(app)
 
 

@@ -778,7 +778,7 @@ def paper(run: RunFiles) -> list[Section]:
         Text(
             f"{number(results.get('trials'))} trials per setting, "
             f"{number(results.get('budget'))} episodes per trial (the paper's: 500 and 10000), "
-            "all in one run with one trial log. Each piece is the same as the command below."
+            "all in one run with one trial log. Each piece equals the command for it below."
         ),
         Code(shell, "The same trials, one command per piece (Table 1, Fig. 1d, Fig. 2)", "console")
         if shell
@@ -797,11 +797,28 @@ def paper(run: RunFiles) -> list[Section]:
     totals = table1.get("totals") or {}
     summary = Text(
         f"{number(len(differ))} of {number(with_count)} settings with a count in the paper "
-        f"differ from it at the 5% level (Fisher)"
-        + (f": {', '.join(differ)}." if differ else ".")
-        + " With this many tests, about one in twenty differs by chance alone. Totals: "
+        "differ from it at the 5% level (Fisher's exact test); where the counts truly agree, "
+        "about one such test in twenty differs by chance. Totals: "
         + ", ".join(f"{k.replace('_', ' ')} {number(v)}" for k, v in totals.items())
         + "."
+    )
+    differing = [
+        [
+            s.get("label", MISSING),
+            f"{number(s.get('successes'))}/{number(s.get('trials'))}",
+            estimate(s.get("success_rate"), s.get("ci_low"), s.get("ci_high"), 3),
+            f"{number(s.get('paper_successes'))}/500",
+            number(s.get("paper_rate"), 3),
+            number(s.get("paper_p_value"), 2),
+        ]
+        for s in settings
+        if s.get("label") in differ
+    ]
+    not_reproduced = _table(
+        "Where the paper is not reproduced: ours against the paper's count, p < .05",
+        ["setting", "ours", "rate [Wilson 95% CI]", "paper", "paper rate", "Fisher p"],
+        differing,
+        _source(run, "table1.settings"),
     )
     fig1d_results = results.get("fig1d") or {}
     near = (fig1d_results.get("settings") or [{}])[0]
@@ -861,7 +878,7 @@ def paper(run: RunFiles) -> list[Section]:
     return [
         what,
         *rows,
-        _section("Table 1 against the paper", summary),
+        _section("Table 1 against the paper", summary, not_reproduced if differing else None),
         _section(
             "Figure 1: median best steps against episodes",
             *run.figures(("figure1.png", "Figure 1a-c: CMA-ES, random search, eNAC (alpha 0.1)")),

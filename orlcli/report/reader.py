@@ -220,6 +220,8 @@ def _quick_notice(summary: dict[str, Any]) -> str | None:
     if isinstance(summary.get("quick"), str):
         return summary["quick"]
     results = summary.get("results") or {}
+    if isinstance(results, dict) and isinstance(results.get("quick"), str):
+        return results["quick"]  # a command's own banner (``orl paper --quick``)
     if isinstance(results, dict) and results.get("quick") is True:
         from orlcli.output.writers import QUICK_BANNER
 

@@ -110,7 +110,7 @@ def test_html_in_chromium(assignment_run: Path, chromium: str, tmp_path: Path) -
     pngs = [
         f for p in PARTS for f in summary_of(assignment_run, p.name)["files"] if f.endswith(".png")
     ]
-    assert len(images) == len(pngs)
+    assert len(images) == len(pngs) + len(animations(assignment_run))  # the GIF plays in an <img>
     assert all(complete and width > 0 for _, complete, width in images), images
     assert all(src.startswith("data:") for src in remote), "the page must need no other file"
     assert errors == []
@@ -142,7 +142,7 @@ def test_pdf_text_figures_and_rendering(assignment_run: Path, pdftoppm: str, tmp
     pngs = [
         f for p in PARTS for f in summary_of(assignment_run, p.name)["files"] if f.endswith(".png")
     ]
-    assert images == len(pngs)
+    assert images == len(pngs) + len(animations(assignment_run))  # a filmstrip per animation
     box = reader.pages[0].mediabox
     assert (round(float(box.width)), round(float(box.height))) == (595, 842)  # A4 in points
     subprocess.run(
@@ -166,6 +166,11 @@ def test_pdf_text_figures_and_rendering(assignment_run: Path, pdftoppm: str, tmp
     assert ImageStat.Stat(page1).stddev[0] > 10  # the title page has text on it
 
 
+def animations(run: Path) -> list[Path]:
+    """The best-policy animations the report made (one per neuroevo or doublepole part)."""
+    return sorted(run.glob("**/best_policy.gif"))
+
+
 def test_markdown_links_resolve(assignment_run: Path) -> None:
     markdown = (assignment_run / "report.md").read_text()
     targets = re.findall(r"\]\(([^)\s]+)\)", markdown)
@@ -174,7 +179,7 @@ def test_markdown_links_resolve(assignment_run: Path) -> None:
     pngs = [
         f for p in PARTS for f in summary_of(assignment_run, p.name)["files"] if f.endswith(".png")
     ]
-    assert len(files) == len(pngs)
+    assert len(files) == len(pngs) + len(animations(assignment_run))  # a link per animation
     for target in targets:
         if target.startswith("#"):
             assert target[1:] in anchors, target
