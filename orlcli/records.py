@@ -22,6 +22,7 @@ import typing
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import cache
+from pathlib import PurePath
 from typing import Any, TypeVar
 
 R = TypeVar("R")
@@ -56,22 +57,29 @@ class Table:
 # ----------------------------------------------------------------------------- JSON
 
 
-def to_json(value: Any) -> Any:
-    """Plain JSON values of a record (fields by name), enum, tuple, dict or numpy value.
+def to_json(value: Any, *, resolved: bool = False) -> Any:
+    """Plain JSON values of a record (fields by name), enum, path, tuple, dict or numpy value.
 
     Non-finite floats become None, which ``from_json`` turns back into NaN only when
     the field is a plain float (so use ``float | None`` where None means "undefined").
+    With ``resolved`` (summary.json's ``config``), a record also gives the derived values
+    its class lists in ``RESOLVED`` (defaults resolved from other fields), after its fields.
     """
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: to_json(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        names = [f.name for f in dataclasses.fields(value)]
+        if resolved:
+            names += getattr(value, "RESOLVED", ())
+        return {name: to_json(getattr(value, name), resolved=resolved) for name in names}
     if isinstance(value, enum.Enum):
         return value.value
+    if isinstance(value, PurePath):
+        return str(value)
     if isinstance(value, dict):
-        return {str(k): to_json(v) for k, v in value.items()}
+        return {str(k): to_json(v, resolved=resolved) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [to_json(v) for v in value]
+        return [to_json(v, resolved=resolved) for v in value]
     if hasattr(value, "tolist"):  # numpy arrays and scalars
-        return to_json(value.tolist())
+        return to_json(value.tolist(), resolved=resolved)
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value

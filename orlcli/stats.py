@@ -9,7 +9,7 @@ deterministic functions of the data (the bootstrap uses a fixed internal seed).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -182,33 +182,35 @@ class Interval:
     n: int = 0  # values the estimate is over (0: none, so every number above is null)
 
 
+def _interval(
+    values: Sequence[float],
+    method: str,
+    estimate: Callable[[np.ndarray], float],
+    bounds_of: Callable[[np.ndarray], tuple[float, float] | None],
+) -> Interval:
+    """``estimate(values)`` in the ``method`` interval ``bounds_of`` gives (None: no values)."""
+    a = np.asarray(values, dtype=np.float64)
+    if a.size == 0:
+        return Interval(None, None, None, method, 0)
+    bounds = bounds_of(a)
+    return Interval(float(estimate(a)), *(bounds or (None, None)), method, int(a.size))
+
+
 def mean_ci(
     values: Sequence[float], level: float = 0.95, support: tuple[float, float] | None = None
 ) -> Interval:
     """Mean with a Student-t interval over independent trials, kept inside ``support``."""
-    a = np.asarray(values, dtype=np.float64)
-    if a.size == 0:
-        return Interval(None, None, None, "t", 0)
-    bounds = t_interval(a, level, support)
-    return Interval(float(a.mean()), *(bounds or (None, None)), "t", int(a.size))
+    return _interval(values, "t", np.mean, lambda a: t_interval(a, level, support))
 
 
 def skewed_mean_ci(values: Sequence[float], level: float = 0.95) -> Interval:
     """Mean with a BCa bootstrap interval (for skewed positive values, e.g. evaluations)."""
-    a = np.asarray(values, dtype=np.float64)
-    if a.size == 0:
-        return Interval(None, None, None, "BCa bootstrap", 0)
-    bounds = bootstrap_mean_interval(a, level)
-    return Interval(float(a.mean()), *(bounds or (None, None)), "BCa bootstrap", int(a.size))
+    return _interval(values, "BCa bootstrap", np.mean, lambda a: bootstrap_mean_interval(a, level))
 
 
 def median_ci(values: Sequence[float], level: float = 0.95) -> Interval:
     """Median with the distribution-free order-statistic interval (``median_interval``)."""
-    a = np.asarray(values, dtype=np.float64)
-    if a.size == 0:
-        return Interval(None, None, None, "order statistics", 0)
-    bounds = median_interval(a, level)
-    return Interval(float(np.median(a)), *(bounds or (None, None)), "order statistics", int(a.size))
+    return _interval(values, "order statistics", np.median, lambda a: median_interval(a, level))
 
 
 # ----------------------------------------------------------------------------- riverswim

@@ -213,6 +213,15 @@ def _solve_in_place(A: np.ndarray, b: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def _backup(P: np.ndarray, R: np.ndarray, gamma: float, V: np.ndarray, s: int, a: int) -> float:
+    """R(s, a) + gamma * sum_j P(j | s, a) V(j)."""
+    acc = 0.0
+    for j in range(P.shape[0]):
+        acc += P[s, a, j] * V[j]
+    return R[s, a] + gamma * acc
+
+
+@njit(cache=True)
 def evaluate_policy(
     P: np.ndarray,
     R: np.ndarray,
@@ -236,10 +245,7 @@ def evaluate_policy(
     _solve_in_place(A, V)
     for s in range(S):
         for a in range(P.shape[1]):
-            acc = 0.0
-            for j in range(S):
-                acc += P[s, a, j] * V[j]
-            Q[s, a] = R[s, a] + gamma * acc
+            Q[s, a] = _backup(P, R, gamma, V, s, a)
 
 
 @njit(cache=True)
@@ -288,10 +294,7 @@ def bellman_residual(
     worst = 0.0
     for s in range(S):
         for a in range(P.shape[1]):
-            acc = 0.0
-            for j in range(S):
-                acc += P[s, a, j] * V[j]
-            diff = abs(R[s, a] + gamma * acc - Q[s, a])
+            diff = abs(_backup(P, R, gamma, V, s, a) - Q[s, a])
             if diff > worst:
                 worst = diff
     return worst

@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Annotated
-
 import typer
 
 from orlcli.cli.common import execute, run_seed
 from orlcli.cli.options import (
     CommonOptions,
     common_options,
-    parse_count,
+    count_option,
     parse_count_list,
     parse_float_list,
+    parsed,
+    unset_option,
 )
 
 COMMAND = "gauss"
@@ -20,25 +20,16 @@ COMMAND = "gauss"
 
 @common_options
 def gauss(
-    dim: Annotated[int, typer.Option(parser=parse_count, help="n, the dimension (1..200).")] = 5,
-    m: Annotated[
-        str | None,
-        typer.Option(
-            help="Comma-separated numbers of summed vectors, e.g. 2,5,10 "
-            "(default: n//2, n, 2n, covering m < n and m >= n).",
-            show_default=False,
-        ),
-    ] = None,
-    samples: Annotated[
-        int, typer.Option(parser=parse_count, help="Monte Carlo samples per m (2..1e7).")
-    ] = 100_000,
-    weights: Annotated[
-        str | None,
-        typer.Option(
-            help="Comma-separated weights w_1..w_m for z_w (default: random positive).",
-            show_default=False,
-        ),
-    ] = None,
+    dim: count_option("n, the dimension (1..200).") = 5,
+    m: unset_option(
+        str,
+        "Comma-separated numbers of summed vectors, e.g. 2,5,10 "
+        "(default: n//2, n, 2n, covering m < n and m >= n).",
+    ) = None,
+    samples: count_option("Monte Carlo samples per m (2..1e7).") = 100_000,
+    weights: unset_option(
+        str, "Comma-separated weights w_1..w_m for z_w (default: random positive)."
+    ) = None,
     *,
     common: CommonOptions,
 ) -> None:
@@ -51,30 +42,23 @@ def gauss(
 
     config = GaussConfig(
         dim=dim,
-        m=tuple(_option_list(parse_count_list, m, "--m")),
+        m=tuple(parsed(parse_count_list, m, "--m")),
         samples=samples,
-        weights=tuple(_option_list(parse_float_list, weights, "--weights")),
+        weights=tuple(parsed(parse_float_list, weights, "--weights")),
         seed=run_seed(common),
     )
+
+    def run(ctx):
+        return run_gauss(config, progress=ctx.progress)
+
     code = execute(
-        COMMAND,
-        common,
-        config,
-        lambda ctx: run_gauss(config, progress=ctx.progress),
-        figures=figures,
-        render=_render,
-        exit_code_of=lambda result: 0 if result.all_passed else 1,
+        COMMAND, common, config, run, figures=figures, render=_render, exit_code_of=_exit_code
     )
     raise typer.Exit(code)
 
 
-def _option_list(parse, text: str | None, option: str) -> list:
-    if text is None:
-        return []
-    try:
-        return parse(text)
-    except typer.BadParameter as error:
-        raise typer.BadParameter(str(error), param_hint=f"'{option}'") from None
+def _exit_code(result) -> int:
+    return 0 if result.all_passed else 1
 
 
 def _render(console, result) -> None:

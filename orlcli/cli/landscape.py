@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Annotated
-
 import typer
 
 from orlcli.cli.common import execute, run_seed
-from orlcli.cli.options import CommonOptions, common_options, parse_count, parse_float_list
+from orlcli.cli.options import (
+    CommonOptions,
+    common_options,
+    count_option,
+    option,
+    parse_float_list,
+    parsed,
+    unset_option,
+)
 from orlcli.errors import ConfigError
 
 COMMAND = "landscape"
@@ -15,42 +21,27 @@ COMMAND = "landscape"
 
 @common_options
 def landscape(
-    slice_: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--slice",
-            help="Two different coordinates i,j in 1..6 to vary (theta_i on x, theta_j on y); "
-            "repeat for more panels (default: the paper's 2,6 and 2,5).",
-            show_default=False,
-        ),
-    ] = None,
-    center: Annotated[
-        str | None,
-        typer.Option(
-            help="The point the slices go through: 6 comma-separated numbers "
-            "(default: the paper's theta* = -4.19408,-13.2605,-1.54318,-36.91,4.39037,3.53484).",
-            show_default=False,
-        ),
-    ] = None,
-    span: Annotated[
+    slice_: unset_option(
+        list[str],
+        "Two different coordinates i,j in 1..6 to vary (theta_i on x, theta_j on y); "
+        "repeat for more panels (default: the paper's 2,6 and 2,5).",
+        "--slice",
+    ) = None,
+    center: unset_option(
         str,
-        typer.Option(
-            help="Half-width of the axes around the center: one number for both, or A,B "
-            "for theta_i and theta_j separately (each > 0).",
-        ),
-    ] = "5",
-    grid: Annotated[
-        int,
-        typer.Option(
-            parser=parse_count,
-            help="Grid points per axis (2 to 1000, and grid^2 x slices <= 1e6); an odd grid "
-            "puts the center exactly on a cell.",
-        ),
-    ] = 201,
-    max_steps: Annotated[
-        int,
-        typer.Option(parser=parse_count, help="Episode cap (1 to 100000); the paper's is 1000."),
-    ] = 1000,
+        "The point the slices go through: 6 comma-separated numbers "
+        "(default: the paper's theta* = -4.19408,-13.2605,-1.54318,-36.91,4.39037,3.53484).",
+    ) = None,
+    span: option(
+        str,
+        "Half-width of the axes around the center: one number for both, or A,B "
+        "for theta_i and theta_j separately (each > 0).",
+    ) = "5",
+    grid: count_option(
+        "Grid points per axis (2 to 1000, and grid^2 x slices <= 1e6); an odd grid "
+        "puts the center exactly on a cell."
+    ) = 201,
+    max_steps: count_option("Episode cap (1 to 100000); the paper's is 1000.") = 1000,
     *,
     common: CommonOptions,
 ) -> None:
@@ -68,28 +59,18 @@ def landscape(
     if slice_:
         fields["slices"] = tuple(_slice(text) for text in slice_)
     if center is not None:
-        fields["center"] = tuple(_floats(center, "--center"))
+        fields["center"] = tuple(parsed(parse_float_list, center, "--center"))
     config = LandscapeConfig(**fields, seed=run_seed(common))
-    code = execute(
-        COMMAND,
-        common,
-        config,
-        lambda ctx: run_landscape(config, progress=ctx.progress),
-        figures=figures,
-        render=_render,
-    )
+
+    def run(ctx):
+        return run_landscape(config, progress=ctx.progress)
+
+    code = execute(COMMAND, common, config, run, figures=figures, render=_render)
     raise typer.Exit(code)
 
 
-def _floats(text: str, option: str) -> list[float]:
-    try:
-        return parse_float_list(text)
-    except typer.BadParameter as error:
-        raise typer.BadParameter(str(error), param_hint=f"'{option}'") from None
-
-
 def _span(text: str) -> tuple[float, float]:
-    values = _floats(text, "--span")
+    values = parsed(parse_float_list, text, "--span")
     if len(values) == 1:
         return (values[0], values[0])
     if len(values) != 2:

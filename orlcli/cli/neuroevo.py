@@ -10,18 +10,22 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Literal
 
 import typer
 
 from orlcli.cli.common import check_dask, execute, run_seed
 from orlcli.cli.options import (
     CommonOptions,
+    DaskOption,
     ResumeOption,
     WorkersOption,
     common_options,
+    count_option,
+    option,
     parse_count,
     resolve_workers,
+    unset_option,
 )
 from orlcli.cli.replay import MaxFramesOption, RenderOption, StartSeedOption
 from orlcli.errors import ConfigError
@@ -31,61 +35,32 @@ COMMAND = "neuroevo"
 EVALUATE_OPTIONS = ("test_episodes", "evaluate", "render", "start_seed", "max_frames")
 
 
-def _count(text: str) -> typer.models.OptionInfo:
-    """An integer option (``1e4`` accepted)."""
-    return typer.Option(parser=parse_count, help=text)
-
-
 @common_options
 def neuroevo(
     ctx: typer.Context,
-    bias: Annotated[
+    bias: option(
         bool,
-        typer.Option(
-            "--bias/--no-bias",
-            help="Hidden and output neurons with biases (31 weights) or without (25).",
-        ),
-    ] = True,
-    compare: Annotated[
-        bool, typer.Option("--compare", help="Run both architectures and compare them.")
-    ] = False,
-    start: Annotated[
+        "Hidden and output neurons with biases (31 weights) or without (25).",
+        "--bias/--no-bias",
+    ) = True,
+    compare: option(bool, "Run both architectures and compare them.", "--compare") = False,
+    start: option(
         Literal["random", "fixed"],
-        typer.Option(
-            help="Training starts: a fresh random start per evaluation, or one fixed start."
-        ),
-    ] = "random",
-    sigma0: Annotated[float, typer.Option(help="CMA-ES initial step size.")] = 0.01,
-    popsize: Annotated[
-        int | None,
-        typer.Option(
-            parser=parse_count,
-            help="CMA-ES population size (default: pycma's 4 + floor(3 ln n)).",
-            show_default=False,
-        ),
-    ] = None,
-    budget: Annotated[int, _count("Evaluations (episodes) per trial at most.")] = 20000,
-    trials: Annotated[int, _count("Independent trials per architecture.")] = 10,
-    test_episodes: Annotated[
-        int, _count("Random-start test episodes per solution (or --evaluate).")
-    ] = 100,
+        "Training starts: a fresh random start per evaluation, or one fixed start.",
+    ) = "random",
+    sigma0: option(float, "CMA-ES initial step size.") = 0.01,
+    popsize: unset_option(
+        int, "CMA-ES population size (default: pycma's 4 + floor(3 ln n)).", parser=parse_count
+    ) = None,
+    budget: count_option("Evaluations (episodes) per trial at most.") = 20000,
+    trials: count_option("Independent trials per architecture.") = 10,
+    test_episodes: count_option("Random-start test episodes per solution (or --evaluate).") = 100,
     workers: WorkersOption = None,
-    dask: Annotated[
-        str | None,
-        typer.Option(
-            help="Run the trials on the Dask scheduler at tcp://HOST:PORT (pip install -e "
-            '".[dask]"); results equal a local run.',
-            show_default=False,
-        ),
-    ] = None,
+    dask: DaskOption = None,
     resume: ResumeOption = None,
-    evaluate: Annotated[
-        Path | None,
-        typer.Option(
-            help="Re-test the saved policy FILE from --test-episodes random starts.",
-            show_default=False,
-        ),
-    ] = None,
+    evaluate: unset_option(
+        Path, "Re-test the saved policy FILE from --test-episodes random starts."
+    ) = None,
     render: RenderOption = None,
     start_seed: StartSeedOption = None,
     max_frames: MaxFramesOption = None,

@@ -95,64 +95,67 @@ def parse_path(text: object) -> Path:
     return Path(raw)
 
 
-OutOption = Annotated[
-    Path | None,
-    typer.Option(
-        "--out",
-        parser=parse_path,
-        metavar="<path>",
-        help="Run directory (default runs/<command>-<timestamp>); must be new or empty.",
-        show_default=False,
-    ),
-]
-ForceOption = Annotated[bool, typer.Option("--force", help="Allow a non-empty --out directory.")]
-JsonOption = Annotated[
-    bool, typer.Option("--json", help="Print summary.json to stdout and nothing else.")
-]
-QuietOption = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars on stderr.")]
-PlotsOption = Annotated[
-    bool, typer.Option("--plots/--no-plots", help="Write PNG figures (matplotlib).")
-]
-ReportOption = Annotated[
+def option(kind: Any, help: str, *flags: str, **extra: Any) -> Any:
+    """The annotation of an option of type ``kind`` (``flags``: its spellings, if not the name)."""
+    return Annotated[kind, typer.Option(*flags, help=help, **extra)]
+
+
+def count_option(help: str, *flags: str, **extra: Any) -> Any:
+    """An integer option that also takes ``1e6`` or ``1_000_000`` (``parse_count``)."""
+    return option(int, help, *flags, parser=parse_count, **extra)
+
+
+def unset_option(kind: Any, help: str, *flags: str, **extra: Any) -> Any:
+    """An option that is None when not given (no default shown: the help says what happens)."""
+    return option(kind | None, help, *flags, show_default=False, **extra)
+
+
+def parsed(parse: Callable[[str], Any], text: str | None, flag: str) -> list:
+    """``parse(text)`` ([] for None), its error naming the option ``flag`` (e.g. ``--m``)."""
+    if text is None:
+        return []
+    try:
+        return parse(text)
+    except typer.BadParameter as error:
+        raise typer.BadParameter(str(error), param_hint=f"'{flag}'") from None
+
+
+OutOption = unset_option(
+    Path,
+    "Run directory (default runs/<command>-<timestamp>); must be new or empty.",
+    "--out",
+    parser=parse_path,
+    metavar="<path>",
+)
+ForceOption = option(bool, "Allow a non-empty --out directory.", "--force")
+JsonOption = option(bool, "Print summary.json to stdout and nothing else.", "--json")
+QuietOption = option(bool, "No progress bars on stderr.", "--quiet", "-q")
+PlotsOption = option(bool, "Write PNG figures (matplotlib).", "--plots/--no-plots")
+ReportOption = option(
     bool,
-    typer.Option(
-        "--report",
-        help="At the end, write report.html, report.md and report.pdf into the run directory "
-        "(as orl report DIR does).",
-    ),
-]
-SeedOption = Annotated[
-    int | None,
-    typer.Option(
-        "--seed",
-        parser=parse_seed,
-        help="Seed for every random draw (0..2^32-1); drawn from the OS and recorded if omitted.",
-        show_default=False,
-    ),
-]
-
-
-WorkersOption = Annotated[
-    int | None,
-    typer.Option(
-        "--workers",
-        parser=parse_count,
-        help="Worker processes (default: all cores; 1 runs serially); results do not depend on it.",
-        show_default=False,
-    ),
-]
-
-
-ResumeOption = Annotated[
-    Path | None,
-    typer.Option(
-        "--resume",
-        parser=parse_path,
-        metavar="<path>",
-        help="Finish an interrupted run in DIR (same options), reusing its finished trials.",
-        show_default=False,
-    ),
-]
+    "At the end, write report.html, report.md and report.pdf into the run directory "
+    "(as orl report DIR does).",
+    "--report",
+)
+SeedOption = unset_option(
+    int,
+    "Seed for every random draw (0..2^32-1); drawn from the OS and recorded if omitted.",
+    "--seed",
+    parser=parse_seed,
+)
+WorkersOption = unset_option(
+    int,
+    "Worker processes (default: all cores; 1 runs serially); results do not depend on it.",
+    "--workers",
+    parser=parse_count,
+)
+ResumeOption = unset_option(
+    Path,
+    "Finish an interrupted run in DIR (same options), reusing its finished trials.",
+    "--resume",
+    parser=parse_path,
+    metavar="<path>",
+)
 
 
 #: Longest wait a duration option takes: a day.
@@ -170,26 +173,21 @@ def parse_seconds(text: object) -> float:
     return value
 
 
-DaskOption = Annotated[
-    str | None,
-    typer.Option(
-        "--dask",
-        help="Run the trials on the Dask scheduler at tcp://HOST:PORT (pip install -e "
-        '".[dask]"); results equal a local run.',
-        show_default=False,
-    ),
-]
+DaskOption = unset_option(
+    str,
+    'Run the trials on the Dask scheduler at tcp://HOST:PORT (pip install -e ".[dask]"); '
+    "results equal a local run.",
+    "--dask",
+)
 #: ``--dask-timeout``'s default, in seconds (``orlcli.parallel.DASK_WORKER_TIMEOUT_S``).
 DASK_TIMEOUT_DEFAULT = 30.0
-DaskTimeoutOption = Annotated[
+DaskTimeoutOption = option(
     float,
-    typer.Option(
-        "--dask-timeout",
-        parser=parse_seconds,
-        help="With --dask: seconds to wait for the scheduler to answer and for a worker to "
-        "join it before giving up (exit 2).",
-    ),
-]
+    "With --dask: seconds to wait for the scheduler to answer and for a worker to "
+    "join it before giving up (exit 2).",
+    "--dask-timeout",
+    parser=parse_seconds,
+)
 
 
 #: Most worker processes any command starts.

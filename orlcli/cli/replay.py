@@ -12,49 +12,41 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
 import typer
 
-from orlcli.cli.options import CommonOptions, parse_count, parse_path, parse_seed
+from orlcli.cli.options import (
+    CommonOptions,
+    parse_count,
+    parse_path,
+    parse_seed,
+    unset_option,
+)
 from orlcli.errors import ConfigError
 
-RenderOption = Annotated[
-    Path | None,
-    typer.Option(
-        parser=parse_path,
-        metavar="<file>",
-        help="Write an animation of the replayed episode to this .gif (or .mp4, with ffmpeg "
-        "on PATH); real time, 50 frames per second.",
-        show_default=False,
-    ),
-]
-StartSeedOption = Annotated[
-    int | None,
-    typer.Option(
-        parser=parse_seed,
-        help="With --render: replay from env.reset(seed=N) (default: the reset seed the "
-        "policy file records, else the re-test's first start).",
-        show_default=False,
-    ),
-]
-MaxFramesOption = Annotated[
-    int | None,
-    typer.Option(
-        parser=parse_count,
-        help="With --render: animate at most the first N steps of the episode.",
-        show_default=False,
-    ),
-]
-ReplayOption = Annotated[
-    str | None,
-    typer.Option(
-        metavar="THETA",
-        help="Train nothing: replay the linear policy THETA (six comma-separated numbers, "
-        "or theta*, the paper's optimum) and write trajectory.csv; see --render.",
-        show_default=False,
-    ),
-]
+RenderOption = unset_option(
+    Path,
+    "Write an animation of the replayed episode to this .gif (or .mp4, with ffmpeg "
+    "on PATH); real time, 50 frames per second.",
+    parser=parse_path,
+    metavar="<file>",
+)
+StartSeedOption = unset_option(
+    int,
+    "With --render: replay from env.reset(seed=N) (default: the reset seed the "
+    "policy file records, else the re-test's first start).",
+    parser=parse_seed,
+)
+MaxFramesOption = unset_option(
+    int, "With --render: animate at most the first N steps of the episode.", parser=parse_count
+)
+ReplayOption = unset_option(
+    str,
+    "Train nothing: replay the linear policy THETA (six comma-separated numbers, "
+    "or theta*, the paper's optimum) and write trajectory.csv; see --render.",
+    metavar="THETA",
+)
 #: The options of ``--replay``, beside the shared ones.
 REPLAY_OPTIONS = ("replay", "render", "max_frames")
 

@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 import enum
-from typing import Annotated
 
 import typer
 
 from orlcli.cli.common import check_dask, execute, run_seed
 from orlcli.cli.options import (
     CommonOptions,
+    DaskOption,
     ResumeOption,
     WorkersOption,
     common_options,
-    parse_count,
+    count_option,
+    option,
     resolve_workers,
+    unset_option,
 )
 
 COMMAND = "riverswim"
@@ -27,47 +29,25 @@ class Variant(enum.StrEnum):
 
 @common_options
 def riverswim(
-    states: Annotated[
-        int, typer.Option(parser=parse_count, help="S, the number of states (2 to 1000).")
-    ] = 4,
-    gamma: Annotated[float, typer.Option(help="Discount, above 0 and at most 0.999999.")] = 0.98,
-    epsilon: Annotated[
-        float, typer.Option(help="Exploration rate of the epsilon-greedy behaviour, in [0, 1].")
-    ] = 0.15,
-    alpha: Annotated[
-        float, typer.Option(help="Smoothing parameter of P^ and R^ (0 to 1e9).")
-    ] = 0.1,
-    horizon: Annotated[
-        int, typer.Option(parser=parse_count, help="T, steps per run (1 to 1e9; 1e6 is accepted).")
-    ] = 1_000_000,
-    variant: Annotated[
-        list[Variant] | None,
-        typer.Option(
-            help="standard, or uniform-reward (r(L, right) ~ Unif[0, 2]); repeat the option "
-            "to run both, which adds the part (iii) comparison (default: standard).",
-            show_default=False,
-        ),
-    ] = None,
-    runs: Annotated[
-        int, typer.Option(parser=parse_count, help="Independent runs per variant (1 to 10000).")
-    ] = 10,
-    record: Annotated[
+    states: count_option("S, the number of states (2 to 1000).") = 4,
+    gamma: option(float, "Discount, above 0 and at most 0.999999.") = 0.98,
+    epsilon: option(float, "Exploration rate of the epsilon-greedy behaviour, in [0, 1].") = 0.15,
+    alpha: option(float, "Smoothing parameter of P^ and R^ (0 to 1e9).") = 0.1,
+    horizon: count_option("T, steps per run (1 to 1e9; 1e6 is accepted).") = 1_000_000,
+    variant: unset_option(
+        list[Variant],
+        "standard, or uniform-reward (r(L, right) ~ Unif[0, 2]); repeat the option "
+        "to run both, which adds the part (iii) comparison (default: standard).",
+    ) = None,
+    runs: count_option("Independent runs per variant (1 to 10000).") = 10,
+    record: option(
         str,
-        typer.Option(
-            help="When metrics are recorded: 'log:N' (N log-spaced times in 1..T), 'every:K' "
-            "(every K-th step) or both, comma-separated, e.g. log:200,every:10000; T is always "
-            "recorded. At most 1e6 times per run and 1e7 over all runs.",
-        ),
-    ] = "log:200",
+        "When metrics are recorded: 'log:N' (N log-spaced times in 1..T), 'every:K' "
+        "(every K-th step) or both, comma-separated, e.g. log:200,every:10000; T is always "
+        "recorded. At most 1e6 times per run and 1e7 over all runs.",
+    ) = "log:200",
     workers: WorkersOption = None,
-    dask: Annotated[
-        str | None,
-        typer.Option(
-            help="Run the trials on the Dask scheduler at tcp://HOST:PORT (pip install -e "
-            '".[dask]"); results equal a local run.',
-            show_default=False,
-        ),
-    ] = None,
+    dask: DaskOption = None,
     resume: ResumeOption = None,
     *,
     common: CommonOptions,

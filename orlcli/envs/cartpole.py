@@ -150,23 +150,15 @@ def _episode(params, bias, start, max_steps, trace_states, trace_act, record):
 
 @njit(cache=True)
 def _rollout_batch(params, bias, starts, max_steps):
-    n = params.shape[0]
-    lengths = np.empty(n, dtype=np.int64)
-    no_states = np.empty((1, 4))
-    no_actions = np.empty(1, dtype=np.int64)
-    for i in range(n):
-        lengths[i] = _episode(params[i], bias, starts[i], max_steps, no_states, no_actions, False)
-    return lengths
-
-
-@njit(cache=True)
-def _rollout_one(params, bias, starts, max_steps):
+    # Network i from start i; a single network (one row) from every start, without copies.
     n = starts.shape[0]
+    shared = params.shape[0] == 1
     lengths = np.empty(n, dtype=np.int64)
     no_states = np.empty((1, 4))
     no_actions = np.empty(1, dtype=np.int64)
     for i in range(n):
-        lengths[i] = _episode(params, bias, starts[i], max_steps, no_states, no_actions, False)
+        network = params[0] if shared else params[i]
+        lengths[i] = _episode(network, bias, starts[i], max_steps, no_states, no_actions, False)
     return lengths
 
 
@@ -216,7 +208,7 @@ def rollout_policy(
     """
     vector = _check_params(vector, bias, 1)
     starts = _check_starts(starts, None)
-    return _rollout_one(vector, bool(bias), starts, _check_steps(max_steps))
+    return _rollout_batch(vector[np.newaxis], bool(bias), starts, _check_steps(max_steps))
 
 
 def trace_mlp(

@@ -76,19 +76,10 @@ class DoublePoleEnv(gym.Env):
     box by any amount (it is not finite after an overflowing force).
 
     ## Transitions
-    Deterministic. Cart 1 kg; pole 1 half-length 0.5 m, mass 0.1 kg; pole 2
-    half-length 0.05 m, mass 0.01 kg; ``GRAVITY = -9.81`` in the code's convention;
-    cart friction 5e-4 and pole friction 2e-6. With l_i the half-length:
-
-        temp_i   = mu_p * thdot_i / (m_i * l_i)
-        F~_i     = m_i * l_i * thdot_i^2 * sin(th_i)
-                   + 0.75 * m_i * cos(th_i) * (temp_i + GRAVITY * sin(th_i))
-        m~_i     = m_i * (1 - 0.75 * cos(th_i)^2)
-        xddot    = (F - mu_c * sgn(xdot) + F~_1 + F~_2) / (m_c + m~_1 + m~_2)
-        thddot_i = -0.75 * (xddot * cos(th_i) + GRAVITY * sin(th_i) + temp_i) / l_i
-
-    One step is 0.02 s: two classical RK4 steps of tau = 0.01 s with the force held
-    across both (``orlcli.envs.doublepole.control_step``).
+    Deterministic: the dynamics of ``orlcli.envs.doublepole`` (the equations and constants
+    of its "Dynamics" section, with their RK4 order of operations). One step is 0.02 s:
+    two classical RK4 steps of tau = 0.01 s with the force held across both
+    (``orlcli.envs.doublepole.control_step``).
 
     ## Rewards
     1 for every step, including the step that fails, so the return is the paper's

@@ -10,15 +10,12 @@ report's title page, ``environment.argv`` (the command line as typed) and
 
 from __future__ import annotations
 
-import dataclasses
-import enum
-import math
 import platform
 from importlib import metadata
-from pathlib import Path
 from typing import Any
 
 from orlcli import __version__
+from orlcli.records import to_json
 
 _PACKAGES = ("numpy", "scipy", "torch", "gymnasium", "cma", "numba")
 
@@ -36,26 +33,8 @@ def environment_info() -> dict[str, Any]:
 
 
 def jsonable(value: Any) -> Any:
-    """Plain JSON values from dataclasses, enums, paths, numpy scalars and arrays."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        out = {f.name: jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
-        # Configs list derived values (defaults resolved from other fields) in RESOLVED.
-        for name in getattr(value, "RESOLVED", ()):
-            out[name] = jsonable(getattr(value, name))
-        return out
-    if isinstance(value, enum.Enum):
-        return value.value
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if hasattr(value, "tolist"):  # numpy arrays and scalars
-        return jsonable(value.tolist())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+    """Plain JSON values from configs (with their ``RESOLVED`` values), enums, paths and numpy."""
+    return to_json(value, resolved=True)
 
 
 def build_summary(

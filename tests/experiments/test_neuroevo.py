@@ -370,7 +370,7 @@ def test_docs_from_python_snippet_runs(tmp_path, monkeypatch, capsys) -> None:
     page = (Path(__file__).resolve().parents[2] / "docs" / "neuroevo.md").read_text()
     section = page.split("## From Python", 1)[1]
     code = section.split("```python\n", 1)[1].split("```", 1)[0]
-    assert len(code.strip().splitlines()) == 3
+    assert len([line for line in code.splitlines() if line.strip()]) == 3  # three lines
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "docs/neuroevo.md", "exec"), {})
     assert "Mann-Whitney" in capsys.readouterr().out

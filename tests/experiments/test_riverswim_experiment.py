@@ -272,7 +272,7 @@ def test_the_docs_from_python_snippet(tmp_path, monkeypatch) -> None:
     page = (Path(__file__).resolve().parents[2] / "docs" / "riverswim.md").read_text()
     section = page.split("## From Python", 1)[1].split("\n## ", 1)[0]
     blocks = [part.split("```", 1)[0] for part in section.split("```python\n")[1:]]
-    assert len(blocks[0].strip().splitlines()) == 3  # the whole run in three lines
+    assert len([line for line in blocks[0].splitlines() if line.strip()]) == 3  # three lines
     code = "".join(blocks)
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "docs/riverswim.md", "exec"), {})
