@@ -9,8 +9,10 @@ of workers, so output is identical for ``workers=1`` and ``workers=N``.
 With ``dask_address`` the tasks run on a Dask distributed cluster instead (the optional
 extra ``pip install -e ".[dask]"``): one Dask task per payload, results still in payload
 order and identical to a local run, because every task carries its own seed.
-``check_dask_address`` refuses a malformed or unreachable scheduler address with a
-``ConfigError`` within a timeout, so a command can check ``--dask`` before it starts.
+``check_dask_address`` refuses a malformed or unreachable scheduler address, a peer that
+is not a scheduler, and a scheduler no worker joins, with a ``ConfigError`` within a
+timeout, so a command can check ``--dask`` before it starts. A scheduler lost while
+the tasks run is a ``RunError``.
 """
 
 from __future__ import annotations
@@ -21,10 +23,11 @@ import multiprocessing
 import os
 import re
 import signal
+import struct
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
@@ -102,6 +105,8 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
 
 #: Seconds to wait for a Dask scheduler to answer before the address is refused.
 DASK_TIMEOUT_S = 10.0
+#: Seconds to wait for a first worker to join the scheduler (``--dask-timeout``).
+DASK_WORKER_TIMEOUT_S = 30.0
 
 
 def run_tasks(
@@ -111,6 +116,7 @@ def run_tasks(
     on_result: Callable[[int, R], Any] | None = None,
     dask_address: str | None = None,
     dask_timeout_s: float = DASK_TIMEOUT_S,
+    dask_worker_timeout_s: float = DASK_WORKER_TIMEOUT_S,
 ) -> list[R]:
     """Apply ``fn`` to every payload; return the results in payload order.
 
@@ -123,7 +129,9 @@ def run_tasks(
     workers and ``workers`` is ignored; see ``run_on_dask``.
     """
     if dask_address is not None:
-        return run_on_dask(fn, payloads, dask_address, on_result, dask_timeout_s)
+        return run_on_dask(
+            fn, payloads, dask_address, on_result, dask_timeout_s, dask_worker_timeout_s
+        )
     results: list[Any] = [None] * len(payloads)
     if workers <= 1 or len(payloads) <= 1:
         for i, payload in enumerate(payloads):
@@ -175,19 +183,29 @@ _ADDRESS = re.compile(
 )
 
 
+#: The libraries that log on their own while we use distributed (tornado is its event loop).
+_CHATTY = ("distributed", "tornado")
+
+
 @contextmanager
 def _quiet_distributed() -> Iterator[None]:
-    """Hide distributed's warnings (retries, slow event loop) while we use it; errors still show.
+    """Silence distributed's logging while we use it; the levels come back afterwards.
 
-    Only the level of the ``distributed`` logger changes, and only for the duration.
+    Every failure that matters reaches the caller as an exception, which the CLI prints
+    as one line; distributed would log it too, with tracebacks (35 lines for a lost
+    scheduler), besides its retries and event-loop warnings. Some of its loggers
+    (``distributed.client``) have levels of their own, so each existing one is set.
     """
-    logger = logging.getLogger("distributed")
-    saved = logger.level
-    logger.setLevel(max(saved, logging.ERROR))
+    names = {n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in _CHATTY}
+    loggers = [logging.getLogger(name) for name in sorted({*_CHATTY, *names})]
+    saved = [(logger, logger.level) for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.CRITICAL + 1)
     try:
         yield
     finally:
-        logger.setLevel(saved)
+        for logger, level in saved:
+            logger.setLevel(level)
 
 
 def _import_distributed(address: str) -> Any:
@@ -198,49 +216,120 @@ def _import_distributed(address: str) -> Any:
     return distributed
 
 
-async def _probe(address: str, host: str, port: int, timeout_s: float) -> str | None:
-    """Why ``address`` is not a usable scheduler, or None when one answered."""
+NOT_A_SCHEDULER = "not a Dask scheduler"
+#: Most bytes of the first message we read from a would-be scheduler (its handshake, about
+#: 60 bytes): distributed would allocate whatever length the peer sends (8 bytes 0xff: 3 EiB).
+_HANDSHAKE_MAX_BYTES = 64 * 1024
+_LENGTH = struct.Struct("Q")  # distributed's frame counts and lengths: native unsigned 64-bit
+
+
+async def _read_handshake(reader: asyncio.StreamReader) -> str | None:
+    """Why the peer's first message is not a distributed handshake, or None when it is.
+
+    A distributed server speaks first: an 8-byte length, then that many bytes holding a
+    frame count, the frame lengths and a msgpack dict such as ``{"compression": None,
+    "python": (3, 11, 7), "pickle-protocol": 5}``. Nothing larger than the cap is read.
+    """
+    import msgpack
+
+    (size,) = _LENGTH.unpack(await reader.readexactly(_LENGTH.size))
+    if not 2 * _LENGTH.size <= size <= _HANDSHAKE_MAX_BYTES:
+        return NOT_A_SCHEDULER
+    body = await reader.readexactly(size)
+    (frames,) = _LENGTH.unpack_from(body)
+    start = _LENGTH.size * (1 + frames)
+    if not 1 <= frames <= 16 or start > size:
+        return NOT_A_SCHEDULER
+    (first,) = _LENGTH.unpack_from(body, _LENGTH.size)
+    if start + first > size:
+        return NOT_A_SCHEDULER
+    try:
+        info = msgpack.loads(body[start : start + first], raw=False)
+    except Exception:  # garbage: msgpack has many ways to refuse it
+        return NOT_A_SCHEDULER
+    if not isinstance(info, dict) or "pickle-protocol" not in info:
+        return NOT_A_SCHEDULER
+    return None
+
+
+def _worker_count(identity: dict[str, Any]) -> int:
+    count = identity.get("n_workers")
+    return count if isinstance(count, int) else len(identity.get("workers") or {})
+
+
+async def _probe(
+    address: str, host: str, port: int, timeout_s: float, worker_timeout_s: float
+) -> str | None:
+    """Why ``address`` is not a usable scheduler, or None when one with a worker answered."""
     from distributed.comm import connect
     from distributed.security import Security
 
     loop = asyncio.get_running_loop()
     deadline = loop.time() + timeout_s
-    # A plain TCP connect first: a closed port is refused at once, whereas distributed
-    # retries a refused connection until its timeout.
+    args = Security().get_connection_args("client")
+    ssl_context = args.get("ssl_context") if address.startswith("tls://") else None
+    if address.startswith("tls://") and ssl_context is None:
+        return "tls:// needs the TLS settings of the Dask configuration"
+    # Our own connection first: a closed port is refused at once (distributed retries a
+    # refused connection until its timeout), and the peer's first message is read with a
+    # size cap, so a peer speaking another protocol cannot make us allocate from its bytes.
     try:
-        _, writer = await asyncio.wait_for(asyncio.open_connection(host, port), timeout_s)
+        reader, writer = await asyncio.wait_for(
+            asyncio.open_connection(host, port, ssl=ssl_context), timeout_s
+        )
     except TimeoutError:
         return f"no answer within {timeout_s:g} s"
     except ConnectionRefusedError:
         return "connection refused"
     except OSError as exc:
         return (exc.strerror or str(exc) or type(exc).__name__).lower()
-    writer.close()
     try:
-        await writer.wait_closed()
-    except OSError:
-        pass
-    # Then ask for its identity: something else listening on the port is refused too.
+        why = await asyncio.wait_for(_read_handshake(reader), max(0.1, deadline - loop.time()))
+    except asyncio.IncompleteReadError:
+        why = f"{NOT_A_SCHEDULER} (it closed the connection)"
+    finally:
+        writer.close()
+        try:
+            await writer.wait_closed()
+        except OSError:
+            pass
+    if why is not None:
+        return why
+    # Then ask for its identity (a worker speaks the same protocol), and wait for a
+    # worker: tasks sent to a scheduler without workers would wait forever.
     remaining = max(0.1, deadline - loop.time())
-    args = Security().get_connection_args("client")
     comm = await asyncio.wait_for(connect(address, timeout=remaining, **args), remaining)
     try:
-        await comm.write({"op": "identity", "reply": True})
-        reply = await asyncio.wait_for(comm.read(), max(0.1, deadline - loop.time()))
+
+        async def identity() -> Any:
+            await comm.write({"op": "identity", "reply": True})
+            return await asyncio.wait_for(comm.read(), timeout_s)
+
+        reply = await identity()
+        if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+            return NOT_A_SCHEDULER
+        workers_deadline = loop.time() + worker_timeout_s
+        while _worker_count(reply) < 1:
+            if loop.time() >= workers_deadline:
+                return f"no workers joined it within {worker_timeout_s:g} s"
+            await asyncio.sleep(min(0.2, max(0.0, workers_deadline - loop.time())))
+            reply = await identity()
     finally:
         comm.abort()
-    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
-        return "not a Dask scheduler"
     return None
 
 
-def _probe_within(address: str, host: str, port: int, timeout_s: float) -> str | None:
+def _probe_within(
+    address: str, host: str, port: int, timeout_s: float, worker_timeout_s: float
+) -> str | None:
     """Run ``_probe`` on a daemon thread: even a hanging name lookup cannot block the caller."""
     outcome: dict[str, str | None] = {}
 
     def target() -> None:
         try:
-            outcome["reason"] = asyncio.run(_probe(address, host, port, timeout_s))
+            outcome["reason"] = asyncio.run(
+                _probe(address, host, port, timeout_s, worker_timeout_s)
+            )
         except TimeoutError:
             outcome["reason"] = f"no answer within {timeout_s:g} s"
         except OSError as exc:
@@ -251,31 +340,40 @@ def _probe_within(address: str, host: str, port: int, timeout_s: float) -> str |
 
     thread = threading.Thread(target=target, name="orl-dask-probe", daemon=True)
     thread.start()
-    thread.join(timeout_s + 1.0)
+    thread.join(timeout_s + worker_timeout_s + 1.0)
     if thread.is_alive() or "reason" not in outcome:
         return f"no answer within {timeout_s:g} s"
     return outcome["reason"]
 
 
-def check_dask_address(address: str, timeout_s: float = DASK_TIMEOUT_S) -> None:
-    """Refuse ``address`` unless a Dask scheduler answers there within ``timeout_s`` seconds.
+def check_dask_address(
+    address: str,
+    timeout_s: float = DASK_TIMEOUT_S,
+    worker_timeout_s: float = DASK_WORKER_TIMEOUT_S,
+) -> None:
+    """Refuse ``address`` unless a Dask scheduler answers there within ``timeout_s`` seconds
+    and has a worker within ``worker_timeout_s`` seconds more.
 
     Raises ``ConfigError`` with field ``dask`` when the address is not
     ``tcp://HOST:PORT`` (or ``tls://``), when nothing (or something other than a
-    scheduler) answers in time, or when the ``distributed`` package is not installed.
-    Returns in about ``timeout_s`` seconds at most, whatever the network does.
+    scheduler) answers in time, when no worker joins in time, or when the
+    ``distributed`` package is not installed. Returns within about
+    ``timeout_s + worker_timeout_s`` seconds, whatever the network does.
     """
     if not isinstance(address, str):
         raise ConfigError("dask", DASK_ACCEPTS, address)
     match = _ADDRESS.fullmatch(address.strip())
     if match is None or not 1 <= int(match["port"]) <= 65535:
         raise ConfigError("dask", DASK_ACCEPTS, address)
-    if not (isinstance(timeout_s, int | float) and timeout_s > 0):
-        raise ValueError(f"timeout_s must be > 0, got {timeout_s!r}")
+    for name, value in (("timeout_s", timeout_s), ("worker_timeout_s", worker_timeout_s)):
+        if isinstance(value, bool) or not (isinstance(value, int | float) and value > 0):
+            raise ValueError(f"{name} must be > 0, got {value!r}")
     _import_distributed(address)
     host = match["host"].strip("[]")
     with _quiet_distributed():
-        reason = _probe_within(address.strip(), host, int(match["port"]), float(timeout_s))
+        reason = _probe_within(
+            address.strip(), host, int(match["port"]), float(timeout_s), float(worker_timeout_s)
+        )
     if reason is not None:
         raise ConfigError("dask", DASK_ACCEPTS, f"{address}: {reason}")
 
@@ -293,20 +391,21 @@ def run_on_dask(
     address: str,
     on_result: Callable[[int, R], Any] | None = None,
     timeout_s: float = DASK_TIMEOUT_S,
+    worker_timeout_s: float = DASK_WORKER_TIMEOUT_S,
 ) -> list[R]:
     """``run_tasks`` on the Dask scheduler at ``address``: one task per payload.
 
     The address is checked first (``check_dask_address``: ``ConfigError`` when
-    malformed or unreachable). ``fn`` and the payloads are pickled by reference, so
-    the workers need the same ``orlcli`` installed. Results come back in payload order;
-    ``on_result`` sees each as it arrives. A task that raises re-raises here, after
-    the other tasks are cancelled; on Ctrl-C (or any error) the outstanding tasks are
-    cancelled too, and results already handed to ``on_result`` stay delivered. A
-    lost connection while running is a ``RunError``.
+    malformed, unreachable, or without a worker). ``fn`` and the payloads are pickled
+    by reference, so the workers need the same ``orlcli`` installed. Results come back
+    in payload order; ``on_result`` sees each as it arrives. A task that raises
+    re-raises here, after the other tasks are cancelled; on Ctrl-C (or any error) the
+    outstanding tasks are cancelled too, and results already handed to ``on_result``
+    stay delivered. A scheduler lost while running is a ``RunError``, in one line.
     """
     if not payloads:
         return []
-    check_dask_address(address, timeout_s)
+    check_dask_address(address, timeout_s, worker_timeout_s)
     distributed = _import_distributed(address)
     results: list[Any] = [None] * len(payloads)
     with _quiet_distributed():
@@ -315,16 +414,31 @@ def run_on_dask(
         except Exception as exc:  # the scheduler went away since the check
             raise RunError(f"cannot connect to the Dask scheduler at {address}: {exc}") from exc
         pending: dict[Any, int] = {}
+
+        def lost() -> RunError:
+            return RunError(
+                f"lost the Dask scheduler at {address} with {len(pending)} of "
+                f"{len(payloads)} tasks unfinished"
+            )
+
         try:
-            for i, payload in enumerate(payloads):
-                future = client.submit(fn, payload, key=_task_key(fn, i, payload), pure=False)
-                pending[future] = i
+            try:
+                for i, payload in enumerate(payloads):
+                    future = client.submit(fn, payload, key=_task_key(fn, i, payload), pure=False)
+                    pending[future] = i
+            except (OSError, distributed.comm.CommClosedError) as exc:
+                raise lost() from exc
             for future in distributed.as_completed(list(pending), loop=client.loop):
+                # The client cancels every future when the scheduler goes away; a task
+                # that raised is in state "error" and re-raises its own exception below.
+                if future.cancelled():
+                    raise lost()
                 i = pending.pop(future)
                 try:
                     results[i] = future.result()
-                except distributed.comm.CommClosedError as exc:
-                    raise RunError(f"lost the Dask scheduler at {address}: {exc}") from exc
+                except CancelledError as exc:  # cancelled between the check and here
+                    pending[future] = i
+                    raise lost() from exc
                 future.release()  # the cluster may drop the result now
                 if on_result is not None:
                     on_result(i, results[i])

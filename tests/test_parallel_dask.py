@@ -9,13 +9,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import signal
 import socket
+import subprocess
 import sys
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
 
 import pytest
 
-from orlcli.errors import ConfigError
+from orlcli.errors import ConfigError, RunError
 from orlcli.experiments.doublepole import DoublePoleConfig, run_trial, trial_specs
 from orlcli.parallel import check_dask_address, run_tasks
 
@@ -201,3 +208,305 @@ def test_ctrl_c_in_a_real_process_stops_promptly(dask_scheduler: str) -> None:
     assert proc.returncode == 130, err
     assert time.monotonic() - started < 5  # not the ~10 s the 40 x 0.5 s tasks would take
     assert out.strip().endswith("interrupted")
+
+
+# ----------------------------------------------------------------------------- faults
+
+
+def _sweep(*extra: str, slow: bool = False) -> list[str]:
+    """A quick doublepole sweep; ``slow``: trials of about a second, that never balance."""
+    return [
+        "doublepole",
+        "--optimizer",
+        "random",
+        "--theta-max",
+        "0.001" if slow else "10",
+        "--trials",
+        "12" if slow else "4",
+        "--budget",
+        "300000" if slow else "300",
+        "--seed",
+        "1",
+        "--no-plots",
+        "-q",
+        *extra,
+    ]
+
+
+def _idle_cluster() -> Any:
+    """A real scheduler, on loopback, that no worker joins until ``scale`` says so."""
+    return distributed.LocalCluster(
+        n_workers=0, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=None
+    )
+
+
+#: Another cluster on this machine may hold distributed's default HTTP port: it picks another.
+_BUSY_PORT = pytest.mark.filterwarnings("ignore:Port .* is already in use:UserWarning")
+
+
+@pytest.fixture(scope="module")
+def idle_scheduler() -> Iterator[str]:
+    with _idle_cluster() as local:
+        yield local.scheduler_address
+
+
+@pytest.mark.slow
+@_BUSY_PORT
+def test_a_scheduler_without_workers_is_refused_after_the_worker_timeout(
+    idle_scheduler: str,
+) -> None:
+    started = time.monotonic()
+    with pytest.raises(ConfigError) as info:
+        check_dask_address(idle_scheduler, timeout_s=3, worker_timeout_s=1)
+    assert 1 <= time.monotonic() - started < 1 + 3
+    assert info.value.field == "dask"
+    assert "no workers joined it within 1 s" in info.value.message()
+    # run_tasks checks the same way, instead of waiting forever for a worker
+    with pytest.raises(ConfigError) as info:
+        run_tasks(math.sqrt, [1.0], dask_address=idle_scheduler, dask_worker_timeout_s=1)
+    assert "no workers joined it within 1 s" in info.value.message()
+
+
+@pytest.mark.slow
+@_BUSY_PORT
+def test_dask_timeout_bounds_the_wait_for_workers_on_the_cli(
+    idle_scheduler: str, runner, tmp_path
+) -> None:
+    from orlcli.cli.app import app
+
+    out = tmp_path / "never"
+    started = time.monotonic()
+    argv = _sweep("--dask", idle_scheduler, "--dask-timeout", "1.5", "--out", str(out))
+    result = runner.invoke(app, argv)
+    assert time.monotonic() - started < 1.5 + 5
+    assert result.exit_code == 2, result.output
+    (line,) = result.stderr.strip().splitlines()
+    assert "--dask" in line and idle_scheduler in line
+    assert "no workers joined it within 1.5 s" in line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("seconds", ["0", "-1", "nan", "inf", "1e9", "soon"])
+def test_a_bad_dask_timeout_exits_2(runner, tmp_path, seconds: str) -> None:
+    from orlcli.cli.app import app
+
+    out = tmp_path / "never"
+    result = runner.invoke(app, _sweep("--dask-timeout", seconds, "--out", str(out)))
+    assert result.exit_code == 2, result.output
+    assert "--dask-timeout" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_dask_timeout_may_differ_on_resume(runner, tmp_path) -> None:
+    # How long to wait for a cluster is not part of the experiment, like --workers.
+    from orlcli.cli.app import app
+
+    out = tmp_path / "run"
+    result = runner.invoke(app, _sweep("--workers", "1", "--out", str(out)))
+    assert result.exit_code == 0, result.output
+    lines = (out / "trials.jsonl").read_text().splitlines()
+    (out / "trials.jsonl").write_text("\n".join(lines[:2]) + "\n")  # one trial finished
+    result = runner.invoke(
+        app,
+        [
+            "doublepole",
+            "-q",
+            "--no-plots",
+            "--workers",
+            "1",
+            "--dask-timeout",
+            "5",
+            "--resume",
+            str(out),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+
+
+@pytest.mark.slow
+@_BUSY_PORT
+def test_a_worker_that_joins_in_time_is_waited_for() -> None:
+    with _idle_cluster() as local:
+        joining = threading.Timer(0.5, local.scale, args=(1,))
+        joining.start()
+        try:
+            check_dask_address(local.scheduler_address, timeout_s=5, worker_timeout_s=30)
+        finally:
+            joining.join()
+        assert run_tasks(math.sqrt, [4.0], dask_address=local.scheduler_address) == [2.0]
+
+
+#: A scheduler and one worker in a process of their own, so that a test can kill them.
+_CLUSTER = """
+import time, distributed
+with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+        protocol="tcp", host="127.0.0.1", dashboard_address=None) as local:
+    print(local.scheduler_address, flush=True)
+    while True:
+        time.sleep(1)
+"""
+
+
+@pytest.fixture
+def doomed_scheduler() -> Iterator[tuple[str, subprocess.Popen]]:
+    """The address of a scheduler in a process (group) of its own, and that process."""
+    cluster = subprocess.Popen(
+        [sys.executable, "-c", _CLUSTER], stdout=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        assert cluster.stdout is not None
+        yield cluster.stdout.readline().strip(), cluster
+    finally:
+        if cluster.poll() is None:
+            os.killpg(cluster.pid, signal.SIGKILL)
+        cluster.wait(timeout=30)
+
+
+def _kill(cluster: subprocess.Popen) -> None:
+    os.killpg(cluster.pid, signal.SIGKILL)
+    cluster.wait(timeout=30)
+
+
+@pytest.mark.slow
+def test_a_scheduler_lost_mid_run_is_a_run_error_and_distributed_stays_quiet(
+    doomed_scheduler, capfd
+) -> None:
+    address, cluster = doomed_scheduler
+    delivered: list[int] = []
+
+    def kill_after_the_first(i: int, _r: object) -> None:
+        delivered.append(i)
+        if len(delivered) == 1:
+            _kill(cluster)
+
+    capfd.readouterr()
+    started = time.monotonic()
+    with pytest.raises(RunError) as info:
+        run_tasks(time.sleep, [0.2] * 20, on_result=kill_after_the_first, dask_address=address)
+    assert time.monotonic() - started < 20
+    assert str(info.value).startswith(f"lost the Dask scheduler at {address} with ")
+    assert str(info.value).endswith(" of 20 tasks unfinished")
+    assert 1 <= len(delivered) < 20
+    captured = capfd.readouterr()
+    assert (captured.out, captured.err) == ("", "")  # no log lines, no tracebacks
+
+
+@pytest.mark.slow
+def test_a_scheduler_lost_mid_run_gives_one_line_and_exit_1(doomed_scheduler, tmp_path) -> None:
+    from orltest import orl_command
+
+    address, cluster = doomed_scheduler
+    out = tmp_path / "lost"
+    log = out / "trials.jsonl"
+    run = subprocess.Popen(
+        [*orl_command(), *_sweep("--dask", address, "--out", str(out), slow=True)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not (log.exists() and '"kind":"trial"' in log.read_text()):
+            assert run.poll() is None, run.communicate()
+            assert time.monotonic() < deadline, "no finished trial within 120 s"
+            time.sleep(0.05)
+        _kill(cluster)
+        _, stderr = run.communicate(timeout=120)
+    finally:
+        run.kill()
+    assert run.returncode == 1, stderr
+    (line,) = stderr.strip().splitlines()
+    assert line.startswith(f"orl doublepole: error: lost the Dask scheduler at {address} with ")
+    assert '"kind":"trial"' in log.read_text()  # the finished trials stay for --resume
+
+
+@contextmanager
+def _junk_listener(payload: bytes) -> Iterator[str]:
+    """A TCP server on loopback that answers every connection with ``payload``."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+    connections: list[socket.socket] = []
+
+    def serve() -> None:
+        while True:
+            try:
+                connection, _ = server.accept()
+            except OSError:  # closed: the test is over
+                return
+            connections.append(connection)
+            try:
+                connection.sendall(payload)
+            except OSError:
+                pass
+
+    threading.Thread(target=serve, daemon=True).start()
+    try:
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    finally:
+        server.close()
+        for connection in connections:
+            connection.close()
+
+
+def _n(value: int) -> bytes:
+    """One of distributed's 8-byte lengths."""
+    return value.to_bytes(8, sys.byteorder)
+
+
+def _message(body: bytes) -> bytes:
+    return _n(len(body)) + body
+
+
+JUNK = {
+    "eight 0xff bytes": b"\xff" * 8,
+    "an HTTP reply": b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n",
+    "an SSH banner": b"SSH-2.0-OpenSSH_9.2\r\n",
+    "a small length, then garbage": _message(b"\xc1" * 32),
+    "a frame count of 2**60": _message(_n(2**60) + _n(1)),
+    "a first frame of 2**62 bytes": _message(_n(1) + _n(2**62)),
+    "msgpack that is no handshake": _message(_n(1) + _n(4) + b"\x93\x01\x02\x03"),
+}
+
+
+@pytest.mark.parametrize("payload", list(JUNK.values()), ids=list(JUNK))
+def test_a_listener_speaking_another_protocol_is_refused_at_once(payload: bytes) -> None:
+    with _junk_listener(payload) as address:
+        started = time.monotonic()
+        with pytest.raises(ConfigError) as info:
+            check_dask_address(address, timeout_s=10)
+        assert time.monotonic() - started < 3  # refused on its first bytes, not at the timeout
+    message = info.value.message()
+    assert info.value.field == "dask" and "not a Dask scheduler" in message
+    assert "MemoryError" not in message and "allocate" not in message
+
+
+@pytest.mark.slow
+def test_a_listener_that_stops_mid_length_is_refused_within_the_timeout() -> None:
+    with _junk_listener(b"\x00" * 4) as address:
+        with pytest.raises(ConfigError) as info:
+            check_dask_address(address, timeout_s=1.5)
+    assert "no answer within 1.5 s" in info.value.message()
+
+
+def test_a_junk_listener_exits_2_on_the_cli(runner, tmp_path) -> None:
+    from orlcli.cli.app import app
+
+    out = tmp_path / "never"
+    with _junk_listener(b"\xff" * 8) as address:
+        result = runner.invoke(app, _sweep("--dask", address, "--out", str(out)))
+    assert result.exit_code == 2, result.output
+    (line,) = result.stderr.strip().splitlines()
+    assert "--dask" in line and address in line and "not a Dask scheduler" in line
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_a_dask_worker_is_not_a_scheduler(dask_scheduler: str) -> None:
+    from distributed.scheduler import Scheduler
+
+    (scheduler,) = [s for s in Scheduler._instances if s.address == dask_scheduler]
+    worker = next(iter(scheduler.workers))
+    with pytest.raises(ConfigError) as info:
+        check_dask_address(worker, timeout_s=5)
+    assert "not a Dask scheduler" in info.value.message()

@@ -129,11 +129,19 @@ class RunDir:
                 "out", "an empty or new directory, or an existing one with --force", str(self.path)
             )
         self.staging = self.path / STAGING_NAME
-        shutil.rmtree(self.staging, ignore_errors=True)  # left by a killed run; we hold the lock
+        # left by a killed run (we hold the lock), or not a directory at all
+        if self.staging.is_symlink() or self.staging.is_file():
+            self.staging.unlink()
+        shutil.rmtree(self.staging, ignore_errors=True)
         self.staging.mkdir()
 
     def _take_lock(self, command: str) -> None:
-        handle = open(self.path / LOCK_NAME, "a+", encoding="utf-8")  # noqa: SIM115
+        try:
+            handle = open(self.path / LOCK_NAME, "a+", encoding="utf-8")  # noqa: SIM115
+        except OSError as error:  # e.g. a directory of that name
+            raise ConfigError(
+                "out", f"a directory whose {LOCK_NAME} orl can lock", f"{self.path}: {error}"
+            ) from None
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -187,8 +195,14 @@ class RunDir:
                 pass
 
     def close(self) -> None:
-        """Release the lock (the lock file stays; it is ignored when checking emptiness)."""
+        """Release the lock (the lock file stays; it is ignored when checking emptiness).
+
+        The file is emptied first, so it names a holder only while one holds it. Removing
+        it instead would let a run lock a file that a later run no longer sees.
+        """
         if self._lock is not None:
+            self._lock.truncate(0)
+            self._lock.flush()
             fcntl.flock(self._lock, fcntl.LOCK_UN)
             self._lock.close()
             self._lock = None
