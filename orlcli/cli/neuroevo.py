@@ -16,8 +16,10 @@ import typer
 
 from orlcli.cli.common import check_dask, execute, run_seed
 from orlcli.cli.options import (
+    DASK_TIMEOUT_DEFAULT,
     CommonOptions,
     DaskOption,
+    DaskTimeoutOption,
     ResumeOption,
     WorkersOption,
     common_options,
@@ -57,6 +59,7 @@ def neuroevo(
     test_episodes: count_option("Random-start test episodes per solution (or --evaluate).") = 100,
     workers: WorkersOption = None,
     dask: DaskOption = None,
+    dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
     resume: ResumeOption = None,
     evaluate: unset_option(
         Path, "Re-test the saved policy FILE from --test-episodes random starts."
@@ -89,7 +92,7 @@ def neuroevo(
         trials=trials,
         test_episodes=test_episodes,
     )
-    check_dask(dask)
+    check_dask(dask, dask_timeout)
     config = replace(config, seed=run_seed(common, resume))  # bad input drew no seed
 
     def run(ctx):

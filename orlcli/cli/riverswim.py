@@ -8,8 +8,10 @@ import typer
 
 from orlcli.cli.common import check_dask, execute, run_seed
 from orlcli.cli.options import (
+    DASK_TIMEOUT_DEFAULT,
     CommonOptions,
     DaskOption,
+    DaskTimeoutOption,
     ResumeOption,
     WorkersOption,
     common_options,
@@ -48,6 +50,7 @@ def riverswim(
     ) = "log:200",
     workers: WorkersOption = None,
     dask: DaskOption = None,
+    dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
     resume: ResumeOption = None,
     *,
     common: CommonOptions,
@@ -73,7 +76,7 @@ def riverswim(
         seed=run_seed(common, resume),
     )
     n_workers = resolve_workers(workers)
-    check_dask(dask)
+    check_dask(dask, dask_timeout)
     code = execute(
         COMMAND,
         common,

@@ -10,7 +10,16 @@ from typing import Annotated
 import typer
 
 from orlcli.cli.common import check_dask, execute, run_seed
-from orlcli.cli.options import CommonOptions, ResumeOption, common_options, parse_count
+from orlcli.cli.options import (
+    DASK_TIMEOUT_DEFAULT,
+    CommonOptions,
+    DaskOption,
+    DaskTimeoutOption,
+    ResumeOption,
+    common_options,
+    count_option,
+    parse_count,
+)
 
 
 @common_options
@@ -64,18 +73,9 @@ def shape(
     step_exponent: Annotated[
         float, typer.Option(help="omega in the Q-learning step size 1/N(s,a)^omega, in (0.5, 1].")
     ] = 0.6,
-    workers: Annotated[
-        int,
-        typer.Option(parser=parse_count, help="Processes for the learning runs (same results)."),
-    ] = 1,
-    dask: Annotated[
-        str | None,
-        typer.Option(
-            help="Run the learning runs on the Dask scheduler at tcp://HOST:PORT (pip install "
-            '-e ".[dask]"); results equal a local run.',
-            show_default=False,
-        ),
-    ] = None,
+    workers: count_option("Processes for the learning runs (same results).") = 1,
+    dask: DaskOption = None,
+    dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
     resume: ResumeOption = None,
     *,
     common: CommonOptions,
@@ -104,7 +104,7 @@ def shape(
     )  # every input error comes before a seed is drawn (and announced)
     check_workers(workers)
     problem = load_problem(config)
-    check_dask(dask)
+    check_dask(dask, dask_timeout)
     config = replace(config, seed=run_seed(common, resume))
     code = execute(
         "shape",
