@@ -2,6 +2,8 @@
 
 ``CMAES`` runs pycma on a private generator with its files switched off;
 ``BoxedCMAES`` keeps candidates inside a box by redrawing (the double-pole protocol).
+``orlcli.algos.batch_cmaes`` is the same algorithm without the active update, for many
+trials at once.
 """
 
 from __future__ import annotations
@@ -108,8 +110,10 @@ class BoxedCMAES(CMAES):
         popsize: int | None = None,
         honour_stop: bool = True,
         flat_sigma_increase: bool = False,
+        active: bool = True,
         options: dict[str, Any] | None = None,
     ) -> None:
+        options = {**(options or {}), "CMA_active": bool(active)}
         super().__init__(x0, sigma0, seed, popsize=popsize, options=options)
         self.flat_sigma_increase = flat_sigma_increase
         self.flat_generations = 0  # generations whose best equals their ceil(0.7 lambda)-th best

@@ -114,6 +114,22 @@ def doublepole(
             "does (pycma 4 does not; needed to leave the plateau at small --sigma0).",
         ),
     ] = False,
+    cma_engine: Annotated[
+        str | None,
+        typer.Option(
+            help="CMA-ES engine: batch (a setting's trials in lockstep) or pycma (one trial at "
+            "a time). Default: batch, or pycma with --cma-active or --cma-stop.",
+            show_default=False,
+        ),
+    ] = None,
+    cma_active: Annotated[
+        bool,
+        typer.Option(
+            "--cma-active/--no-cma-active",
+            help="CMA-ES with pycma's active covariance update (pycma's default; the paper's "
+            "Shark 2.3 CMA-ES had none); implies --cma-engine pycma.",
+        ),
+    ] = False,
     workers: WorkersOption = None,
     dask: DaskOption = None,
     dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
@@ -130,6 +146,7 @@ def doublepole(
     resume log) and figure1.png.
     """
     from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
+    from orlcli.output.console_doublepole import render as render_table
     from orlcli.output.figures_doublepole import figures
 
     exit_if_replay(ctx, replay, render, max_frames, common)  # --replay trains nothing
@@ -145,6 +162,8 @@ def doublepole(
         max_redraws=max_redraws,
         cma_stop=cma_stop,
         flat_escape=flat_escape,
+        cma_engine=cma_engine,
+        cma_active=cma_active,
         seed=run_seed(common, resume),
         **lists,
     )
@@ -157,42 +176,10 @@ def doublepole(
             config, workers=n_workers, progress=ctx.progress, log=ctx.trial_log(), dask_address=dask
         ),
         figures=figures,
-        render=_render,
+        render=render_table,
         resume_dir=resume,
     )
     raise typer.Exit(code)
-
-
-def _render(console, result) -> None:
-    from orlcli.output.console import fmt, table
-
-    rows = [
-        [
-            s.label,
-            f"{s.successes}/{s.trials}",
-            f"{fmt(s.success_rate, 3)} [{fmt(s.ci_low, 3)}, {fmt(s.ci_high, 3)}]",
-            "n/a" if s.paper_successes is None else f"{s.paper_successes}/500",
-            "n/a" if s.paper_p_value is None else fmt(s.paper_p_value, 3),
-            "n/a" if s.episodes_median_solved is None else fmt(s.episodes_median_solved),
-        ]
-        for s in result.settings
-    ]
-    out = table(
-        "Table 1 (rate with Wilson 95% CI; p: Fisher's exact test, ours vs the paper)",
-        ["setting", "successes", "rate [95% CI]", "paper", "p", "median episodes"],
-        rows,
-    )
-    # Fold, never cut, a long label: "theta_max=0.001" and "theta_max=0.01" must stay apart.
-    out.columns[0].overflow = "fold"
-    console.print(out)
-    fallbacks = sum(s.fallbacks for s in result.settings)
-    redraws = sum(s.redraws for s in result.settings)
-    if redraws or fallbacks:
-        console.print(
-            f"CMA-ES: {redraws} candidates outside [-50,50]^6 redrawn (no episode spent), "
-            f"{fallbacks} clipped into the box after --max-redraws redraws.",
-            highlight=False,
-        )
 
 
 def register(app: typer.Typer) -> None:

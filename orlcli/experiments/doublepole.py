@@ -7,20 +7,25 @@ Protocol (Heidrich-Meisner & Igel 2008; docs/doublepole.md "What runs"):
   with a step size ``alpha`` and an initial ``nac_sigma``;
 - a setting runs ``trials`` independent trials; a trial has a budget of ``budget``
   episodes and succeeds at its first 1000-step episode;
-- CMA-ES (pycma): theta0 = 0, lambda = 6, mu = 3, other settings at pycma's
-  defaults; a candidate outside [-50, 50]^6 is redrawn and costs no episode
-  (``BoxedCMAES``, with bounded redrawing and a counted clipping fallback);
-  pycma's own termination criteria are ignored by default (``cma_stop``), so
-  every trial has the whole budget, as in the paper: honoured, ``tolfun`` ends
-  every trial at sigma0 <= 0.01 after one generation (all six candidates
-  balance the same 5 steps), where the paper solves 151 and 172 of 500;
-  ``flat_escape`` adds the flat-fitness step-size increase of Hansen's reference
-  code, without which pycma rarely leaves that plateau (see docs/paper.md);
+- CMA-ES: theta0 = 0, lambda = 6, mu = 3, pycma's algorithm and defaults but
+  without the active covariance update (``cma_active``, off as in the paper's
+  Shark 2.3); a candidate outside [-50, 50]^6 is redrawn and costs no episode
+  (bounded redrawing with a counted clipping fallback). Two engines run it
+  (``cma_engine``): "batch" (``orlcli.algos.batch_cmaes``) runs ``CMA_CHUNK``
+  trials of a setting in lockstep as one task, "pycma" runs pycma itself one trial
+  per task (``BoxedCMAES``), and alone has the active update and pycma's own
+  termination criteria (``cma_stop``). These are ignored by default, so every trial
+  has the whole budget, as in the paper: honoured, ``tolfun`` ends every trial at
+  sigma0 <= 0.01 after one generation (all six candidates balance the same 5
+  steps), where the paper solves 151 and 172 of 500; ``flat_escape`` adds the
+  flat-fitness step-size increase of Hansen's reference code (docs/paper.md);
 - random search draws theta uniformly from [-theta_max, theta_max]^6;
 - eNAC (``orlcli.algos.enac``) starts at theta = 0, or uniformly in the ball of
   radius ``start_radius`` around the paper's theta* (Fig. 1d); each update runs
   the deterministic policy once (its fitness) and ``nac_episodes`` stochastic
-  episodes, and every one of them is an episode of the budget.
+  episodes, and every one of them is an episode of the budget. A trial runs in one
+  compiled call (``orlcli.algos.enac_kernel``), bit for bit the ask/tell loop of
+  ``EpisodicNAC`` over ``LinearPolicyEvaluator``.
 
 Seeds. The trials of a setting come from stream (optimizer, crc32 of the setting's
 label) of the run seed, so a setting's trials are the same whichever other settings
@@ -40,8 +45,9 @@ from typing import Any
 
 import numpy as np
 
+from orlcli.algos.batch_cmaes import BatchCMAES, run_lockstep
 from orlcli.algos.cmaes import BoxedCMAES
-from orlcli.algos.enac import EpisodicNAC
+from orlcli.algos.enac_kernel import run_enac_trial
 from orlcli.algos.random_search import RandomSearch
 from orlcli.algos.search import Evaluation, run_search
 from orlcli.envs import doublepole
@@ -93,6 +99,11 @@ PAPER_TRIALS = 500
 STREAM = {OptimizerName.CMA: 1, OptimizerName.RANDOM: 2, OptimizerName.NAC: 3}
 #: CMA-ES population and parent number (the paper's lambda and mu).
 CMA_POPSIZE = 6
+#: The CMA-ES engines: pycma's algorithm batched over trials, or pycma itself.
+CMA_ENGINES = ("batch", "pycma")
+#: Trials of a CMA-ES setting per task of the batched engine (a setting of 500 is 10 tasks,
+#: so two workers share it and an interrupted run resumes within it).
+CMA_CHUNK = 50
 #: Random-search candidates scored per kernel call (does not change the search).
 RANDOM_BATCH = 100
 
@@ -166,6 +177,8 @@ class DoublePoleConfig:
     max_redraws: int = 1000  # CMA-ES redraws of one outside candidate before clipping it
     cma_stop: bool = False  # end a CMA-ES trial on pycma's own termination criteria
     flat_escape: bool = False  # CMA-ES: enlarge sigma after a flat generation (purecmaes.m)
+    cma_engine: str | None = None  # "batch" or "pycma"; None: pycma if cma_active or cma_stop
+    cma_active: bool = False  # CMA-ES with pycma's active covariance update (pycma only)
     seed: int = 0  # run seed; every draw derives from it
 
     RESOLVED = ("settings_count",)
@@ -204,6 +217,18 @@ class DoublePoleConfig:
             raise ConfigError("max_redraws", "an integer from 0 to 1e6", self.max_redraws)
         if not 0 <= self.seed <= 2**32 - 1:
             raise ConfigError("seed", "an integer from 0 to 2^32-1", self.seed)
+        engine = self.cma_engine
+        if engine is None:
+            engine = "pycma" if self.cma_active or self.cma_stop else "batch"
+        if engine not in CMA_ENGINES:
+            raise ConfigError("cma_engine", "batch or pycma", engine)
+        object.__setattr__(self, "cma_engine", engine)
+        needs_pycma = {"cma_active": "active update", "cma_stop": "pycma termination criteria"}
+        for name, what in needs_pycma.items():
+            if engine == "batch" and getattr(self, name):
+                raise ConfigError(
+                    name, f"only --cma-engine pycma (the batched engine has no {what})"
+                )
 
     @property
     def settings(self) -> tuple[Setting, ...]:
@@ -231,7 +256,9 @@ class LinearPolicyEvaluator:
     A candidate is theta (6 columns), or (theta, sigma) (7 columns) for eNAC: sigma
     = 0 is the deterministic policy, sigma > 0 the Gaussian one, whose exploration
     noise comes from ``noise_rng``. Fitness is -steps (pycma minimises); records are
-    ``(steps, grad_sum)`` with grad_sum None for deterministic episodes.
+    ``(steps, grad_sum)`` with grad_sum None for deterministic episodes. ``run_search``
+    over ``EpisodicNAC`` with this evaluator is the reference that the compiled
+    ``run_nac_trial`` equals.
     """
 
     def __init__(self, noise_rng: np.random.Generator | None = None) -> None:
@@ -280,6 +307,8 @@ class TrialSpec:
     max_redraws: int
     cma_stop: bool
     flat_escape: bool
+    cma_engine: str
+    cma_active: bool
     nac_episodes: int
     start_radius: float | None
 
@@ -313,7 +342,7 @@ class TrialResult:
     flat_generations: int  # CMA-ES generations with best fitness = ceil(0.7 lambda)-th best
     skipped_updates: int  # eNAC updates skipped because the regression was not finite
     curve: tuple[tuple[int, int], ...]  # (episode, best steps so far) where the best rose
-    wall_s: float  # timing only: differs between runs
+    wall_s: float  # timing only (batched CMA-ES: from its batch's start); differs between runs
 
     @property
     def setting(self) -> Setting:
@@ -387,6 +416,8 @@ def trial_specs(config: DoublePoleConfig) -> list[TrialSpec]:
                     config.max_redraws,
                     config.cma_stop,
                     config.flat_escape,
+                    str(config.cma_engine),
+                    config.cma_active,
                     config.nac_episodes,
                     config.start_radius,
                 )
@@ -414,9 +445,13 @@ def best_so_far_curve(steps: Sequence[int]) -> tuple[tuple[int, int], ...]:
 
 def run_trial(spec: TrialSpec) -> TrialResult:
     """One trial of one setting (module-level, so worker processes can run it)."""
-    started = time.perf_counter()
-    opt_seq, noise_seq, start_seq = np.random.SeedSequence(spec.seed).spawn(3)
     name = OptimizerName(spec.setting.optimizer)
+    if name is OptimizerName.CMA and spec.cma_engine == "batch":
+        return run_batch(TrialBatch((spec,))).trials[0]
+    if name is OptimizerName.NAC:
+        return run_nac_trial(spec)
+    started = time.perf_counter()
+    opt_seq = np.random.SeedSequence(spec.seed).spawn(3)[0]
     evaluator = LinearPolicyEvaluator()
     optimizer: Any
     if name is OptimizerName.CMA:
@@ -429,21 +464,12 @@ def run_trial(spec: TrialSpec) -> TrialResult:
             popsize=CMA_POPSIZE,
             honour_stop=spec.cma_stop,
             flat_sigma_increase=spec.flat_escape,
+            active=spec.cma_active,
         )
-    elif name is OptimizerName.RANDOM:
+    else:
         optimizer = RandomSearch(
             doublepole.N_STATE, spec.setting.value, generator(opt_seq), RANDOM_BATCH
         )
-    else:
-        theta0 = np.zeros(doublepole.N_STATE)
-        if spec.start_radius is not None:
-            center = np.array(doublepole.THETA_STAR)
-            theta0 = uniform_in_ball(generator(start_seq), center, spec.start_radius)
-        assert spec.setting.nac_sigma is not None
-        optimizer = EpisodicNAC(
-            theta0, spec.setting.nac_sigma, spec.setting.value, spec.nac_episodes
-        )
-        evaluator = LinearPolicyEvaluator(generator(noise_seq))
     search = run_search(optimizer, evaluator, spec.budget)
     steps = [r[0] for r in search.records]
     return TrialResult(
@@ -464,6 +490,140 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         curve=best_so_far_curve(steps),
         wall_s=time.perf_counter() - started,
     )
+
+
+def run_nac_trial(spec: TrialSpec) -> TrialResult:
+    """One eNAC trial in one compiled call (``orlcli.algos.enac_kernel.run_enac_trial``).
+
+    The trial is bit for bit the one ``run_search`` gives over ``EpisodicNAC`` and
+    ``LinearPolicyEvaluator`` with the same start and noise generator.
+    """
+    started = time.perf_counter()
+    _opt_seq, noise_seq, start_seq = np.random.SeedSequence(spec.seed).spawn(3)
+    theta0 = np.zeros(doublepole.N_STATE)
+    if spec.start_radius is not None:
+        center = np.array(doublepole.THETA_STAR)
+        theta0 = uniform_in_ball(generator(start_seq), center, spec.start_radius)
+    assert spec.setting.nac_sigma is not None
+    trial = run_enac_trial(
+        theta0,
+        spec.setting.nac_sigma,
+        spec.setting.value,
+        spec.nac_episodes,
+        spec.budget,
+        generator(noise_seq),
+    )
+    return TrialResult(
+        optimizer=OptimizerName.NAC.value,
+        value=spec.setting.value,
+        nac_sigma=spec.setting.nac_sigma,
+        trial=spec.trial,
+        seed=spec.seed,
+        solved=trial.solved,
+        episodes=trial.episodes,
+        best_steps=trial.best_steps,
+        theta_best=trial.theta_best,
+        stop_reason=trial.stop_reason,
+        redraws=0,
+        fallbacks=0,
+        flat_generations=0,
+        skipped_updates=trial.skipped_updates,
+        curve=trial.curve,
+        wall_s=time.perf_counter() - started,
+    )
+
+
+@dataclass(frozen=True)
+class TrialBatch:
+    """A picklable task: consecutive trials of one CMA-ES setting, for the batched engine."""
+
+    trials: tuple[TrialSpec, ...]
+
+    @property
+    def key(self) -> str:
+        """The resume-log key of the batch: ``<setting label> #<first>-<last>``."""
+        first, last = self.trials[0], self.trials[-1]
+        return f"{first.setting.label} #{first.trial}-{last.trial}"
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """The trials of a ``TrialBatch``, as the trial log holds them under the batch's key."""
+
+    trials: tuple[TrialResult, ...]
+
+
+def run_batch(batch: TrialBatch) -> BatchResult:
+    """The batch's CMA-ES trials in lockstep, each from its own seed as ``run_trial`` seeds it.
+
+    Each trial draws from the generator ``BoxedCMAES`` would build from its seed, and
+    no trial's arithmetic depends on the others', so a trial's result is the same in
+    any batch. ``wall_s`` is the time from the batch's start to the trial's end.
+    """
+    first = batch.trials[0]
+    generators = [generator(np.random.SeedSequence(t.seed).spawn(3)[0]) for t in batch.trials]
+    optimizer = BatchCMAES(
+        np.zeros(doublepole.N_STATE),
+        first.setting.value,
+        generators,
+        bound=doublepole.BOX,
+        max_redraws=first.max_redraws,
+        popsize=CMA_POPSIZE,
+        flat_sigma_increase=first.flat_escape,
+    )
+
+    def evaluate(thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        steps = doublepole.rollout_linear(thetas)
+        return -steps.astype(np.float64), steps >= doublepole.MAX_STEPS
+
+    done = run_lockstep(optimizer, evaluate, first.budget)
+    return BatchResult(
+        tuple(
+            TrialResult(
+                optimizer=OptimizerName.CMA.value,
+                value=spec.setting.value,
+                nac_sigma=None,
+                trial=spec.trial,
+                seed=spec.seed,
+                solved=t.solved,
+                episodes=t.evaluations,
+                best_steps=int(-t.f_best),
+                theta_best=tuple(float(v) for v in t.x_best),
+                stop_reason="solved" if t.solved else "budget",
+                redraws=t.redraws,
+                fallbacks=t.fallbacks,
+                flat_generations=t.flat_generations,
+                skipped_updates=0,
+                curve=tuple((e, int(-f)) for e, f in t.improvements),
+                wall_s=t.wall_s,
+            )
+            for spec, t in zip(batch.trials, done, strict=True)
+        )
+    )
+
+
+def task_specs(config: DoublePoleConfig) -> list[TrialSpec | TrialBatch]:
+    """The sweep's tasks: one per trial, except batches of ``CMA_CHUNK`` for the batched engine."""
+    tasks: list[TrialSpec | TrialBatch] = []
+    for spec in trial_specs(config):
+        batched = spec.setting.optimizer == OptimizerName.CMA and spec.cma_engine == "batch"
+        last = tasks[-1] if tasks else None
+        if not batched:
+            tasks.append(spec)
+        elif (
+            isinstance(last, TrialBatch)
+            and last.trials[0].setting == spec.setting
+            and len(last.trials) < CMA_CHUNK
+        ):
+            tasks[-1] = TrialBatch((*last.trials, spec))
+        else:
+            tasks.append(TrialBatch((spec,)))
+    return tasks
+
+
+def run_task(task: TrialSpec | TrialBatch) -> TrialResult | BatchResult:
+    """One task of the sweep (module-level, so worker processes can run it)."""
+    return run_batch(task) if isinstance(task, TrialBatch) else run_trial(task)
 
 
 # ----------------------------------------------------------------------------- summaries
@@ -677,7 +837,8 @@ class DoublePoleResult:
 def warm_up() -> None:
     """Compile (or load from cache) the kernels once, before workers start."""
     doublepole.rollout_linear(np.zeros((1, doublepole.N_STATE)), 1)
-    doublepole.stochastic_episodes(np.zeros(doublepole.N_STATE), 1.0, np.zeros((1, 1)), 1)
+    noise = generator(np.random.SeedSequence(0))
+    run_enac_trial(np.zeros(doublepole.N_STATE), 1.0, 0.01, doublepole.N_STATE + 2, 1, noise)
 
 
 def run_doublepole(
@@ -690,17 +851,19 @@ def run_doublepole(
 ) -> DoublePoleResult:
     """Every trial (those finished in ``log`` are reused, not rerun), then Table 1 and Fig. 1."""
     warm_up()
-    trials = tuple(
-        run_sweep(
-            run_trial,
-            trial_specs(config),
-            TrialResult,
-            workers=workers,
-            progress=progress,
-            log=log,
-            dask_address=dask_address,
-        )
+    tasks = task_specs(config)
+    batched = any(isinstance(t, TrialBatch) for t in tasks)
+    done = run_sweep(
+        run_task,
+        tasks,
+        TrialResult | BatchResult,  # type: ignore[arg-type]  # from_json tries each
+        workers=workers,
+        progress=progress,
+        log=log,
+        dask_address=dask_address,
+        description=f"tasks (CMA-ES: {CMA_CHUNK} trials each)" if batched else "trials",
     )
+    trials = tuple(t for r in done for t in (r.trials if isinstance(r, BatchResult) else (r,)))
     by_setting: dict[Setting, list[TrialResult]] = {s: [] for s in config.settings}
     for t in trials:
         by_setting[t.setting].append(t)

@@ -6,9 +6,12 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
+from orlcli.algos import enac_kernel
 from orlcli.algos.cmaes import BoxedCMAES
 from orlcli.algos.enac import EpisodicNAC, natural_gradient
+from orlcli.algos.enac_kernel import run_enac_trial
 from orlcli.algos.random_search import RandomSearch
 from orlcli.algos.search import Evaluation, run_search
 
@@ -441,3 +444,142 @@ def test_flat_escape_leaves_the_plateau_around_zero() -> None:
         sigmas[flat] = es.step_size
         assert es.flat_generations > 0
     assert sigmas[True] > 100 * sigmas[False]
+
+
+# ----------------------------------------------------------------------------- compiled eNAC
+
+
+@njit(cache=True)
+def _kernel_normals(hi, lo, inc_hi, inc_lo, out):
+    for i in range(out.size):
+        hi, lo, out[i] = enac_kernel._normal(hi, lo, inc_hi, inc_lo)
+    return hi, lo
+
+
+@njit(cache=True)
+def _kernel_skips(hi, lo, inc_hi, inc_lo, counts):
+    for count in counts:
+        hi, lo = enac_kernel._skip(hi, lo, inc_hi, inc_lo, count)
+    return hi, lo
+
+
+@njit(cache=True)
+def _numba_lstsq(design, returns, rcond):
+    return np.linalg.lstsq(design, returns, rcond)[0]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_kernel_normals_are_numpys_stream(seed: int) -> None:
+    """The compiled ziggurat over PCG64 draws numpy's standard normals, and skips as it does."""
+    n = 1_000_000
+    ours, numpys = np.random.default_rng(seed), np.random.default_rng(seed)
+    out = np.empty(n)
+    enac_kernel._set_state(ours, *_kernel_normals(*enac_kernel._words(ours), out))
+    expected = numpys.standard_normal(n)
+    np.testing.assert_array_equal(out, expected)
+    assert np.sum(np.abs(expected) > enac_kernel._NOR_R) > 100  # the tail branch ran
+    assert ours.bit_generator.state == numpys.bit_generator.state
+    # skipping n normals in random chunks leaves the generator where drawing them does
+    counts = np.random.default_rng(seed + 10).integers(0, 2500, 2 * n // 2500)
+    counts = counts[np.cumsum(counts) <= n]
+    counts = np.append(counts, n - counts.sum())
+    skipper = np.random.default_rng(seed)
+    enac_kernel._set_state(skipper, *_kernel_skips(*enac_kernel._words(skipper), counts))
+    assert skipper.bit_generator.state == numpys.bit_generator.state
+
+
+def test_kernel_refuses_other_bit_generators() -> None:
+    with pytest.raises(ValueError, match="PCG64"):
+        run_enac_trial(np.zeros(6), 1.0, 0.1, 8, 10, np.random.Generator(np.random.MT19937(1)))
+
+
+def test_numba_lstsq_is_numpys() -> None:
+    """numba's lstsq (scipy's LAPACK) and numpy's (its own) give the same dgelsd bits."""
+    from orlcli.envs import doublepole
+
+    rng = np.random.default_rng(3)
+    eps = np.finfo(np.float64).eps
+    cases = 0
+    for episodes in (8, 12, 30):
+        for sigma in (0.1, 1.0, 10.0, 100.0):
+            for _ in range(60):
+                theta = rng.normal(0.0, 5.0, 6)
+                noise = rng.standard_normal((episodes, doublepole.MAX_STEPS))
+                steps, grads = doublepole.stochastic_episodes(theta, sigma, noise)
+                design = np.hstack([grads, np.ones((episodes, 1))])
+                returns = steps.astype(np.float64)
+                if cases % 4 == 1:
+                    design[:, 2] = design[:, 1]  # rank deficient
+                if cases % 4 == 2:
+                    returns[:] = returns[0]
+                expected = np.linalg.lstsq(design, returns, rcond=None)[0]
+                got = _numba_lstsq(design, returns, eps * max(design.shape))
+                np.testing.assert_array_equal(got, expected)
+                cases += 1
+    assert cases == 720
+
+
+def _near_star(seed: int, scale: float = 0.04) -> np.ndarray:
+    from orlcli.envs import doublepole
+
+    return np.array(doublepole.THETA_STAR) + scale * np.random.default_rng(100 + seed).normal(
+        size=6
+    )
+
+
+@pytest.mark.parametrize(
+    ("start", "sigma0", "alpha", "episodes", "budget", "seed"),
+    [
+        ("zero", 10.0, 0.01, 8, 2000, 0),  # a paper setting: never solves
+        ("zero", 0.1, 0.3, 8, 1000, 1),  # the last update is its deterministic episode only
+        ("zero", 1.0, 0.3, 8, 1003, 2),  # sigma reaches its floor; the last update is cut
+        ("zero", 100.0, 0.001, 12, 500, 3),
+        ("zero", 1.0, 1e308, 8, 200, 4),  # every step overflows: all updates skipped
+        ("zero", 5.0, 0.1, 8, 1, 5),
+        ("zero", 5.0, 0.1, 8, 2, 5),
+        ("star", 1.0, 0.01, 8, 300, 4),  # solves at episode 1 (deterministic)
+        ("star", 1.0, 0.01, 8, 300, 6),  # solves at episode 29 (stochastic)
+        ("star", 1.0, 0.01, 8, 300, 21),  # solves at episode 54 (the update's last one)
+        ("star", 1.0, 0.01, 8, 300, 8),  # solves at episode 46 (deterministic)
+        ("star", 1.0, 0.01, 30, 3000, 9),
+    ],
+)
+def test_run_enac_trial_is_the_ask_tell_loop(
+    start: str, sigma0: float, alpha: float, episodes: int, budget: int, seed: int
+) -> None:
+    """The compiled trial equals run_search over EpisodicNAC, bit for bit, noise included."""
+    from orlcli.experiments.doublepole import LinearPolicyEvaluator, best_so_far_curve
+
+    theta0 = np.zeros(6) if start == "zero" else _near_star(seed)
+    numpys = np.random.default_rng(seed)
+    nac = EpisodicNAC(theta0, sigma0, alpha, episodes)
+    search = run_search(nac, LinearPolicyEvaluator(numpys), budget)
+    ours = np.random.default_rng(seed)
+    trial = run_enac_trial(theta0, sigma0, alpha, episodes, budget, ours)
+    assert trial.solved == search.solved
+    assert trial.episodes == search.evaluations
+    assert trial.stop_reason == search.stop_reason
+    assert trial.best_steps == search.record_best[0]
+    assert trial.theta_best == tuple(float(v) for v in search.x_best[:6])
+    assert trial.curve == best_so_far_curve([r[0] for r in search.records])
+    assert (trial.updates, trial.skipped_updates) == (nac.updates, nac.skipped_updates)
+    assert ours.bit_generator.state == numpys.bit_generator.state
+    if alpha == 1e308:
+        assert trial.skipped_updates > 0 and trial.updates == 0
+    if start == "star" and seed != 9:
+        assert trial.solved
+
+
+def test_run_enac_trial_refuses_bad_arguments() -> None:
+    rng = np.random.default_rng(0)
+    for kwargs in (
+        {"theta0": np.zeros(5)},
+        {"sigma0": 0.0},
+        {"sigma0": math.inf},
+        {"episodes": 7},
+        {"budget": 0},
+        {"sigma_floor": 0.0},
+    ):
+        args = {"theta0": np.zeros(6), "sigma0": 1.0, "alpha": 0.1, "episodes": 8, "budget": 9}
+        with pytest.raises(ValueError):
+            run_enac_trial(**{**args, **kwargs}, noise_rng=rng)

@@ -125,12 +125,13 @@ def test_sweep_writes_its_files_and_the_numbers_agree(sweep) -> None:
         assert medians == sorted(medians)  # best so far never falls
     # the resume log: the header, then one line per trial
     log = (out / "trials.jsonl").read_text().splitlines()
-    assert json.loads(log[0])["kind"] == "header" and len(log) == 1 + 9
+    # the header, the three CMA-ES trials as one batch of the batched engine, six trials
+    assert json.loads(log[0])["kind"] == "header" and len(log) == 1 + 1 + 6
     assert sorted(json.loads(x)["key"] for x in log[1:]) == sorted(
-        f"{label} #{t}"
-        for label in ("cma sigma0=1", "random theta_max=5", "nac alpha=0.1 nac_sigma=1")
-        for t in (1, 2, 3)
-    )
+        ["cma sigma0=1 #1-3"]
+        + [f"{label} #{t}" for label in ("random theta_max=5", "nac alpha=0.1 nac_sigma=1")
+           for t in (1, 2, 3)]
+    )  # fmt: skip
 
 
 @pytest.mark.slow
@@ -329,7 +330,7 @@ def test_the_from_python_snippet_of_the_docs_runs_and_matches_the_cli(
     snippet = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
     monkeypatch.chdir(tmp_path)
     exec(compile(snippet, "docs/doublepole.md", "exec"), {})
-    assert capsys.readouterr().out == "3\n"
+    assert capsys.readouterr().out == "1\n"  # seed 1: one of three solves without active update
     argv = ["doublepole", "--optimizer", "cma", "--sigma0", "1", "--trials", "3", "--seed", "1"]
     cli = tmp_path / "cli"
     result = runner.invoke(app, [*argv, "--workers", "1", "--no-plots", "--out", str(cli)])

@@ -168,11 +168,12 @@ def test_run_trial_is_deterministic(optimizer: str, value: float) -> None:
 
 
 def test_cma_trials_replay_in_the_kernel() -> None:
-    # seed 1: all three sigma0 = 1 trials solve within a few hundred episodes
-    config = DoublePoleConfig(optimizers=("cma",), sigma0=(1.0,), trials=3, budget=10000, seed=1)
+    # seed 4: trials 2 and 3 of sigma0 = 1 solve within a few hundred episodes, with the
+    # paper's CMA-ES (no active update; with pycma's active update seed 1 solved all three)
+    config = DoublePoleConfig(optimizers=("cma",), sigma0=(1.0,), trials=3, budget=10000, seed=4)
     results = [run_trial(s) for s in trial_specs(config)]
-    assert all(r.solved for r in results)
-    for r in results:
+    assert [(r.solved, r.episodes) for r in results] == [(False, 10000), (True, 152), (True, 333)]
+    for r in results[1:]:
         theta = np.array(r.theta_best)
         assert r.best_steps == 1000 and r.stop_reason == "solved"
         assert doublepole.episode_length(theta) == 1000
@@ -224,6 +225,95 @@ def test_nac_trial_counts_every_episode_and_replays() -> None:
     # started exactly at theta*, the first (deterministic) episode balances 1000 steps
     assert near.solved and near.episodes == 1
     np.testing.assert_allclose(near.theta_best, doublepole.THETA_STAR)
+
+
+def ask_tell_nac_trial(spec) -> TrialResult:
+    """The eNAC trial as the engine ran it before the compiled loop: run_search over
+    EpisodicNAC and LinearPolicyEvaluator, seeded as run_trial seeds it."""
+    import time
+
+    from orlcli.algos.enac import EpisodicNAC
+    from orlcli.algos.search import run_search
+    from orlcli.experiments.doublepole import uniform_in_ball
+    from orlcli.seeding import generator
+
+    started = time.perf_counter()
+    _opt_seq, noise_seq, start_seq = np.random.SeedSequence(spec.seed).spawn(3)
+    theta0 = np.zeros(doublepole.N_STATE)
+    if spec.start_radius is not None:
+        center = np.array(doublepole.THETA_STAR)
+        theta0 = uniform_in_ball(generator(start_seq), center, spec.start_radius)
+    optimizer = EpisodicNAC(theta0, spec.setting.nac_sigma, spec.setting.value, spec.nac_episodes)
+    evaluator = LinearPolicyEvaluator(generator(noise_seq))
+    search = run_search(optimizer, evaluator, spec.budget)
+    return TrialResult(
+        optimizer="nac",
+        value=spec.setting.value,
+        nac_sigma=spec.setting.nac_sigma,
+        trial=spec.trial,
+        seed=spec.seed,
+        solved=search.solved,
+        episodes=search.evaluations,
+        best_steps=int(search.record_best[0]),
+        theta_best=tuple(float(v) for v in search.x_best[: doublepole.N_STATE]),
+        stop_reason=search.stop_reason,
+        redraws=0,
+        fallbacks=0,
+        flat_generations=0,
+        skipped_updates=optimizer.skipped_updates,
+        curve=best_so_far_curve([r[0] for r in search.records]),
+        wall_s=time.perf_counter() - started,
+    )
+
+
+def assert_nac_trials_equal_the_ask_tell_loop(config: DoublePoleConfig) -> list[TrialResult]:
+    results = []
+    for spec in trial_specs(config):
+        result = timeless(run_trial(spec))
+        assert result == timeless(ask_tell_nac_trial(spec)), spec.key
+        results.append(result)
+    return results
+
+
+def test_nac_trials_equal_the_ask_tell_loop() -> None:
+    """The compiled trial gives every field of the ask/tell engine's, bit for bit."""
+    # Fig. 1d: the start near theta*, where trials solve (seed 2025: five of the first
+    # twelve, at episodes 19, 91, 77, 10 and 10)
+    fig1d = DoublePoleConfig(
+        optimizers=("nac",),
+        alpha=(0.01,),
+        nac_sigma=(1.0,),
+        start_radius=0.1,
+        trials=12,
+        budget=1000,
+        seed=2025,
+    )
+    results = assert_nac_trials_equal_the_ask_tell_loop(fig1d)
+    solved_at = {r.episodes for r in results if r.solved}
+    assert {10, 77} <= solved_at  # by an update's deterministic episode, and a stochastic one
+    grid = DoublePoleConfig(
+        optimizers=("nac",),
+        alpha=(0.001, 0.3),
+        nac_sigma=(0.1, 100.0),
+        trials=2,
+        budget=400,
+        nac_episodes=9,
+        seed=5,
+    )
+    assert_nac_trials_equal_the_ask_tell_loop(grid)
+
+
+@pytest.mark.slow
+def test_nac_trials_equal_the_ask_tell_loop_on_the_paper_grid() -> None:
+    """Every paper eNAC setting at the full budget, and Fig. 1d's forty first trials."""
+    grid = DoublePoleConfig(optimizers=("nac",), trials=1, seed=2025)
+    results = assert_nac_trials_equal_the_ask_tell_loop(grid)
+    assert len(results) == 40
+    fig1d = DoublePoleConfig(
+        optimizers=("nac",), alpha=(0.01,), nac_sigma=(1.0,), start_radius=0.1, trials=40, seed=7
+    )
+    results = assert_nac_trials_equal_the_ask_tell_loop(fig1d)
+    assert 5 <= sum(r.solved for r in results) < 40
 
 
 # ----------------------------------------------------------------------------- evaluator
@@ -363,9 +453,15 @@ def test_run_doublepole_summaries_agree_with_the_trials_and_reuse_done_ones() ->
     log = MemoryLog()
     result = run_doublepole(config, workers=1, log=log)
     assert len(result.trials) == 9
-    # every trial went to the log as it finished, keyed as the specs are
-    assert sorted(log.appended) == sorted(s.key for s in trial_specs(config))
-    assert all(log.appended[t.key] == to_json(t) for t in result.trials)
+    # every task went to the log as it finished, keyed as the tasks are: the CMA-ES
+    # trials as one batch of the batched engine, each random-search trial alone
+    from orlcli.experiments.doublepole import BatchResult, task_specs
+
+    keys = [t.key for t in task_specs(config)]
+    assert keys[0] == "cma sigma0=1 #1-3" and keys[1:] == [s.key for s in trial_specs(config)[3:]]
+    assert sorted(log.appended) == sorted(keys)
+    assert log.appended[keys[0]] == to_json(BatchResult(result.trials[:3]))
+    assert all(log.appended[t.key] == to_json(t) for t in result.trials[3:])
     assert [s.label for s in result.settings] == [
         "cma sigma0=1",
         "random theta_max=5",
@@ -383,21 +479,25 @@ def test_run_doublepole_summaries_agree_with_the_trials_and_reuse_done_ones() ->
                                 [row.paper_successes, 500 - row.paper_successes]])[1]
         )  # fmt: skip
         assert row.best_steps_median == np.median([t.best_steps for t in mine])
-    assert [s.successes for s in result.settings] == [3, 1, 0]
+    # seed 1: CMA-ES solved all three with pycma's active update, one without (the paper's)
+    assert [s.successes for s in result.settings] == [1, 1, 0]
     assert [(c.cma_value, c.other, c.other_value) for c in result.comparisons] == [
         (1.0, "random", 5.0),
         (1.0, "random", 1.0),
     ]
     first = result.comparisons[0]
-    assert first.fisher_p_value == pytest.approx(stats.fisher_exact([[3, 0], [1, 2]])[1])
+    assert first.fisher_p_value == pytest.approx(stats.fisher_exact([[1, 2], [1, 2]])[1])
     assert first.better == "neither"  # 3 trials cannot tell them apart
     curve = result.curves[0]
-    assert curve.episodes[-1] == 10000 and curve.median[-1] == 1000.0
-    # trials already in the log are taken as they are and not rerun
-    marked = {t.key: to_json(dataclasses.replace(t, wall_s=-1.0)) for t in result.trials[:4]}
-    resumed = MemoryLog(marked)
+    assert curve.episodes[-1] == 10000
+    assert curve.median[-1] == np.median([t.best_steps for t in result.trials[:3]])
+    # tasks already in the log are taken as they are and not rerun
+    marked = [dataclasses.replace(t, wall_s=-1.0) for t in result.trials[:4]]
+    resumed = MemoryLog(
+        {keys[0]: to_json(BatchResult(tuple(marked[:3]))), keys[1]: to_json(marked[3])}
+    )
     again = run_doublepole(config, workers=1, log=resumed)
-    assert sorted(resumed.appended) == sorted(t.key for t in result.trials[4:])
+    assert sorted(resumed.appended) == sorted(keys[2:])
     assert [t.wall_s for t in again.trials[:4]] == [-1.0] * 4
     assert [timeless(t) for t in again.trials] == [timeless(t) for t in result.trials]
     assert again.settings == result.settings
@@ -469,3 +569,116 @@ def test_tables_have_the_columns_of_the_csv_files() -> None:
     alone = run_doublepole(dataclasses.replace(config, optimizers=("cma",)))
     assert [t.file for t in alone.tables()] == ["table1.csv", "trials.csv", "curves.csv"]
     assert alone.results()["comparisons"] == []
+
+
+# ----------------------------------------------------------------------------- CMA-ES engines
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "engine"),
+    [
+        ({}, "batch"),
+        ({"cma_active": True}, "pycma"),
+        ({"cma_stop": True}, "pycma"),
+        ({"cma_engine": "pycma"}, "pycma"),
+        ({"cma_engine": "batch", "flat_escape": True}, "batch"),
+    ],
+)
+def test_the_cma_engine_is_batch_unless_pycma_is_needed(kwargs, engine) -> None:
+    config = DoublePoleConfig(**kwargs)
+    assert config.cma_engine == engine
+    assert config.cma_active == kwargs.get("cma_active", False)  # the paper's CMA-ES: no active
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"cma_engine": "shark"}, "cma_engine"),
+        ({"cma_engine": "batch", "cma_active": True}, "cma_active"),
+        ({"cma_engine": "batch", "cma_stop": True}, "cma_stop"),
+    ],
+)
+def test_the_batched_engine_refuses_what_only_pycma_has(kwargs, field) -> None:
+    with pytest.raises(ConfigError) as info:
+        DoublePoleConfig(**kwargs)
+    assert info.value.field == field
+
+
+def test_batched_trials_do_not_depend_on_their_batch_and_keep_the_protocol() -> None:
+    """A trial of the batched engine is the same alone (run_trial) and in a batch of 12."""
+    from orlcli.experiments.doublepole import CMA_CHUNK, TrialBatch, run_batch, task_specs
+
+    config = DoublePoleConfig(optimizers=("cma",), sigma0=(1.0, 50.0), trials=12, budget=600)
+    tasks = task_specs(config)
+    assert [len(t.trials) for t in tasks] == [12, 12] and all(
+        isinstance(t, TrialBatch) for t in tasks
+    )
+    assert tasks[0].key == "cma sigma0=1 #1-12"
+    together = [t for task in tasks for t in run_batch(task).trials]
+    assert [t.key for t in together] == [s.key for s in trial_specs(config)]
+    for spec, trial in zip(trial_specs(config), together, strict=True):
+        alone = run_trial(spec)
+        assert timeless(alone) == timeless(trial), spec.key
+        assert trial.stop_reason == ("solved" if trial.solved else "budget")
+        assert trial.episodes == 600 or trial.solved
+        theta = np.array(trial.theta_best)
+        assert np.all(np.abs(theta) <= doublepole.BOX)
+        assert doublepole.episode_length(theta) == trial.best_steps  # the best replays
+        assert trial.curve[-1][1] == trial.best_steps and trial.curve[0][0] == 1
+    wide = [t for t in together if t.value == 50.0]
+    assert sum(t.redraws for t in wide) > 0  # sigma0 = 50 draws most candidates outside
+    # a setting of 500 trials is ten tasks of CMA_CHUNK
+    paper = DoublePoleConfig(optimizers=("cma", "random"), sigma0=(1.0,), theta_max=(5.0,))
+    many = task_specs(paper)
+    batches = [t for t in many if isinstance(t, TrialBatch)]
+    assert [len(b.trials) for b in batches] == [CMA_CHUNK] * 10
+    assert batches[-1].key == "cma sigma0=1 #451-500" and len(many) == 10 + 500
+
+
+def test_a_batched_run_resumes_from_the_log_of_its_batches() -> None:
+    from orlcli.experiments.doublepole import BatchResult, task_specs
+
+    config = DoublePoleConfig(
+        optimizers=("cma", "random"), sigma0=(1.0,), theta_max=(5.0,), trials=3, budget=300
+    )
+    log = MemoryLog()
+    result = run_doublepole(config, log=log)
+    keys = [t.key for t in task_specs(config)]
+    assert sorted(log.appended) == sorted(keys)
+    assert keys[0] == "cma sigma0=1 #1-3" and "random theta_max=5 #1" in keys
+    batch = from_json(BatchResult, json.loads(json.dumps(log.appended[keys[0]])))
+    assert [timeless(t) for t in batch.trials] == [timeless(t) for t in result.trials[:3]]
+    again = run_doublepole(config, log=MemoryLog(log.appended))
+    assert [timeless(t) for t in again.trials] == [timeless(t) for t in result.trials]
+
+
+def test_the_pycma_engine_with_active_update_is_the_old_engine() -> None:
+    """``cma_active=True`` (pycma) is the CMA-ES that ran before the paper's default: the
+    docs' From Python example solved all three trials with it (seed 1)."""
+    config = DoublePoleConfig(optimizers=("cma",), sigma0=(1.0,), trials=3, seed=1, cma_active=True)
+    assert config.cma_engine == "pycma"
+    assert [r.solved for r in (run_trial(s) for s in trial_specs(config))] == [True] * 3
+
+
+@pytest.mark.slow
+def test_the_batched_engine_matches_pycma_without_active_update_in_distribution() -> None:
+    """300 trials per sigma0 in {0.1, 1, 10} for each engine, on independent seeds (1 for
+    pycma, 2 for the batched engine), with a budget of 2000 episodes instead of 10000 (the
+    same protocol for both, to keep the test to a few minutes on two cores): success counts
+    agree (Fisher's exact test, p > 0.01) and so do the episodes to success of the solved
+    trials (Mann-Whitney U, p > 0.01)."""
+    base = dict(optimizers=("cma",), sigma0=(0.1, 1.0, 10.0), trials=300, budget=2000)
+    pycma = run_doublepole(DoublePoleConfig(**base, seed=1, cma_engine="pycma"), workers=2)
+    batch = run_doublepole(DoublePoleConfig(**base, seed=2), workers=2)
+    report = []
+    for ours, theirs in zip(batch.settings, pycma.settings, strict=True):
+        fisher = two_proportions(ours.successes, 300, theirs.successes, 300)[2]
+        solved = [
+            [t.episodes for t in r.trials if t.solved and t.value == ours.value]
+            for r in (batch, pycma)
+        ]
+        mann_whitney = stats.mannwhitneyu(*solved).pvalue
+        report.append((ours.value, ours.successes, theirs.successes, fisher, mann_whitney))
+    print("sigma0, batch successes, pycma successes, Fisher p, Mann-Whitney p:", report)
+    for _value, _ours, _theirs, fisher, mann_whitney in report:
+        assert fisher > 0.01 and mann_whitney > 0.01, report

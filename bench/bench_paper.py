@@ -1,0 +1,236 @@
+"""Benchmark of the engines behind ``orl paper``: episodes per second, and the paper's time.
+
+Each section times one engine on one paper setting, the new path against the one it
+replaced, side by side in one run (medians of ``--repeats``), and estimates the
+engine's share of the whole paper on ``--workers`` processes. ``--only`` runs some
+sections. Timings on a shared machine are noisy: compare the ratio, not the rates.
+
+- ``kernel``: the double-pole kernel's episodes per second on one core.
+- ``cma``: one CMA-ES setting of Table 1 (``--sigma0``, ``--cma-trials`` trials of 10000
+  episodes, ``--cma-seed``) with pycma (today's engine, without the active update) and
+  with the batched engine, each through ``run_doublepole`` on ``--workers``: wall time,
+  successes, episodes per second, the speed-up; ``--cma-row K`` also runs the whole
+  CMA-ES row (10 settings) with K trials each on the batched engine.
+- ``enac``: the eNAC trial loop compiled in one call (``run_nac_trial``, which uses
+  ``orlcli.algos.enac_kernel``) against the ask/tell loop it replaced (``run_search``
+  over ``EpisodicNAC`` and ``LinearPolicyEvaluator``), on ``--trials`` trials of the
+  setting ``--nac alpha:nac_sigma`` (default 0.01:10, which never solves, so every
+  trial spends its whole budget); both must give the same trials. The paper's grid,
+  5 alphas x 8 sigmas x 500 trials x 10000 episodes, is at most 200M episodes, which
+  bounds its time at the compiled rate. ``--grid-trials K`` also runs that grid with K
+  trials per setting through ``run_doublepole`` and scales its wall time to 500.
+
+Usage: ``python bench/bench_paper.py [--only kernel,cma,enac] [--trials 20] [--repeats 3]
+[--workers 2] [--nac 0.01:10] [--grid-trials 0] [--sigma0 1] [--cma-trials 500]
+[--cma-seed 2008] [--cma-row 0]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+#: The paper's eNAC grid: alphas x sigmas x trials x budget episodes, at most.
+ENAC_GRID_EPISODES = 5 * 8 * 500 * 10_000
+
+
+def _ask_tell_nac_trial(spec):
+    """The eNAC trial as the engine ran it before the compiled loop (the timing baseline)."""
+    from orlcli.algos.enac import EpisodicNAC
+    from orlcli.algos.search import run_search
+    from orlcli.envs import doublepole
+    from orlcli.experiments.doublepole import LinearPolicyEvaluator
+    from orlcli.seeding import generator
+
+    _opt_seq, noise_seq, _start_seq = np.random.SeedSequence(spec.seed).spawn(3)
+    nac = EpisodicNAC(
+        np.zeros(doublepole.N_STATE), spec.setting.nac_sigma, spec.setting.value, spec.nac_episodes
+    )
+    search = run_search(nac, LinearPolicyEvaluator(generator(noise_seq)), spec.budget)
+    return (
+        search.solved,
+        search.evaluations,
+        int(search.record_best[0]),
+        tuple(float(v) for v in search.x_best[: doublepole.N_STATE]),
+        nac.skipped_updates,
+    )
+
+
+def bench_enac(args: argparse.Namespace) -> None:
+    from orlcli.experiments.doublepole import (
+        DoublePoleConfig,
+        run_doublepole,
+        run_nac_trial,
+        trial_specs,
+        warm_up,
+    )
+
+    alpha, sigma = (float(v) for v in args.nac.split(":"))
+    config = DoublePoleConfig(
+        optimizers=("nac",), alpha=(alpha,), nac_sigma=(sigma,), trials=args.trials, seed=args.seed
+    )
+    specs = trial_specs(config)
+    warm_up()
+    # episodes per CPU second of this process (and per wall second), each path in turn
+    rates: dict[str, list[tuple[float, float]]] = {"ask/tell": [], "compiled": []}
+    same = True
+    for _ in range(args.repeats):  # interleaved, so both see the same machine load
+        cpu, wall = time.process_time(), time.perf_counter()
+        old = [_ask_tell_nac_trial(s) for s in specs]
+        n = sum(t[1] for t in old)
+        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+        rates["ask/tell"].append((n / cpu, n / wall))
+        cpu, wall = time.process_time(), time.perf_counter()
+        new = [run_nac_trial(s) for s in specs]
+        n = sum(t.episodes for t in new)
+        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+        rates["compiled"].append((n / cpu, n / wall))
+        fields = [
+            (t.solved, t.episodes, t.best_steps, t.theta_best, t.skipped_updates) for t in new
+        ]
+        same = same and fields == old
+    episodes = sum(t.episodes for t in new)
+    cpu_rate = {k: statistics.median(r[0] for r in v) for k, v in rates.items()}
+    wall_rate = {k: statistics.median(r[1] for r in v) for k, v in rates.items()}
+    print(
+        f"eNAC alpha={alpha:g} nac_sigma={sigma:g}: {len(specs)} trials, {episodes:,} episodes, "
+        f"median of {args.repeats}; trials identical: {same}"
+    )
+    for key, label in (("ask/tell", "run_search over EpisodicNAC"), ("compiled", "run_nac_trial")):
+        print(
+            f"  {key:9s} ({label:27s}): {cpu_rate[key]:10,.0f} episodes per CPU second "
+            f"({wall_rate[key]:,.0f} per wall second)"
+        )
+    fast = cpu_rate["compiled"]
+    print(f"  speed-up: {fast / cpu_rate['ask/tell']:.1f}x")
+    bound = ENAC_GRID_EPISODES / (fast * args.workers)
+    print(
+        f"  paper grid (5 x 8 x 500 trials x 10000 episodes = {ENAC_GRID_EPISODES / 1e6:.0f}M "
+        f"episodes at most): <= {bound / 60:.1f} min on {args.workers} workers of a core each"
+    )
+    if args.grid_trials:
+        grid = DoublePoleConfig(optimizers=("nac",), trials=args.grid_trials, seed=args.seed)
+        started = time.perf_counter()
+        result = run_doublepole(grid, workers=args.workers)
+        wall = time.perf_counter() - started
+        done = sum(t.episodes for t in result.trials)
+        solved = sum(t.solved for t in result.trials)
+        print(
+            f"  paper grid with {args.grid_trials} trials per setting: {done:,} episodes, "
+            f"{solved} solved, {wall:.1f} s on {args.workers} workers ({done / wall:,.0f} "
+            f"episodes/s); 500 trials: {wall * 500 / args.grid_trials / 60:.1f} min"
+        )
+
+
+def bench_kernel(args: argparse.Namespace) -> None:
+    """The double-pole kernel's rate: random-search thetas, and the CMA-ES trials' own."""
+    from orlcli.envs.doublepole import rollout_linear
+    from orlcli.experiments.doublepole import warm_up
+
+    warm_up()
+    thetas = np.random.default_rng(args.seed).uniform(-10.0, 10.0, (20_000, 6))
+    rates = []
+    for _ in range(args.repeats):
+        started = time.perf_counter()
+        steps = rollout_linear(thetas)
+        rates.append(len(thetas) / (time.perf_counter() - started))
+    rate = statistics.median(rates)
+    print(
+        f"kernel (rollout_linear, one core): {rate:,.0f} episodes/s on random-search thetas in "
+        f"[-10, 10]^6 ({steps.mean():.1f} steps each, {rate * steps.mean():,.0f} steps/s)"
+    )
+
+
+def _cma_setting(engine: str, args: argparse.Namespace):
+    """One CMA-ES setting of Table 1 through ``run_doublepole``: (result, wall seconds)."""
+    from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
+
+    config = DoublePoleConfig(
+        optimizers=("cma",),
+        sigma0=(args.sigma0,),
+        trials=args.cma_trials,
+        seed=args.cma_seed,
+        cma_engine=engine,
+    )
+    started = time.perf_counter()
+    result = run_doublepole(config, workers=args.workers)
+    return result, time.perf_counter() - started
+
+
+def bench_cma(args: argparse.Namespace) -> None:
+    """One CMA-ES setting with each engine, both without the active update (the paper's).
+
+    The engines draw the same normals for the same trial, but rounding differs and the
+    double pole is chaotic, so their trials differ: the success counts are compared by
+    Fisher's exact test, not for equality.
+    """
+    from orlcli.experiments.doublepole import warm_up
+    from orlcli.stats import two_proportions
+
+    warm_up()
+    runs = {engine: _cma_setting(engine, args) for engine in ("pycma", "batch")}
+    print(
+        f"CMA-ES sigma0={args.sigma0:g}, {args.cma_trials} trials of 10000 episodes, seed "
+        f"{args.cma_seed}, {args.workers} workers, no active update:"
+    )
+    counts = {}
+    for engine, (result, wall) in runs.items():
+        row = result.settings[0]
+        episodes = sum(t.episodes for t in result.trials)
+        counts[engine] = row.successes
+        label = {"pycma": "pycma (today's engine)", "batch": "batched (lockstep)"}[engine]
+        print(
+            f"  {label:24s}: {wall:7.1f} s, {row.successes}/{row.trials} solved (median "
+            f"{row.episodes_median_solved} episodes), {episodes:,} episodes, "
+            f"{episodes / wall:,.0f} episodes/s, {row.redraws} redraws, {row.fallbacks} fallbacks"
+        )
+    speedup = runs["pycma"][1] / runs["batch"][1]
+    p = two_proportions(counts["batch"], args.cma_trials, counts["pycma"], args.cma_trials)[2]
+    print(f"  speed-up: {speedup:.1f}x; success counts: Fisher p = {p:.3g}")
+    if args.cma_row:
+        from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
+
+        row = DoublePoleConfig(optimizers=("cma",), trials=args.cma_row, seed=args.cma_seed)
+        started = time.perf_counter()
+        result = run_doublepole(row, workers=args.workers)
+        wall = time.perf_counter() - started
+        episodes = sum(t.episodes for t in result.trials)
+        print(
+            f"  the CMA-ES row (10 settings x {args.cma_row} trials), batched: {wall:.1f} s, "
+            f"{episodes:,} episodes; per setting: "
+            + ", ".join(f"{s.value:g}: {s.successes}" for s in result.settings)
+        )
+
+
+#: The sections, in the order they run; each engine adds its own.
+SECTIONS: dict[str, Callable[[argparse.Namespace], None]] = {
+    "kernel": bench_kernel,
+    "cma": bench_cma,
+    "enac": bench_enac,
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", default=",".join(SECTIONS), help="comma-separated sections")
+    parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=2025)
+    parser.add_argument("--nac", default="0.01:10", help="eNAC setting ALPHA:NAC_SIGMA")
+    parser.add_argument("--grid-trials", type=int, default=0, help="also run the eNAC grid")
+    parser.add_argument("--sigma0", type=float, default=1.0, help="the CMA-ES setting")
+    parser.add_argument("--cma-trials", type=int, default=500, help="trials of that setting")
+    parser.add_argument("--cma-seed", type=int, default=2008)
+    parser.add_argument("--cma-row", type=int, default=0, help="also run the CMA-ES row")
+    args = parser.parse_args()
+    for name in args.only.split(","):
+        SECTIONS[name](args)
+
+
+if __name__ == "__main__":
+    main()
