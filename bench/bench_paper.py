@@ -6,6 +6,7 @@ engine's share of the whole paper on ``--workers`` processes. ``--only`` runs so
 sections. Timings on a shared machine are noisy: compare the ratio, not the rates.
 
 - ``kernel``: the double-pole kernel's episodes per second on one core.
+- ``random``: one random-search setting (theta_max = 5, ``--cma-trials`` trials).
 - ``cma``: one CMA-ES setting of Table 1 (``--sigma0``, ``--cma-trials`` trials of 10000
   episodes, ``--cma-seed``) with pycma (today's engine, without the active update) and
   with the batched engine, each through ``run_doublepole`` on ``--workers``: wall time,
@@ -20,7 +21,7 @@ sections. Timings on a shared machine are noisy: compare the ratio, not the rate
   bounds its time at the compiled rate. ``--grid-trials K`` also runs that grid with K
   trials per setting through ``run_doublepole`` and scales its wall time to 500.
 
-Usage: ``python bench/bench_paper.py [--only kernel,cma,enac] [--trials 20] [--repeats 3]
+Usage: ``python bench/bench_paper.py [--only kernel,random,cma,enac] [--trials 20] [--repeats 3]
 [--workers 2] [--nac 0.01:10] [--grid-trials 0] [--sigma0 1] [--cma-trials 500]
 [--cma-seed 2008] [--cma-row 0]``
 """
@@ -206,9 +207,29 @@ def bench_cma(args: argparse.Namespace) -> None:
         )
 
 
+def bench_random(args: argparse.Namespace) -> None:
+    """One random-search setting of Table 1 (theta_max = 5), its episodes per second."""
+    from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole, warm_up
+
+    warm_up()
+    config = DoublePoleConfig(
+        optimizers=("random",), theta_max=(5.0,), trials=args.cma_trials, seed=args.cma_seed
+    )
+    started = time.perf_counter()
+    result = run_doublepole(config, workers=args.workers)
+    wall = time.perf_counter() - started
+    episodes = sum(t.episodes for t in result.trials)
+    print(
+        f"random search theta_max=5, {args.cma_trials} trials: {wall:.1f} s, "
+        f"{result.settings[0].successes} solved, {episodes:,} episodes, "
+        f"{episodes / wall:,.0f} episodes/s"
+    )
+
+
 #: The sections, in the order they run; each engine adds its own.
 SECTIONS: dict[str, Callable[[argparse.Namespace], None]] = {
     "kernel": bench_kernel,
+    "random": bench_random,
     "cma": bench_cma,
     "enac": bench_enac,
 }
