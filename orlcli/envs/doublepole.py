@@ -69,6 +69,9 @@ import math
 import numpy as np
 from numba import njit
 
+from orlcli.envs import sincos as glibc
+from orlcli.envs.sincos import sincos as glibc_sincos
+
 GRAVITY = -9.81
 MASSCART = 1.0
 MASSPOLE_1 = 0.1
@@ -98,14 +101,24 @@ _SCALE = np.array(STATE_SCALE)
 _START = np.array(START_STATE)
 
 
-@njit(cache=True)
-def accelerations(force: float, y1: float, y2: float, y3: float, y4: float, y5: float):
-    """(xddot, th1ddot, th2ddot) at state (., y1..y5) under ``force`` (x itself does not enter)."""
-    costheta_1 = math.cos(y2)
-    sintheta_1 = math.sin(y2)
+@njit(cache=True, inline="always")
+def _libm_sincos(x: float):
+    return math.sin(x), math.cos(x), True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _accelerations(sincos, force: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+    """(xddot, th1ddot, th2ddot, exact) at state (., y1..y5), with ``sincos`` for the angles.
+
+    ``sincos`` is libm's (``_libm_sincos``) or the vectorisable transcription of
+    ``orlcli.envs.sincos``; ``exact`` is False where the latter must not be trusted.
+    The divisions by constants are not turned into multiplications: they must round
+    as the simulator's do (numba's "numpy" error model only drops the zero-divisor
+    checks, which no divisor here can meet and which would stop vectorisation).
+    """
+    sintheta_1, costheta_1, exact_1 = sincos(y2)
     gsintheta_1 = GRAVITY * sintheta_1
-    costheta_2 = math.cos(y4)
-    sintheta_2 = math.sin(y4)
+    sintheta_2, costheta_2, exact_2 = sincos(y4)
     gsintheta_2 = GRAVITY * sintheta_2
     ml_1 = LENGTH_1 * MASSPOLE_1
     ml_2 = LENGTH_2 * MASSPOLE_2
@@ -119,34 +132,42 @@ def accelerations(force: float, y1: float, y2: float, y3: float, y4: float, y5: 
     xddot = (force - MUC * sgn + fi_1 + fi_2) / (mi_1 + mi_2 + MASSCART)
     th1ddot = -0.75 * (xddot * costheta_1 + gsintheta_1 + temp_1) / LENGTH_1
     th2ddot = -0.75 * (xddot * costheta_2 + gsintheta_2 + temp_2) / LENGTH_2
-    return xddot, th1ddot, th2ddot
+    return xddot, th1ddot, th2ddot, exact_1 & exact_2
 
 
 @njit(cache=True)
-def _rk4(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+def accelerations(force: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+    """(xddot, th1ddot, th2ddot) at state (., y1..y5) under ``force`` (x itself does not enter)."""
+    xddot, th1ddot, th2ddot, _ = _accelerations(_libm_sincos, force, y1, y2, y3, y4, y5)
+    return xddot, th1ddot, th2ddot
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4(sincos, force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
     """One classical RK4 step of length TAU on scalars, in the simulator's order of operations.
 
     The state lives in registers (no array views, so no reference counting in the loop);
     the four stages are k1 = d, k2 = e, k3 = m, k4 = e again, and the update is
     y + h/6 * (k1 + k4 + 2 * (k2 + k3)), summed exactly as the simulator sums it. The
     intermediate cart positions are never needed: the accelerations do not depend on x.
+    The last value says whether every sine and cosine was exact (see ``_accelerations``).
     """
     hh = TAU * 0.5
     h6 = TAU / 6.0
-    a1, a3, a5 = accelerations(force, y1, y2, y3, y4, y5)
+    a1, a3, a5, exact_d = _accelerations(sincos, force, y1, y2, y3, y4, y5)
     d0, d1, d2, d3, d4, d5 = y1, a1, y3, a3, y5, a5
     t1, t2 = y1 + hh * d1, y2 + hh * d2
     t3, t4, t5 = y3 + hh * d3, y4 + hh * d4, y5 + hh * d5
-    a1, a3, a5 = accelerations(force, t1, t2, t3, t4, t5)
+    a1, a3, a5, exact_e = _accelerations(sincos, force, t1, t2, t3, t4, t5)
     e0, e1, e2, e3, e4, e5 = t1, a1, t3, a3, t5, a5
     t1, t2 = y1 + hh * e1, y2 + hh * e2
     t3, t4, t5 = y3 + hh * e3, y4 + hh * e4, y5 + hh * e5
-    a1, a3, a5 = accelerations(force, t1, t2, t3, t4, t5)
+    a1, a3, a5, exact_m = _accelerations(sincos, force, t1, t2, t3, t4, t5)
     m0, m1, m2, m3, m4, m5 = t1, a1, t3, a3, t5, a5
     t1, t2 = y1 + TAU * m1, y2 + TAU * m2
     t3, t4, t5 = y3 + TAU * m3, y4 + TAU * m4, y5 + TAU * m5
     m0, m1, m2, m3, m4, m5 = m0 + e0, m1 + e1, m2 + e2, m3 + e3, m4 + e4, m5 + e5
-    a1, a3, a5 = accelerations(force, t1, t2, t3, t4, t5)
+    a1, a3, a5, exact_k = _accelerations(sincos, force, t1, t2, t3, t4, t5)
     e0, e1, e2, e3, e4, e5 = t1, a1, t3, a3, t5, a5
     return (
         y0 + h6 * (d0 + e0 + 2.0 * m0),
@@ -155,24 +176,30 @@ def _rk4(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5
         y3 + h6 * (d3 + e3 + 2.0 * m3),
         y4 + h6 * (d4 + e4 + 2.0 * m4),
         y5 + h6 * (d5 + e5 + 2.0 * m5),
+        exact_d & exact_e & exact_m & exact_k,
+    )
+
+
+@njit(cache=True)
+def _inside(y0: float, y2: float, y4: float) -> bool:
+    """Whether the state is within the limits; False for a non-finite state.
+
+    Written as "inside" so that a non-finite state (an overflowing force) fails
+    instead of balancing forever: every comparison with NaN is false.
+    """
+    return (
+        -X_LIMIT <= y0 <= X_LIMIT
+        and -ANGLE_LIMIT <= y2 <= ANGLE_LIMIT
+        and -ANGLE_LIMIT <= y4 <= ANGLE_LIMIT
     )
 
 
 @njit(cache=True)
 def _step(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
-    """One 0.02 s control step on scalars: the new state and whether it has failed.
-
-    Written as "not inside" so that a non-finite state (an overflowing force) fails
-    instead of balancing forever: every comparison with NaN is false.
-    """
+    """One 0.02 s control step on scalars: the new state and whether it has failed."""
     for _ in range(SUBSTEPS):
-        y0, y1, y2, y3, y4, y5 = _rk4(force, y0, y1, y2, y3, y4, y5)
-    inside = (
-        -X_LIMIT <= y0 <= X_LIMIT
-        and -ANGLE_LIMIT <= y2 <= ANGLE_LIMIT
-        and -ANGLE_LIMIT <= y4 <= ANGLE_LIMIT
-    )
-    return y0, y1, y2, y3, y4, y5, not inside
+        y0, y1, y2, y3, y4, y5, _exact = _rk4(_libm_sincos, force, y0, y1, y2, y3, y4, y5)
+    return y0, y1, y2, y3, y4, y5, not _inside(y0, y2, y4)
 
 
 @njit(cache=True)
@@ -185,16 +212,23 @@ def control_step(force: float, y: np.ndarray) -> bool:
     return failed
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _dot(t0, t1, t2, t3, t4, t5, y0, y1, y2, y3, y4, y5):
+    """s_n . theta, summed left to right."""
+    a = 0.0
+    a += t0 * (y0 / _SCALE[0])
+    a += t1 * (y1 / _SCALE[1])
+    a += t2 * (y2 / _SCALE[2])
+    a += t3 * (y3 / _SCALE[3])
+    a += t4 * (y4 / _SCALE[4])
+    a += t5 * (y5 / _SCALE[5])
+    return a
+
+
 @njit(cache=True)
 def _output(theta: np.ndarray, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
-    a = 0.0
-    a += theta[0] * (y0 / _SCALE[0])
-    a += theta[1] * (y1 / _SCALE[1])
-    a += theta[2] * (y2 / _SCALE[2])
-    a += theta[3] * (y3 / _SCALE[3])
-    a += theta[4] * (y4 / _SCALE[4])
-    a += theta[5] * (y5 / _SCALE[5])
-    return a
+    t = theta
+    return _dot(t[0], t[1], t[2], t[3], t[4], t[5], y0, y1, y2, y3, y4, y5)
 
 
 @njit(cache=True)
@@ -203,7 +237,7 @@ def policy_output(theta: np.ndarray, y: np.ndarray) -> float:
     return _output(theta, y[0], y[1], y[2], y[3], y[4], y[5])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def force_of(a: float) -> float:
     """The force in newtons for policy output ``a``."""
     return (a - FORCE_OFFSET) * FORCE_SCALE
@@ -225,6 +259,98 @@ def _rollout_batch(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.
     out = np.empty(thetas.shape[0], dtype=np.int64)
     for k in range(thetas.shape[0]):
         out[k] = _episode(thetas[k], start, max_steps)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _advance_lanes(n: int, thetas_t, y, w, z, force, exact) -> None:
+    """One control step of lanes 0..n-1, from ``y`` (6, n) to ``z``, with ``glibc_sincos``.
+
+    Each loop is vectorised by LLVM, 4 lanes wide with AVX2. There is one loop per RK4
+    step: a loop holding both has more table loads than LLVM's dependence analysis
+    accepts. Each step reads one array and writes another (``w`` is scratch), as one
+    read and written in place fails LLVM's run-time overlap check and runs scalar.
+    ``exact[j]`` says whether lane j may be kept.
+    """
+    t = thetas_t
+    for j in range(n):
+        a = _dot(
+            t[0, j],
+            t[1, j],
+            t[2, j],
+            t[3, j],
+            t[4, j],
+            t[5, j],
+            y[0, j],
+            y[1, j],
+            y[2, j],
+            y[3, j],
+            y[4, j],
+            y[5, j],
+        )
+        force[j] = force_of(a)
+        exact[j] = True
+    src = y
+    for sub in range(SUBSTEPS):
+        dst = w if (SUBSTEPS - sub) % 2 == 0 else z
+        for j in range(n):
+            z0, z1, z2, z3, z4, z5, ok = _rk4(
+                glibc_sincos,
+                force[j],
+                src[0, j],
+                src[1, j],
+                src[2, j],
+                src[3, j],
+                src[4, j],
+                src[5, j],
+            )
+            dst[0, j] = z0
+            dst[1, j] = z1
+            dst[2, j] = z2
+            dst[3, j] = z3
+            dst[4, j] = z4
+            dst[5, j] = z5
+            exact[j] = exact[j] & ok
+        src = dst
+
+
+@njit(cache=True)
+def _rollout_lanes(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.ndarray:
+    """``_rollout_batch`` with all episodes advanced together, a vectorised step at a time.
+
+    Lanes hold the running episodes; a finished one leaves, and the rest close up, so
+    the loops stay dense. A lane whose step met an angle outside the transcribed range
+    is redone with libm (``_step``), so every episode is exactly ``_episode``'s.
+    """
+    n = thetas.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    ids = np.arange(n)
+    thetas_t = np.ascontiguousarray(thetas.T)
+    y = np.empty((N_STATE, n))
+    for i in range(N_STATE):
+        y[i, :] = start[i]
+    w = np.empty((N_STATE, n))
+    z = np.empty((N_STATE, n))
+    force = np.empty(n)
+    exact = np.empty(n, dtype=np.bool_)
+    t = 0
+    while n > 0:
+        t += 1
+        _advance_lanes(n, thetas_t, y, w, z, force, exact)
+        kept = 0
+        for j in range(n):
+            if not exact[j]:
+                r = _step(force[j], y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j])
+                z[0, j], z[1, j], z[2, j], z[3, j], z[4, j], z[5, j] = r[:6]
+            if t == max_steps or not _inside(z[0, j], z[2, j], z[4, j]):
+                out[ids[j]] = t
+                continue
+            ids[kept] = ids[j]
+            for i in range(N_STATE):
+                y[i, kept] = z[i, j]
+                thetas_t[i, kept] = thetas_t[i, j]
+            kept += 1
+        n = kept
     return out
 
 
@@ -291,6 +417,8 @@ def rollout_linear(
     t = np.ascontiguousarray(thetas, dtype=np.float64)
     if t.ndim != 2 or t.shape[1] != N_STATE:
         raise ValueError(f"thetas must have shape (N, {N_STATE}), got {t.shape}")
+    if glibc.matches_libm():
+        return _rollout_lanes(t, _start(start), _check_steps(max_steps))
     return _rollout_batch(t, _start(start), _check_steps(max_steps))
 
 

@@ -18,6 +18,7 @@ LEAST_EXAMPLES = {
     "orlcli.envs.doublepole_env": 8,
     "orlcli.envs.riverswim": 3,
     "orlcli.envs.riverswim_env": 5,
+    "orlcli.envs.sincos": 2,
 }
 
 

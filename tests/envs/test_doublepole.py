@@ -136,7 +136,8 @@ def test_control_step_is_two_textbook_rk4_steps(state: list[float], force: float
 
 
 def test_rk4_step_is_one_textbook_step() -> None:
-    y = dp._rk4(3.0, *STATES[1])
+    *y, exact = dp._rk4(dp._libm_sincos, 3.0, *STATES[1])
+    assert exact
     np.testing.assert_allclose(y, ref_rk4(3.0, STATES[1]), rtol=1e-13, atol=1e-15)
 
 
