@@ -5,7 +5,8 @@ replaced, side by side in one run (medians of ``--repeats``), and estimates the
 engine's share of the whole paper on ``--workers`` processes. ``--only`` runs some
 sections. Timings on a shared machine are noisy: compare the ratio, not the rates.
 
-- ``kernel``: the double-pole kernel's episodes per second on one core.
+- ``kernel``: the double-pole kernel's episodes per second on one core, one episode at
+  a time with libm against all episodes together, vectorised, on two populations.
 - ``random``: one random-search setting (theta_max = 5, ``--cma-trials`` trials).
 - ``cma``: one CMA-ES setting of Table 1 (``--sigma0``, ``--cma-trials`` trials of 10000
   episodes, ``--cma-seed``) with pycma (today's engine, without the active update) and
@@ -128,22 +129,53 @@ def bench_enac(args: argparse.Namespace) -> None:
 
 
 def bench_kernel(args: argparse.Namespace) -> None:
-    """The double-pole kernel's rate: random-search thetas, and the CMA-ES trials' own."""
-    from orlcli.envs.doublepole import rollout_linear
+    """The double-pole kernel's rate, one episode at a time with libm against vectorised.
+
+    Two populations: random-search thetas (a few steps each) and CMA-ES-like ones near
+    theta* (hundreds of steps, many balancing all 1000), on one core; the two paths must
+    give the same episode lengths.
+    """
+    from orlcli.envs import doublepole
+    from orlcli.envs.sincos import matches_libm
     from orlcli.experiments.doublepole import warm_up
 
     warm_up()
-    thetas = np.random.default_rng(args.seed).uniform(-10.0, 10.0, (20_000, 6))
-    rates = []
-    for _ in range(args.repeats):
-        started = time.perf_counter()
-        steps = rollout_linear(thetas)
-        rates.append(len(thetas) / (time.perf_counter() - started))
-    rate = statistics.median(rates)
+    rng = np.random.default_rng(args.seed)
+    populations = {
+        "random-search thetas in [-10, 10]^6": rng.uniform(-10.0, 10.0, (20_000, 6)),
+        "thetas near theta* (sd 0.3)": np.array(doublepole.THETA_STAR)
+        + rng.normal(0.0, 0.3, (2_000, 6)),
+    }
+    paths = {
+        "scalar (libm, an episode at a time)": doublepole._rollout_batch,
+        "vectorised (all episodes together)": doublepole._rollout_lanes,
+    }
     print(
-        f"kernel (rollout_linear, one core): {rate:,.0f} episodes/s on random-search thetas in "
-        f"[-10, 10]^6 ({steps.mean():.1f} steps each, {rate * steps.mean():,.0f} steps/s)"
+        f"kernel, one core, median of {args.repeats}; rollout_linear takes the vectorised "
+        f"path (the transcribed sincos equals this machine's libm): {matches_libm()}"
     )
+    for label, thetas in populations.items():
+        seconds: dict[str, list[float]] = {name: [] for name in paths}
+        lengths = {}
+        for _ in range(args.repeats):  # interleaved, so both see the same machine load
+            for name, kernel in paths.items():
+                started = time.perf_counter()
+                lengths[name] = kernel(thetas, doublepole._START, doublepole.MAX_STEPS)
+                seconds[name].append(time.perf_counter() - started)
+        steps = int(next(iter(lengths.values())).sum())
+        same = all(np.array_equal(v, next(iter(lengths.values()))) for v in lengths.values())
+        print(
+            f"  {label}: {len(thetas):,} episodes, {steps / len(thetas):.1f} steps each; "
+            f"lengths identical: {same}"
+        )
+        median = {name: statistics.median(v) for name, v in seconds.items()}
+        for name in paths:
+            print(
+                f"    {name:36s}: {len(thetas) / median[name]:12,.0f} episodes/s, "
+                f"{steps / median[name]:12,.0f} steps/s"
+            )
+        base, ours = (median[name] for name in paths)
+        print(f"    ratio vectorised/scalar time: {ours / base:.3f} ({base / ours:.1f}x faster)")
 
 
 def _cma_setting(engine: str, args: argparse.Namespace):

@@ -51,7 +51,10 @@ from orlcli.envs.doublepole import (
     _output,
     _step,
     force_of,
+    lane_failed,
+    step_lanes,
 )
+from orlcli.envs.sincos import matches_libm
 
 # ----------------------------------------------------------------------------- PCG64
 
@@ -164,35 +167,60 @@ def _fast_path(r):
     return ((r >> _U9) & _MANTISSA) < _KI[r & _BYTE]
 
 
+def _jump_tables(block: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """M^j and 1 + M + ... + M^(j-1) mod 2^128 for j = 1..block, as (high, low) words.
+
+    j PCG64 steps from state s give M^j s + inc (1 + M + ... + M^(j-1)).
+    """
+    mul = (int(_MUL_HI) << 64) | int(_MUL_LO)
+    power, series = 1, 0
+    words: list[tuple[int, int]] = []
+    for _ in range(block):
+        power, series = power * mul % (1 << 128), (series * mul + 1) % (1 << 128)
+        words.append((power, series))
+    hi = [np.uint64(v >> 64) for v, _ in words], [np.uint64(g >> 64) for _, g in words]
+    lo = [np.uint64(v & _MASK64) for v, _ in words], [np.uint64(g & _MASK64) for _, g in words]
+    return (
+        np.array(hi[0], dtype=np.uint64),
+        np.array(lo[0], dtype=np.uint64),
+        np.array(hi[1], dtype=np.uint64),
+        np.array(lo[1], dtype=np.uint64),
+    )
+
+
+#: Draws tested at once when skipping: a block the fast path accepts is one jump.
+_BLOCK = 16
+_POWER_HI, _POWER_LO, _SERIES_HI, _SERIES_LO = _jump_tables(_BLOCK)
+
+
 @njit(cache=True)
 def _skip(hi, lo, inc_hi, inc_lo, count):
     """The state after ``count`` normals, without their values.
 
-    Two copies of the generator, one draw apart and each stepping two draws (by M^2),
-    make the draws in pairs that the processor overlaps (one generator waits on its
-    multiply every draw). A pair with a draw the fast path rejects goes through the
-    full sampler, and the copies restart after it.
+    The next ``_BLOCK`` draws are each computed straight from the state by a jump (no
+    draw waits on the one before, so the processor overlaps them) until one the
+    ziggurat's fast path rejects. The draws before it are one normal each; the
+    rejected one goes through the full sampler, which may take more draws.
     """
-    add_hi, add_lo = _lcg(inc_hi, inc_lo, _MUL_HI, _MUL_LO, inc_hi, inc_lo)  # inc (M + 1)
-    a_hi, a_lo = _lcg(hi, lo, _MUL_HI, _MUL_LO, inc_hi, inc_lo)
-    b_hi, b_lo = _lcg(a_hi, a_lo, _MUL_HI, _MUL_LO, inc_hi, inc_lo)
-    while count >= 2:
-        first = _fast_path(_xsl_rr(a_hi, a_lo))
-        if first and _fast_path(_xsl_rr(b_hi, b_lo)):
-            hi, lo = b_hi, b_lo
-            count -= 2
-            a_hi, a_lo = _lcg(a_hi, a_lo, _MUL2_HI, _MUL2_LO, add_hi, add_lo)
-            b_hi, b_lo = _lcg(b_hi, b_lo, _MUL2_HI, _MUL2_LO, add_hi, add_lo)
-            continue
-        if first:
-            hi, lo = a_hi, a_lo
+    add_hi = np.empty(_BLOCK, dtype=np.uint64)
+    add_lo = np.empty(_BLOCK, dtype=np.uint64)
+    for j in range(_BLOCK):
+        add_hi[j], add_lo[j] = _lcg(inc_hi, inc_lo, _SERIES_HI[j], _SERIES_LO[j], _U0, _U0)
+    while count > 0:
+        block = min(count, _BLOCK)
+        accepted = block
+        for j in range(block):
+            s_hi, s_lo = _lcg(hi, lo, _POWER_HI[j], _POWER_LO[j], add_hi[j], add_lo[j])
+            if not _fast_path(_xsl_rr(s_hi, s_lo)):
+                accepted = j
+                break
+        if accepted > 0:
+            j = accepted - 1
+            hi, lo = _lcg(hi, lo, _POWER_HI[j], _POWER_LO[j], add_hi[j], add_lo[j])
+            count -= accepted
+        if accepted < block:
+            hi, lo, _x = _normal(hi, lo, inc_hi, inc_lo)
             count -= 1
-        hi, lo, _x = _normal(hi, lo, inc_hi, inc_lo)
-        count -= 1
-        a_hi, a_lo = _lcg(hi, lo, _MUL_HI, _MUL_LO, inc_hi, inc_lo)
-        b_hi, b_lo = _lcg(a_hi, a_lo, _MUL_HI, _MUL_LO, inc_hi, inc_lo)
-    if count == 1:
-        hi, lo, _x = _normal(hi, lo, inc_hi, inc_lo)
     return hi, lo
 
 
@@ -257,6 +285,68 @@ def _noisy_episode(theta, sigma, start, grads, row, hi, lo, inc_hi, inc_lo):
 
 
 @njit(cache=True)
+def _noisy_episodes_lanes(theta, sigma, start, count, grads, lengths, hi, lo, inc_hi, inc_lo):
+    """``count`` consecutive ``_noisy_episode`` calls, their episodes advanced together.
+
+    Episode e's normals start where episode e - 1's ``MAX_STEPS`` normals end, so a
+    first pass finds each episode's generator state by skipping; then every episode
+    steps at once, drawing its own normals, through the vectorised
+    ``orlcli.envs.doublepole.step_lanes``. Returns the state after all the episodes,
+    and fills ``grads[:count]`` and ``lengths[:count]`` as the calls would.
+    """
+    lane_hi = np.empty(count, dtype=np.uint64)
+    lane_lo = np.empty(count, dtype=np.uint64)
+    for e in range(count):
+        lane_hi[e] = hi
+        lane_lo[e] = lo
+        hi, lo = _skip(hi, lo, inc_hi, inc_lo, MAX_STEPS)
+    n = count
+    ids = np.arange(n)
+    y = np.empty((N_STATE, n))
+    for i in range(N_STATE):
+        y[i, :] = start[i]
+    g = np.zeros((N_STATE + 1, n))
+    w = np.empty((N_STATE, n))
+    z = np.empty((N_STATE, n))
+    eps = np.empty(n)
+    force = np.empty(n)
+    exact = np.empty(n, dtype=np.bool_)
+    t = 0
+    while n > 0:
+        for j in range(n):
+            lane_hi[j], lane_lo[j], eps[j] = _normal(lane_hi[j], lane_lo[j], inc_hi, inc_lo)
+        for j in range(n):
+            y0, y1, y2, y3, y4, y5 = y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j]
+            x = eps[j]
+            g[0, j] += x / sigma * (y0 / _SCALE[0])
+            g[1, j] += x / sigma * (y1 / _SCALE[1])
+            g[2, j] += x / sigma * (y2 / _SCALE[2])
+            g[3, j] += x / sigma * (y3 / _SCALE[3])
+            g[4, j] += x / sigma * (y4 / _SCALE[4])
+            g[5, j] += x / sigma * (y5 / _SCALE[5])
+            g[6, j] += (x * x - 1.0) / sigma
+            force[j] = force_of(_output(theta, y0, y1, y2, y3, y4, y5) + sigma * x)
+        step_lanes(n, force, y, w, z, exact)
+        t += 1
+        kept = 0
+        for j in range(n):
+            if t == MAX_STEPS or lane_failed(z, j):
+                lengths[ids[j]] = t
+                grads[ids[j], :] = g[:, j]
+                continue
+            ids[kept] = ids[j]
+            lane_hi[kept] = lane_hi[j]
+            lane_lo[kept] = lane_lo[j]
+            for i in range(N_STATE):
+                y[i, kept] = z[i, j]
+            for i in range(N_STATE + 1):
+                g[i, kept] = g[i, j]
+            kept += 1
+        n = kept
+    return hi, lo
+
+
+@njit(cache=True)
 def _all_finite(a):
     for v in a.flat:
         if not math.isfinite(v):
@@ -278,12 +368,15 @@ def _keep_best(steps, evaluations, best, theta, theta_best, curve, points):
 
 
 @njit(cache=True)
-def _trial(theta0, sigma0, alpha, episodes, budget, sigma_floor, start, hi, lo, inc_hi, inc_lo):
+def _trial(
+    theta0, sigma0, alpha, episodes, budget, sigma_floor, start, hi, lo, inc_hi, inc_lo, vectorised
+):
     """The trial loop of ``run_search`` over ``EpisodicNAC``; see ``run_enac_trial``."""
     n_param = N_STATE + 1
     theta = theta0.copy()
     sigma = sigma0
     grads = np.zeros((episodes, n_param))
+    lengths = np.empty(episodes, dtype=np.int64)
     returns = np.empty(episodes)
     design = np.ones((episodes, n_param + 1))
     rcond = np.finfo(np.float64).eps * max(episodes, n_param + 1)
@@ -307,14 +400,24 @@ def _trial(theta0, sigma0, alpha, episodes, budget, sigma_floor, start, hi, lo, 
             solved = True
             hi, lo = _skip(hi, lo, inc_hi, inc_lo, stochastic * MAX_STEPS)
             break
+        if vectorised:
+            hi, lo = _noisy_episodes_lanes(
+                theta, sigma, start, stochastic, grads, lengths, hi, lo, inc_hi, inc_lo
+            )
         for e in range(stochastic):
-            steps, hi, lo = _noisy_episode(theta, sigma, start, grads, e, hi, lo, inc_hi, inc_lo)
+            if vectorised:
+                steps = lengths[e]
+            else:
+                steps, hi, lo = _noisy_episode(
+                    theta, sigma, start, grads, e, hi, lo, inc_hi, inc_lo
+                )
             evaluations += 1
             returns[e] = steps
             best, points = _keep_best(steps, evaluations, best, theta, theta_best, curve, points)
             if steps >= MAX_STEPS:
                 solved = True
-                hi, lo = _skip(hi, lo, inc_hi, inc_lo, (stochastic - e - 1) * MAX_STEPS)
+                if not vectorised:
+                    hi, lo = _skip(hi, lo, inc_hi, inc_lo, (stochastic - e - 1) * MAX_STEPS)
                 break
         if solved or not full or evaluations >= budget:
             break
@@ -360,12 +463,15 @@ def run_enac_trial(
     budget: int,
     noise_rng: np.random.Generator,
     sigma_floor: float = 1e-6,
+    vectorised: bool = True,
 ) -> EnacTrial:
     """One eNAC trial on the double pole from the default start state, in one compiled call.
 
     Each update runs the deterministic policy once and ``episodes`` stochastic episodes
     (each counts against ``budget``); the trial stops at the first 1000-step episode or
     when the budget is spent. ``noise_rng`` (PCG64) is advanced as the evaluator would.
+    ``vectorised`` runs each update's stochastic episodes together: the same trial,
+    faster, wherever the vectorised kernel equals libm (elsewhere it is ignored).
     """
     theta = np.array(theta0, dtype=np.float64)
     if theta.shape != (N_STATE,):
@@ -391,6 +497,7 @@ def run_enac_trial(
         lo,
         inc_hi,
         inc_lo,
+        vectorised and matches_libm(),
     )
     _set_state(noise_rng, hi, lo)
     return EnacTrial(

@@ -263,55 +263,63 @@ def _rollout_batch(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.
 
 
 @njit(cache=True, error_model="numpy")
-def _advance_lanes(n: int, thetas_t, y, w, z, force, exact) -> None:
-    """One control step of lanes 0..n-1, from ``y`` (6, n) to ``z``, with ``glibc_sincos``.
-
-    Each loop is vectorised by LLVM, 4 lanes wide with AVX2. There is one loop per RK4
-    step: a loop holding both has more table loads than LLVM's dependence analysis
-    accepts. Each step reads one array and writes another (``w`` is scratch), as one
-    read and written in place fails LLVM's run-time overlap check and runs scalar.
-    ``exact[j]`` says whether lane j may be kept.
-    """
+def _linear_forces(n: int, thetas_t: np.ndarray, y: np.ndarray, force: np.ndarray) -> None:
+    """The force of each lane j < n's linear policy ``thetas_t[:, j]`` at state ``y[:, j]``."""
     t = thetas_t
     for j in range(n):
         a = _dot(
-            t[0, j],
-            t[1, j],
-            t[2, j],
-            t[3, j],
-            t[4, j],
-            t[5, j],
-            y[0, j],
-            y[1, j],
-            y[2, j],
-            y[3, j],
-            y[4, j],
-            y[5, j],
-        )
+            t[0, j], t[1, j], t[2, j], t[3, j], t[4, j], t[5, j],
+            y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j],
+        )  # fmt: skip
         force[j] = force_of(a)
-        exact[j] = True
+
+
+@njit(cache=True, error_model="numpy")
+def _rk4_lanes(n: int, force, src, dst, exact) -> None:
+    """One RK4 step of lanes 0..n-1 from ``src`` (6, n) to ``dst``, with ``glibc_sincos``.
+
+    LLVM vectorises this loop, 4 lanes wide with AVX2. ``src`` and ``dst`` must be
+    different arrays: a loop that reads and writes one array fails LLVM's run-time
+    overlap check and runs scalar. Lane j's ``exact`` is cleared where it met an angle
+    outside the transcribed range.
+    """
+    for j in range(n):
+        z0, z1, z2, z3, z4, z5, ok = _rk4(
+            glibc_sincos, force[j], src[0, j], src[1, j], src[2, j], src[3, j], src[4, j], src[5, j]
+        )
+        dst[0, j] = z0
+        dst[1, j] = z1
+        dst[2, j] = z2
+        dst[3, j] = z3
+        dst[4, j] = z4
+        dst[5, j] = z5
+        exact[j] = exact[j] & ok
+
+
+@njit(cache=True)
+def step_lanes(n: int, force, y, w, z, exact) -> None:
+    """One control step of lanes 0..n-1 under ``force``: ``y`` (6, n) to ``z``; ``w`` is scratch.
+
+    Exactly ``_step`` for every lane. Each RK4 step is its own vectorised loop (a loop
+    holding both has more table loads than LLVM's dependence analysis accepts), and a
+    lane whose step met an angle outside the transcribed range is redone with libm.
+    """
+    exact[:n] = True
     src = y
     for sub in range(SUBSTEPS):
-        dst = w if (SUBSTEPS - sub) % 2 == 0 else z
-        for j in range(n):
-            z0, z1, z2, z3, z4, z5, ok = _rk4(
-                glibc_sincos,
-                force[j],
-                src[0, j],
-                src[1, j],
-                src[2, j],
-                src[3, j],
-                src[4, j],
-                src[5, j],
-            )
-            dst[0, j] = z0
-            dst[1, j] = z1
-            dst[2, j] = z2
-            dst[3, j] = z3
-            dst[4, j] = z4
-            dst[5, j] = z5
-            exact[j] = exact[j] & ok
+        dst = w if (SUBSTEPS - sub) % 2 == 0 else z  # the last step lands in z
+        _rk4_lanes(n, force, src, dst, exact)
         src = dst
+    for j in range(n):
+        if not exact[j]:
+            r = _step(force[j], y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j])
+            z[0, j], z[1, j], z[2, j], z[3, j], z[4, j], z[5, j] = r[:6]
+
+
+@njit(cache=True)
+def lane_failed(z: np.ndarray, j: int) -> bool:
+    """Whether lane j's new state ``z[:, j]`` has failed (``_step``'s test)."""
+    return not _inside(z[0, j], z[2, j], z[4, j])
 
 
 @njit(cache=True)
@@ -319,8 +327,7 @@ def _rollout_lanes(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.
     """``_rollout_batch`` with all episodes advanced together, a vectorised step at a time.
 
     Lanes hold the running episodes; a finished one leaves, and the rest close up, so
-    the loops stay dense. A lane whose step met an angle outside the transcribed range
-    is redone with libm (``_step``), so every episode is exactly ``_episode``'s.
+    the loops stay dense. Every episode is exactly ``_episode``'s.
     """
     n = thetas.shape[0]
     out = np.empty(n, dtype=np.int64)
@@ -336,13 +343,11 @@ def _rollout_lanes(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.
     t = 0
     while n > 0:
         t += 1
-        _advance_lanes(n, thetas_t, y, w, z, force, exact)
+        _linear_forces(n, thetas_t, y, force)
+        step_lanes(n, force, y, w, z, exact)
         kept = 0
         for j in range(n):
-            if not exact[j]:
-                r = _step(force[j], y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j])
-                z[0, j], z[1, j], z[2, j], z[3, j], z[4, j], z[5, j] = r[:6]
-            if t == max_steps or not _inside(z[0, j], z[2, j], z[4, j]):
+            if t == max_steps or lane_failed(z, j):
                 out[ids[j]] = t
                 continue
             ids[kept] = ids[j]

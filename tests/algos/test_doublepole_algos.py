@@ -544,10 +544,14 @@ def _near_star(seed: int, scale: float = 0.04) -> np.ndarray:
         ("star", 1.0, 0.01, 30, 3000, 9),
     ],
 )
+@pytest.mark.parametrize("vectorised", [False, True])
 def test_run_enac_trial_is_the_ask_tell_loop(
-    start: str, sigma0: float, alpha: float, episodes: int, budget: int, seed: int
+    start: str, sigma0: float, alpha: float, episodes: int, budget: int, seed: int, vectorised: bool
 ) -> None:
-    """The compiled trial equals run_search over EpisodicNAC, bit for bit, noise included."""
+    """The compiled trial equals run_search over EpisodicNAC, bit for bit, noise included.
+
+    Both ways of running an update's episodes: one at a time, and all together in lanes.
+    """
     from orlcli.experiments.doublepole import LinearPolicyEvaluator, best_so_far_curve
 
     theta0 = np.zeros(6) if start == "zero" else _near_star(seed)
@@ -555,7 +559,7 @@ def test_run_enac_trial_is_the_ask_tell_loop(
     nac = EpisodicNAC(theta0, sigma0, alpha, episodes)
     search = run_search(nac, LinearPolicyEvaluator(numpys), budget)
     ours = np.random.default_rng(seed)
-    trial = run_enac_trial(theta0, sigma0, alpha, episodes, budget, ours)
+    trial = run_enac_trial(theta0, sigma0, alpha, episodes, budget, ours, vectorised=vectorised)
     assert trial.solved == search.solved
     assert trial.episodes == search.evaluations
     assert trial.stop_reason == search.stop_reason
