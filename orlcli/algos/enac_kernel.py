@@ -45,13 +45,16 @@ from numba.np.random._constants import (
 from orlcli.envs.doublepole import (
     _SCALE,
     _START,
+    LANE_WIDTH,
     MAX_STEPS,
     N_STATE,
+    SCALAR_TAIL,
     _episode,
     _output,
     _step,
     force_of,
     lane_failed,
+    padded_lanes,
     step_lanes,
 )
 from orlcli.envs.sincos import matches_libm
@@ -257,9 +260,25 @@ def _noisy_episode(theta, sigma, start, grads, row, hi, lo, inc_hi, inc_lo):
     them. Returns (length, state high, state low).
     """
     y0, y1, y2, y3, y4, y5 = start[0], start[1], start[2], start[3], start[4], start[5]
-    g0 = g1 = g2 = g3 = g4 = g5 = g6 = 0.0
+    zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    length, g, hi, lo = _noisy_steps(
+        theta, sigma, (y0, y1, y2, y3, y4, y5), zero, 0, hi, lo, inc_hi, inc_lo
+    )
+    hi, lo = _skip(hi, lo, inc_hi, inc_lo, MAX_STEPS - length)
+    for i in range(N_STATE + 1):
+        grads[row, i] = g[i]
+    return length, hi, lo
+
+
+@njit(cache=True)
+def _noisy_steps(theta, sigma, y, g, done, hi, lo, inc_hi, inc_lo):
+    """The rest of an episode at state ``y`` (6-tuple) after ``done`` steps, with gradient
+    sums ``g`` (7-tuple) so far: (length, gradient sums, state high, state low), the
+    generator having drawn the normals of the steps taken."""
+    y0, y1, y2, y3, y4, y5 = y
+    g0, g1, g2, g3, g4, g5, g6 = g
     length = MAX_STEPS
-    for t in range(MAX_STEPS):
+    for t in range(done, MAX_STEPS):
         hi, lo, eps = _normal(hi, lo, inc_hi, inc_lo)
         g0 += eps / sigma * (y0 / _SCALE[0])
         g1 += eps / sigma * (y1 / _SCALE[1])
@@ -273,15 +292,7 @@ def _noisy_episode(theta, sigma, start, grads, row, hi, lo, inc_hi, inc_lo):
         if failed:
             length = t + 1
             break
-    hi, lo = _skip(hi, lo, inc_hi, inc_lo, MAX_STEPS - length)
-    grads[row, 0] = g0
-    grads[row, 1] = g1
-    grads[row, 2] = g2
-    grads[row, 3] = g3
-    grads[row, 4] = g4
-    grads[row, 5] = g5
-    grads[row, 6] = g6
-    return length, hi, lo
+    return length, (g0, g1, g2, g3, g4, g5, g6), hi, lo
 
 
 @njit(cache=True)
@@ -291,8 +302,9 @@ def _noisy_episodes_lanes(theta, sigma, start, count, grads, lengths, hi, lo, in
     Episode e's normals start where episode e - 1's ``MAX_STEPS`` normals end, so a
     first pass finds each episode's generator state by skipping; then every episode
     steps at once, drawing its own normals, through the vectorised
-    ``orlcli.envs.doublepole.step_lanes``. Returns the state after all the episodes,
-    and fills ``grads[:count]`` and ``lengths[:count]`` as the calls would.
+    ``orlcli.envs.doublepole.step_lanes``; the last ``SCALAR_TAIL`` finish one at a
+    time. Returns the state after all the episodes, and fills ``grads[:count]`` and
+    ``lengths[:count]`` as the calls would.
     """
     lane_hi = np.empty(count, dtype=np.uint64)
     lane_lo = np.empty(count, dtype=np.uint64)
@@ -302,20 +314,21 @@ def _noisy_episodes_lanes(theta, sigma, start, count, grads, lengths, hi, lo, in
         hi, lo = _skip(hi, lo, inc_hi, inc_lo, MAX_STEPS)
     n = count
     ids = np.arange(n)
-    y = np.empty((N_STATE, n))
+    width = padded_lanes(n, n + LANE_WIDTH)
+    y = np.empty((N_STATE, width))
     for i in range(N_STATE):
         y[i, :] = start[i]
-    g = np.zeros((N_STATE + 1, n))
-    w = np.empty((N_STATE, n))
-    z = np.empty((N_STATE, n))
-    eps = np.empty(n)
-    force = np.empty(n)
-    exact = np.empty(n, dtype=np.bool_)
+    g = np.zeros((N_STATE + 1, width))
+    w = np.empty((N_STATE, width))
+    z = np.empty((N_STATE, width))
+    eps = np.zeros(width)
+    force = np.zeros(width)
+    exact = np.empty(width, dtype=np.bool_)
     t = 0
-    while n > 0:
+    while n > SCALAR_TAIL:
         for j in range(n):
             lane_hi[j], lane_lo[j], eps[j] = _normal(lane_hi[j], lane_lo[j], inc_hi, inc_lo)
-        for j in range(n):
+        for j in range(padded_lanes(n, width)):
             y0, y1, y2, y3, y4, y5 = y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j]
             x = eps[j]
             g[0, j] += x / sigma * (y0 / _SCALE[0])
@@ -343,6 +356,15 @@ def _noisy_episodes_lanes(theta, sigma, start, count, grads, lengths, hi, lo, in
                 g[i, kept] = g[i, j]
             kept += 1
         n = kept
+    for j in range(n):
+        y_j = (y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j])
+        g_j = (g[0, j], g[1, j], g[2, j], g[3, j], g[4, j], g[5, j], g[6, j])
+        length, g_j, _hi, _lo = _noisy_steps(
+            theta, sigma, y_j, g_j, t, lane_hi[j], lane_lo[j], inc_hi, inc_lo
+        )
+        lengths[ids[j]] = length
+        for i in range(N_STATE + 1):
+            grads[ids[j], i] = g_j[i]
     return hi, lo
 
 

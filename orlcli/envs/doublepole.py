@@ -246,7 +246,13 @@ def force_of(a: float) -> float:
 @njit(cache=True)
 def _episode(theta: np.ndarray, start: np.ndarray, max_steps: int) -> int:
     y0, y1, y2, y3, y4, y5 = start[0], start[1], start[2], start[3], start[4], start[5]
-    for t in range(1, max_steps + 1):
+    return _continue_episode(theta, y0, y1, y2, y3, y4, y5, 0, max_steps)
+
+
+@njit(cache=True)
+def _continue_episode(theta, y0, y1, y2, y3, y4, y5, done: int, max_steps: int) -> int:
+    """The length of an episode that is at state y after ``done`` steps."""
+    for t in range(done + 1, max_steps + 1):
         force = force_of(_output(theta, y0, y1, y2, y3, y4, y5))
         y0, y1, y2, y3, y4, y5, failed = _step(force, y0, y1, y2, y3, y4, y5)
         if failed:
@@ -303,17 +309,39 @@ def step_lanes(n: int, force, y, w, z, exact) -> None:
     Exactly ``_step`` for every lane. Each RK4 step is its own vectorised loop (a loop
     holding both has more table loads than LLVM's dependence analysis accepts), and a
     lane whose step met an angle outside the transcribed range is redone with libm.
+    The loops run on to ``padded_lanes(n)``: the lanes past n hold finished episodes'
+    states, whose results nobody reads.
     """
-    exact[:n] = True
+    width = padded_lanes(n, y.shape[1])
+    exact[:width] = True
     src = y
     for sub in range(SUBSTEPS):
         dst = w if (SUBSTEPS - sub) % 2 == 0 else z  # the last step lands in z
-        _rk4_lanes(n, force, src, dst, exact)
+        _rk4_lanes(width, force, src, dst, exact)
         src = dst
     for j in range(n):
         if not exact[j]:
             r = _step(force[j], y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j])
             z[0, j], z[1, j], z[2, j], z[3, j], z[4, j], z[5, j] = r[:6]
+
+
+#: Lanes per vector (AVX2: 4 doubles); lane arrays are allocated in whole vectors.
+LANE_WIDTH = 4
+
+
+@njit(cache=True)
+def padded_lanes(n: int, capacity: int) -> int:
+    """n rounded up to whole vectors, at most ``capacity``: the lanes a loop runs on.
+
+    The last few episodes of a batch would otherwise run in the loop's scalar
+    remainder, which is slower than one vector.
+    """
+    return min(capacity, (n + LANE_WIDTH - 1) // LANE_WIDTH * LANE_WIDTH)
+
+
+#: Running episodes at which lanes stop paying: a step of a few lanes costs more than
+#: the scalar steps of those lanes, so the last ones finish one at a time.
+SCALAR_TAIL = 2
 
 
 @njit(cache=True)
@@ -327,23 +355,26 @@ def _rollout_lanes(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.
     """``_rollout_batch`` with all episodes advanced together, a vectorised step at a time.
 
     Lanes hold the running episodes; a finished one leaves, and the rest close up, so
-    the loops stay dense. Every episode is exactly ``_episode``'s.
+    the loops stay dense; the last ``SCALAR_TAIL`` finish one at a time. Every episode
+    is exactly ``_episode``'s.
     """
     n = thetas.shape[0]
     out = np.empty(n, dtype=np.int64)
     ids = np.arange(n)
-    thetas_t = np.ascontiguousarray(thetas.T)
-    y = np.empty((N_STATE, n))
+    width = padded_lanes(n, n + LANE_WIDTH)
+    thetas_t = np.zeros((N_STATE, width))
+    thetas_t[:, :n] = thetas.T
+    y = np.empty((N_STATE, width))
     for i in range(N_STATE):
         y[i, :] = start[i]
-    w = np.empty((N_STATE, n))
-    z = np.empty((N_STATE, n))
-    force = np.empty(n)
-    exact = np.empty(n, dtype=np.bool_)
+    w = np.empty((N_STATE, width))
+    z = np.empty((N_STATE, width))
+    force = np.zeros(width)
+    exact = np.empty(width, dtype=np.bool_)
     t = 0
-    while n > 0:
+    while n > SCALAR_TAIL:
         t += 1
-        _linear_forces(n, thetas_t, y, force)
+        _linear_forces(padded_lanes(n, width), thetas_t, y, force)
         step_lanes(n, force, y, w, z, exact)
         kept = 0
         for j in range(n):
@@ -356,7 +387,15 @@ def _rollout_lanes(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.
                 thetas_t[i, kept] = thetas_t[i, j]
             kept += 1
         n = kept
+    for j in range(n):
+        theta = thetas[ids[j]]
+        out[ids[j]] = _continue_episode(theta, *_lane_state(y, j), t, max_steps)
     return out
+
+
+@njit(cache=True)
+def _lane_state(y: np.ndarray, j: int):
+    return y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j]
 
 
 @njit(cache=True)
