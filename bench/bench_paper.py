@@ -14,10 +14,11 @@ sections. Timings on a shared machine are noisy: compare the ratio, not the rate
   successes, episodes per second, the speed-up; ``--cma-row K`` also runs the whole
   CMA-ES row (10 settings) with K trials each on the batched engine.
 - ``enac``: the eNAC trial loop compiled in one call (``run_nac_trial``, which uses
-  ``orlcli.algos.enac_kernel``) against the ask/tell loop it replaced (``run_search``
+  ``orlcli.algos.enac_kernel``), with each update's episodes run one at a time and all
+  together in the vectorised kernel, against the ask/tell loop it replaced (``run_search``
   over ``EpisodicNAC`` and ``LinearPolicyEvaluator``), on ``--trials`` trials of the
   setting ``--nac alpha:nac_sigma`` (default 0.01:10, which never solves, so every
-  trial spends its whole budget); both must give the same trials. The paper's grid,
+  trial spends its whole budget); all must give the same trials. The paper's grid,
   5 alphas x 8 sigmas x 500 trials x 10000 episodes, is at most 200M episodes, which
   bounds its time at the compiled rate. ``--grid-trials K`` also runs that grid with K
   trials per setting through ``run_doublepole`` and scales its wall time to 500.
@@ -62,11 +63,29 @@ def _ask_tell_nac_trial(spec):
     )
 
 
+def _compiled_nac_trial(spec, vectorised: bool):
+    """The eNAC trial as ``run_nac_trial`` runs it, its update's episodes one at a time or not."""
+    from orlcli.algos.enac_kernel import run_enac_trial
+    from orlcli.envs import doublepole
+    from orlcli.seeding import generator
+
+    _opt_seq, noise_seq, _start_seq = np.random.SeedSequence(spec.seed).spawn(3)
+    trial = run_enac_trial(
+        np.zeros(doublepole.N_STATE),
+        spec.setting.nac_sigma,
+        spec.setting.value,
+        spec.nac_episodes,
+        spec.budget,
+        generator(noise_seq),
+        vectorised=vectorised,
+    )
+    return (trial.solved, trial.episodes, trial.best_steps, trial.theta_best, trial.skipped_updates)
+
+
 def bench_enac(args: argparse.Namespace) -> None:
     from orlcli.experiments.doublepole import (
         DoublePoleConfig,
         run_doublepole,
-        run_nac_trial,
         trial_specs,
         warm_up,
     )
@@ -77,38 +96,43 @@ def bench_enac(args: argparse.Namespace) -> None:
     )
     specs = trial_specs(config)
     warm_up()
+    paths = {
+        "ask/tell": ("run_search over EpisodicNAC", _ask_tell_nac_trial),
+        "compiled": ("compiled, episode by episode", lambda s: _compiled_nac_trial(s, False)),
+        "vectorised": ("compiled, episodes together", lambda s: _compiled_nac_trial(s, True)),
+    }
+    for _, run in paths.values():  # compile outside the timing
+        run(specs[0])
     # episodes per CPU second of this process (and per wall second), each path in turn
-    rates: dict[str, list[tuple[float, float]]] = {"ask/tell": [], "compiled": []}
+    rates: dict[str, list[tuple[float, float]]] = {key: [] for key in paths}
     same = True
-    for _ in range(args.repeats):  # interleaved, so both see the same machine load
-        cpu, wall = time.process_time(), time.perf_counter()
-        old = [_ask_tell_nac_trial(s) for s in specs]
-        n = sum(t[1] for t in old)
-        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
-        rates["ask/tell"].append((n / cpu, n / wall))
-        cpu, wall = time.process_time(), time.perf_counter()
-        new = [run_nac_trial(s) for s in specs]
-        n = sum(t.episodes for t in new)
-        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
-        rates["compiled"].append((n / cpu, n / wall))
-        fields = [
-            (t.solved, t.episodes, t.best_steps, t.theta_best, t.skipped_updates) for t in new
-        ]
-        same = same and fields == old
-    episodes = sum(t.episodes for t in new)
+    for _ in range(args.repeats):  # interleaved, so all see the same machine load
+        trials = {}
+        for key, (_, run) in paths.items():
+            cpu, wall = time.process_time(), time.perf_counter()
+            trials[key] = [run(s) for s in specs]
+            n = sum(t[1] for t in trials[key])
+            cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+            rates[key].append((n / cpu, n / wall))
+        same = same and all(v == trials["ask/tell"] for v in trials.values())
+    episodes = sum(t[1] for t in trials["vectorised"])
     cpu_rate = {k: statistics.median(r[0] for r in v) for k, v in rates.items()}
     wall_rate = {k: statistics.median(r[1] for r in v) for k, v in rates.items()}
     print(
         f"eNAC alpha={alpha:g} nac_sigma={sigma:g}: {len(specs)} trials, {episodes:,} episodes, "
-        f"median of {args.repeats}; trials identical: {same}"
+        f"median of {args.repeats}; trials identical on all paths: {same}"
     )
-    for key, label in (("ask/tell", "run_search over EpisodicNAC"), ("compiled", "run_nac_trial")):
+    for key, (label, _) in paths.items():
         print(
-            f"  {key:9s} ({label:27s}): {cpu_rate[key]:10,.0f} episodes per CPU second "
+            f"  {key:10s} ({label:28s}): {cpu_rate[key]:10,.0f} episodes per CPU second "
             f"({wall_rate[key]:,.0f} per wall second)"
         )
-    fast = cpu_rate["compiled"]
-    print(f"  speed-up: {fast / cpu_rate['ask/tell']:.1f}x")
+    fast = cpu_rate["vectorised"]
+    print(
+        f"  speed-up over ask/tell: compiled {cpu_rate['compiled'] / cpu_rate['ask/tell']:.1f}x, "
+        f"vectorised {fast / cpu_rate['ask/tell']:.1f}x (vectorised/compiled time: "
+        f"{cpu_rate['compiled'] / fast:.3f})"
+    )
     bound = ENAC_GRID_EPISODES / (fast * args.workers)
     print(
         f"  paper grid (5 x 8 x 500 trials x 10000 episodes = {ENAC_GRID_EPISODES / 1e6:.0f}M "
