@@ -2,10 +2,13 @@
 
 ``ConfigError`` is bad input (exit 2): it names the configuration field, what the
 field accepts and what was given. The CLI maps a field such as ``horizon`` to its
-option ``--horizon``. ``RunError`` is a failure while running (exit 1).
+option ``--horizon``. ``RunError`` is a failure while running (exit 1). Configs check
+their bounds with ``check_range``.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 
 class OrlError(Exception):
@@ -42,3 +45,9 @@ class ConfigError(OrlError, ValueError):
 
 class RunError(OrlError, RuntimeError):
     """A failure while an engine runs, after the input was accepted."""
+
+
+def check_range(field: str, value: Any, low: float, high: float, accepts: str) -> None:
+    """Refuse ``value`` of ``field`` unless ``low <= value <= high`` (NaN is refused too)."""
+    if not low <= value <= high:
+        raise ConfigError(field, accepts, value)

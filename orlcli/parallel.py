@@ -31,10 +31,19 @@ from concurrent.futures import FIRST_COMPLETED, CancelledError, Future, ProcessP
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
-from orlcli.errors import ConfigError, RunError
+from orlcli.errors import ConfigError, RunError, check_range
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+
+#: Most worker processes any command starts.
+MAX_WORKERS = 256
+
+
+def check_workers(workers: int) -> None:
+    """Refuse a process count outside 1..``MAX_WORKERS`` (results never depend on it)."""
+    check_range("workers", workers, 1, MAX_WORKERS, f"an integer from 1 to {MAX_WORKERS}")
 
 
 def default_workers() -> int:

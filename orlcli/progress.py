@@ -3,7 +3,8 @@
 An engine calls ``start(description, total)`` once per phase, ``advance(n)`` as
 units finish and ``note(text)`` for a diagnostic line. The CLI passes a Rich bar
 on stderr (``orlcli.output.console.ConsoleProgress``); a library caller passes
-nothing and gets ``SILENT``.
+nothing and gets ``SILENT``. An engine made of other engines' runs passes each of
+them a ``Phase``, so the bar says which part of the run it is in.
 """
 
 from __future__ import annotations
@@ -33,3 +34,19 @@ class _Silent:
 
 
 SILENT: Progress = _Silent()
+
+
+class Phase:
+    """``inner``, with each description it is given prefixed by the phase's ``name``."""
+
+    def __init__(self, inner: Progress, name: str) -> None:
+        self.inner, self.name = inner, name
+
+    def start(self, description: str, total: int) -> None:
+        self.inner.start(f"{self.name}: {description}", total)
+
+    def advance(self, n: int = 1) -> None:
+        self.inner.advance(n)
+
+    def note(self, text: str) -> None:
+        self.inner.note(text)

@@ -38,6 +38,15 @@ def row_of(record: Any) -> tuple[Any, ...]:
     return tuple(getattr(record, f.name) for f in dataclasses.fields(record))
 
 
+def fields_of(value: Any, record_type: type) -> dict[str, Any]:
+    """The values ``value`` has for the fields of ``record_type``, by name, in column order.
+
+    For a record built from another that shares some of its fields (a trial's result
+    from its spec, a row from its setting): ``record_type`` declares those fields once.
+    """
+    return {f.name: getattr(value, f.name) for f in dataclasses.fields(record_type)}
+
+
 @dataclass(frozen=True)
 class Table:
     """The records of one CSV file: ``file`` (relative path), their type, the records."""

@@ -9,12 +9,15 @@
 A spec is any picklable object with a ``key`` (unique within the sweep); the trial
 function is a module-level function of one spec. Results come back in spec order
 whatever the number of workers, so outputs do not depend on it.
+
+Every sweep engine takes how its trials run as ``**sweep: Unpack[SweepSettings]``
+and hands them on to ``run_sweep``, whose defaults are theirs.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any, Protocol, TypeVar
+from typing import Any, Protocol, TypedDict, TypeVar
 
 from orlcli.progress import SILENT, Progress
 from orlcli.records import from_json, to_json
@@ -34,6 +37,15 @@ class TrialSink(Protocol):
     def finished(self) -> dict[str, Any]: ...
 
     def append(self, key: str, result: Any) -> None: ...
+
+
+class SweepSettings(TypedDict, total=False):
+    """How a sweep's trials run, not what they compute (the keywords of ``run_sweep``)."""
+
+    workers: int  # local processes (1: serially in this process)
+    progress: Progress
+    log: TrialSink | None  # the trial log: finished trials are appended and reused
+    dask_address: str | None  # a Dask scheduler to run the trials on instead
 
 
 def run_sweep(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -11,10 +12,11 @@ import typer
 
 from orlcli.cli.app import app
 from orlcli.cli.options import parse_count, parse_count_list, parse_float_list, parse_seed
-from orlcli.errors import ConfigError
+from orlcli.errors import ConfigError, check_range
 from orlcli.output import atomic
 from orlcli.output.rundir import check_run_dir
 from orlcli.parallel import run_tasks
+from orlcli.progress import Phase
 from orlcli.seeding import child_sequences, generator
 
 
@@ -48,6 +50,35 @@ def test_config_error_names_the_option() -> None:
     error = ConfigError("test_episodes", "an integer >= 1", 0)
     assert error.option == "--test-episodes"
     assert error.message() == "--test-episodes accepts an integer >= 1 (got 0)"
+
+
+def test_check_range_refuses_outside_and_nan() -> None:
+    check_range("runs", 1, 1, 10, "an integer from 1 to 10")
+    check_range("runs", 10, 1, 10, "an integer from 1 to 10")
+    for bad in (0, 11, math.nan):
+        with pytest.raises(ConfigError) as caught:
+            check_range("runs", bad, 1, 10, "an integer from 1 to 10")
+        assert caught.value.field == "runs" and caught.value.accepts == "an integer from 1 to 10"
+
+
+def test_a_phase_names_its_part_of_the_run() -> None:
+    seen = []
+
+    class Recorder:
+        def start(self, description: str, total: int) -> None:
+            seen.append(("start", description, total))
+
+        def advance(self, n: int = 1) -> None:
+            seen.append(("advance", n))
+
+        def note(self, text: str) -> None:
+            seen.append(("note", text))
+
+    phase = Phase(Recorder(), "Table 1")
+    phase.start("trials", 3)
+    phase.advance(2)
+    phase.note("resuming")
+    assert seen == [("start", "Table 1: trials", 3), ("advance", 2), ("note", "resuming")]
 
 
 def test_atomic_write_leaves_old_file_when_interrupted(tmp_path: Path, monkeypatch) -> None:

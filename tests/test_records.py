@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from orlcli.output.writers import csv_text
-from orlcli.records import Table, columns_of, from_json, row_of, to_json
+from orlcli.records import Table, columns_of, fields_of, from_json, row_of, to_json
 
 
 class Colour(enum.StrEnum):
@@ -56,6 +56,17 @@ def test_columns_and_rows_follow_the_fields() -> None:
     assert row_of(Inner(1, 2.0)) == (1, 2.0)
     table = Table("t.csv", Inner, [Inner(1, 0.1), Inner(2, None)])
     assert csv_text(table) == "a,b\n1,0.1\n2,\n"
+
+
+@dataclass(frozen=True)
+class Wider(Inner):
+    c: str
+
+
+def test_fields_of_takes_a_shared_record_types_fields_in_order() -> None:
+    assert fields_of(Wider(1, None, "x"), Inner) == {"a": 1, "b": None}
+    assert columns_of(Wider) == ("a", "b", "c")
+    assert Wider(**fields_of(Inner(2, 0.5), Inner), c="y") == Wider(2, 0.5, "y")
 
 
 def test_an_empty_table_still_has_its_header() -> None:

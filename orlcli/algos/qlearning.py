@@ -99,17 +99,13 @@ def _run_chunk(
 ) -> LearnerState:
     """Advance one learner by ``len(uniforms)`` steps, in place; return its new scalars."""
     # Arrays are taken out of their groups once, not read as fields at every step (compiled,
-    # each such read counts a reference to the array).
+    # each such read counts a reference to the array); the scalars come out of ``state`` in
+    # the order the return puts them back.
     cdf, R, gamma, qstar, vstar, optimal = model
     phi, Q, N, wrong = learner
     steps, v_error, q_error, policy_diff = checkpoints
+    t, s, ck, n_wrong, first_ok, last_wrong = state
     S, A = Q.shape
-    t = state.t
-    s = state.state
-    ck = state.recorded
-    n_wrong = state.n_wrong
-    first_ok = state.first_optimal
-    last_wrong = state.last_wrong
     n_ck = steps.shape[0]
     for i in range(uniforms.shape[0]):
         a = epsilon_greedy(Q, s, epsilon, uniforms[i, 0], uniforms[i, 1])

@@ -161,31 +161,21 @@ def root(
 
 
 def _register() -> None:
-    # One line per command module; each exposes ``register(app)``.
-    from orlcli.cli import (
-        assignment,
-        doublepole,
-        gauss,
-        landscape,
-        neuroevo,
-        paper,
-        report,
-        riverswim,
-        shape,
-    )
+    # One name per command module (each exposes ``register(app)``): adding a command is a line.
+    import importlib
 
-    for module in (
-        assignment,
-        doublepole,
-        gauss,
-        landscape,
-        neuroevo,
-        paper,
-        riverswim,
-        shape,
-        report,
+    for name in (
+        "assignment",
+        "doublepole",
+        "gauss",
+        "landscape",
+        "neuroevo",
+        "paper",
+        "riverswim",
+        "shape",
+        "report",
     ):
-        module.register(app)
+        importlib.import_module(f"orlcli.cli.{name}").register(app)
 
 
 _register()

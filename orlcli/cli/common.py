@@ -6,7 +6,8 @@ leaves nothing behind) and calls ``execute`` with ``run``, a function of the
 and ``results()`` to the writers; ``figures`` (optional) turns it into PNGs, and
 ``render`` prints the human-readable tables. This module owns the run directory,
 the trial log of sweep commands, ``--resume``, summary.json, ``--json`` and the
-exit code.
+exit code. A sweep command calls ``execute_sweep``, which hands its engine the run's
+trial log, ``--workers`` and ``--dask`` the same way for every such command.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from orlcli.cli.options import DASK_TIMEOUT_DEFAULT, CommonOptions, invocation
+from orlcli.cli.options import DASK_TIMEOUT_DEFAULT, CommonOptions, SweepOptions, invocation
 from orlcli.errors import ConfigError
 from orlcli.output import atomic
 from orlcli.output.console import ConsoleProgress, stdout_console
@@ -166,3 +167,46 @@ def execute(
         if common.report:
             progress.note(f"wrote the report: {', '.join(p.name for p in reports)}")
     return 0 if exit_code_of is None else exit_code_of(result)
+
+
+def execute_sweep(
+    command: str,
+    common: CommonOptions,
+    config: Any,
+    engine: Callable[..., Any],
+    sweep: SweepOptions,
+    *,
+    workers: int,
+    logged: bool = True,
+    figures: Callable[[Any], Iterable[tuple[str, Any]]] | None = None,
+    render: Callable[[Any, Any], None] | None = None,
+    exit_code_of: Callable[[Any], int] | None = None,
+    **engine_options: Any,
+) -> int:
+    """``execute`` for a command whose engine runs a sweep (``orlcli.sweep.run_sweep``).
+
+    The engine is called as ``engine(config, workers=, progress=, log=, dask_address=,
+    **engine_options)``; ``log`` is the run's trial log, or None when not ``logged``, and
+    ``--resume`` names the run directory.
+    """
+
+    def run(ctx: RunContext) -> Any:
+        return engine(
+            config,
+            workers=workers,
+            progress=ctx.progress,
+            log=ctx.trial_log() if logged else None,
+            dask_address=sweep.dask,
+            **engine_options,
+        )
+
+    return execute(
+        command,
+        common,
+        config,
+        run,
+        figures=figures,
+        render=render,
+        exit_code_of=exit_code_of,
+        resume_dir=sweep.resume,
+    )

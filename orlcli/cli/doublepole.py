@@ -7,22 +7,18 @@ lists here, one CartPole architecture there). The engine is ``orlcli.experiments
 
 from __future__ import annotations
 
-from typing import Annotated
-
 import typer
 
-from orlcli.cli.common import check_dask, execute, run_seed
+from orlcli.cli.common import check_dask, execute_sweep, run_seed
 from orlcli.cli.options import (
-    DASK_TIMEOUT_DEFAULT,
     CommonOptions,
-    DaskOption,
-    DaskTimeoutOption,
-    ResumeOption,
-    WorkersOption,
+    SweepOptions,
     common_options,
-    parse_count,
+    count_option,
+    option,
     parse_float_list,
     resolve_workers,
+    unset_option,
 )
 from orlcli.cli.replay import MaxFramesOption, RenderOption, ReplayOption, exit_if_replay
 from orlcli.errors import ConfigError
@@ -40,11 +36,6 @@ def _numbers(text: str, field: str) -> tuple[float, ...]:
         raise ConfigError(field, "a comma-separated list of numbers > 0", text) from None
 
 
-def _listed(text: str) -> typer.models.OptionInfo:
-    """A list option whose default (the paper's grid) the help states."""
-    return typer.Option(help=text, show_default=False)
-
-
 def _names(text: str) -> tuple[str, ...]:
     parts = tuple(p.strip().lower() for p in text.split(","))
     if all(p == "" for p in parts):
@@ -55,85 +46,55 @@ def _names(text: str) -> tuple[str, ...]:
 @common_options
 def doublepole(
     ctx: typer.Context,
-    optimizer: Annotated[
+    optimizer: option(
+        str, "Optimizers to sweep, comma-separated: cma, random, nac (cma,random is Table 1)."
+    ) = "cma,random",
+    # the lists' defaults are the paper's grids, which the help states
+    sigma0: unset_option(
+        str, "CMA-ES initial step sizes (default: 0.001,0.01,0.1,1,5,10,15,20,25,50)."
+    ) = None,
+    theta_max: unset_option(
+        str, "Random-search box half-widths (default: 0.001,0.01,0.1,1,5,...,35,50)."
+    ) = None,
+    alpha: unset_option(str, "eNAC step sizes (default: 0.0001,0.001,0.01,0.1,0.3).") = None,
+    nac_sigma: unset_option(
+        str, "eNAC initial exploration sigmas (default: 0.1,1,5,10,15,25,50,100)."
+    ) = None,
+    nac_episodes: count_option("Stochastic episodes per eNAC update (>= 8).") = 8,
+    start_radius: unset_option(
+        float,
+        "Start eNAC uniformly within this radius of the paper's theta* (Fig. 1d); "
+        "default: at theta = 0.",
+    ) = None,
+    trials: count_option("Independent trials per setting.") = 500,
+    budget: count_option("Episodes per trial.") = 10000,
+    max_redraws: count_option(
+        "CMA-ES redraws of one candidate outside [-50,50]^6 before it is clipped."
+    ) = 1000,
+    cma_stop: option(
+        bool,
+        "End a CMA-ES trial on pycma's own termination criteria (default: ignore them "
+        "and spend the whole budget, as the paper does).",
+        "--cma-stop/--no-cma-stop",
+    ) = False,
+    flat_escape: option(
+        bool,
+        "CMA-ES: enlarge sigma after a flat generation, as Hansen's reference code "
+        "does (pycma 4 does not; needed to leave the plateau at small --sigma0).",
+        "--flat-escape/--no-flat-escape",
+    ) = False,
+    cma_engine: unset_option(
         str,
-        typer.Option(
-            help="Optimizers to sweep, comma-separated: cma, random, nac (cma,random is Table 1)."
-        ),
-    ] = "cma,random",
-    sigma0: Annotated[
-        str | None,
-        _listed("CMA-ES initial step sizes (default: 0.001,0.01,0.1,1,5,10,15,20,25,50)."),
-    ] = None,
-    theta_max: Annotated[
-        str | None,
-        _listed("Random-search box half-widths (default: 0.001,0.01,0.1,1,5,...,35,50)."),
-    ] = None,
-    alpha: Annotated[
-        str | None, _listed("eNAC step sizes (default: 0.0001,0.001,0.01,0.1,0.3).")
-    ] = None,
-    nac_sigma: Annotated[
-        str | None, _listed("eNAC initial exploration sigmas (default: 0.1,1,5,10,15,25,50,100).")
-    ] = None,
-    nac_episodes: Annotated[
-        int,
-        typer.Option(parser=parse_count, help="Stochastic episodes per eNAC update (>= 8)."),
-    ] = 8,
-    start_radius: Annotated[
-        float | None,
-        typer.Option(
-            help="Start eNAC uniformly within this radius of the paper's theta* (Fig. 1d); "
-            "default: at theta = 0.",
-            show_default=False,
-        ),
-    ] = None,
-    trials: Annotated[
-        int, typer.Option(parser=parse_count, help="Independent trials per setting.")
-    ] = 500,
-    budget: Annotated[int, typer.Option(parser=parse_count, help="Episodes per trial.")] = 10000,
-    max_redraws: Annotated[
-        int,
-        typer.Option(
-            parser=parse_count,
-            help="CMA-ES redraws of one candidate outside [-50,50]^6 before it is clipped.",
-        ),
-    ] = 1000,
-    cma_stop: Annotated[
+        "CMA-ES engine: batch (a setting's trials in lockstep) or pycma (one trial at "
+        "a time). Default: batch, or pycma with --cma-active or --cma-stop.",
+    ) = None,
+    cma_active: option(
         bool,
-        typer.Option(
-            "--cma-stop/--no-cma-stop",
-            help="End a CMA-ES trial on pycma's own termination criteria (default: ignore them "
-            "and spend the whole budget, as the paper does).",
-        ),
-    ] = False,
-    flat_escape: Annotated[
-        bool,
-        typer.Option(
-            "--flat-escape/--no-flat-escape",
-            help="CMA-ES: enlarge sigma after a flat generation, as Hansen's reference code "
-            "does (pycma 4 does not; needed to leave the plateau at small --sigma0).",
-        ),
-    ] = False,
-    cma_engine: Annotated[
-        str | None,
-        typer.Option(
-            help="CMA-ES engine: batch (a setting's trials in lockstep) or pycma (one trial at "
-            "a time). Default: batch, or pycma with --cma-active or --cma-stop.",
-            show_default=False,
-        ),
-    ] = None,
-    cma_active: Annotated[
-        bool,
-        typer.Option(
-            "--cma-active/--no-cma-active",
-            help="CMA-ES with pycma's active covariance update (pycma's default; the paper's "
-            "Shark 2.3 CMA-ES had none); implies --cma-engine pycma.",
-        ),
-    ] = False,
-    workers: WorkersOption = None,
-    dask: DaskOption = None,
-    dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
-    resume: ResumeOption = None,
+        "CMA-ES with pycma's active covariance update (pycma's default; the paper's "
+        "Shark 2.3 CMA-ES had none); implies --cma-engine pycma.",
+        "--cma-active/--no-cma-active",
+    ) = False,
+    sweep: SweepOptions = SweepOptions(),
     replay: ReplayOption = None,
     render: RenderOption = None,
     max_frames: MaxFramesOption = None,
@@ -150,7 +111,7 @@ def doublepole(
     from orlcli.output.figures_doublepole import figures
 
     exit_if_replay(ctx, replay, render, max_frames, common)  # --replay trains nothing
-    n_workers = resolve_workers(workers)
+    n_workers = resolve_workers(sweep.workers)
     given = {"sigma0": sigma0, "theta_max": theta_max, "alpha": alpha, "nac_sigma": nac_sigma}
     lists = {name: _numbers(text, name) for name, text in given.items() if text is not None}
     config = DoublePoleConfig(
@@ -164,20 +125,19 @@ def doublepole(
         flat_escape=flat_escape,
         cma_engine=cma_engine,
         cma_active=cma_active,
-        seed=run_seed(common, resume),
+        seed=run_seed(common, sweep.resume),
         **lists,
     )
-    check_dask(dask, dask_timeout)
-    code = execute(
+    check_dask(sweep.dask, sweep.dask_timeout)
+    code = execute_sweep(
         COMMAND,
         common,
         config,
-        lambda ctx: run_doublepole(
-            config, workers=n_workers, progress=ctx.progress, log=ctx.trial_log(), dask_address=dask
-        ),
+        run_doublepole,
+        sweep,
+        workers=n_workers,
         figures=figures,
         render=render_table,
-        resume_dir=resume,
     )
     raise typer.Exit(code)
 

@@ -14,14 +14,10 @@ from typing import Literal
 
 import typer
 
-from orlcli.cli.common import check_dask, execute, run_seed
+from orlcli.cli.common import check_dask, execute, execute_sweep, run_seed
 from orlcli.cli.options import (
-    DASK_TIMEOUT_DEFAULT,
     CommonOptions,
-    DaskOption,
-    DaskTimeoutOption,
-    ResumeOption,
-    WorkersOption,
+    SweepOptions,
     common_options,
     count_option,
     option,
@@ -57,10 +53,7 @@ def neuroevo(
     budget: count_option("Evaluations (episodes) per trial at most.") = 20000,
     trials: count_option("Independent trials per architecture.") = 10,
     test_episodes: count_option("Random-start test episodes per solution (or --evaluate).") = 100,
-    workers: WorkersOption = None,
-    dask: DaskOption = None,
-    dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
-    resume: ResumeOption = None,
+    sweep: SweepOptions = SweepOptions(),
     evaluate: unset_option(
         Path, "Re-test the saved policy FILE from --test-episodes random starts."
     ) = None,
@@ -78,7 +71,7 @@ def neuroevo(
     from orlcli.experiments.neuroevo import NeuroevoConfig, run_neuroevo
     from orlcli.output.figures_neuroevo import figures
 
-    cores = resolve_workers(workers)
+    cores = resolve_workers(sweep.workers)
     if evaluate is not None or (render, start_seed, max_frames) != (None, None, None):
         rendering = (render, start_seed, max_frames)
         raise typer.Exit(_evaluate(ctx, evaluate, test_episodes, common, rendering))
@@ -92,15 +85,11 @@ def neuroevo(
         trials=trials,
         test_episodes=test_episodes,
     )
-    check_dask(dask, dask_timeout)
-    config = replace(config, seed=run_seed(common, resume))  # bad input drew no seed
-
-    def run(ctx):
-        return run_neuroevo(
-            config, workers=cores, progress=ctx.progress, log=ctx.trial_log(), dask_address=dask
-        )
-
-    code = execute(COMMAND, common, config, run, figures=figures, render=_render, resume_dir=resume)
+    check_dask(sweep.dask, sweep.dask_timeout)
+    config = replace(config, seed=run_seed(common, sweep.resume))  # bad input drew no seed
+    code = execute_sweep(
+        COMMAND, common, config, run_neuroevo, sweep, workers=cores, figures=figures, render=_render
+    )
     raise typer.Exit(code)
 
 

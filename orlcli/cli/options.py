@@ -190,19 +190,13 @@ DaskTimeoutOption = option(
 )
 
 
-#: Most worker processes any command starts.
-MAX_WORKERS = 256
-
-
 def resolve_workers(workers: int | None) -> int:
-    """``--workers``: all cores when omitted; 1 to ``MAX_WORKERS``."""
-    from orlcli.errors import ConfigError
-    from orlcli.parallel import default_workers
+    """``--workers``: all cores when omitted; 1 to ``orlcli.parallel.MAX_WORKERS``."""
+    from orlcli.parallel import MAX_WORKERS, check_workers, default_workers
 
     if workers is None:
         return min(default_workers(), MAX_WORKERS)
-    if not 1 <= workers <= MAX_WORKERS:
-        raise ConfigError("workers", f"an integer from 1 to {MAX_WORKERS}", workers)
+    check_workers(workers)
     return workers
 
 
@@ -219,6 +213,16 @@ class CommonOptions:
     report: bool = False
 
 
+@dataclass(frozen=True)
+class SweepOptions:
+    """The options of every command that runs a sweep of trials: where and how its trials run."""
+
+    workers: int | None = None
+    dask: str | None = None
+    dask_timeout: float = DASK_TIMEOUT_DEFAULT
+    resume: Path | None = None
+
+
 #: The shared options in the order ``--help`` lists them, after a command's own.
 _COMMON = (
     ("seed", SeedOption, None),
@@ -229,26 +233,49 @@ _COMMON = (
     ("plots", PlotsOption, True),
     ("report", ReportOption, False),
 )
+#: The sweep options, in their ``--help`` order, where a command declares ``sweep``.
+_SWEEP = (
+    ("workers", WorkersOption, None),
+    ("dask", DaskOption, None),
+    ("dask_timeout", DaskTimeoutOption, DASK_TIMEOUT_DEFAULT),
+    ("resume", ResumeOption, None),
+)
 
 
 def common_options(command: Callable[..., Any]) -> Callable[..., Any]:
     """Give ``command`` the shared options, delivered as one ``common: CommonOptions``.
 
     The options are declared once, here; Typer sees them appended to the command's own
-    parameters, and the command receives them by keyword as ``common``.
+    parameters, and the command receives them by keyword as ``common``. A command that
+    declares a parameter ``sweep: SweepOptions = SweepOptions()`` gets ``--workers``,
+    ``--dask``, ``--dask-timeout`` and ``--resume`` in its place, delivered as one
+    ``SweepOptions``; one that declares a ``workers`` option of its own keeps it instead
+    (still delivered in ``sweep``).
     """
     own = inspect.signature(command, eval_str=True)
-    parameters = [p for name, p in own.parameters.items() if name != "common"]
+    parameters = []
+    for name, p in own.parameters.items():
+        if name == "sweep":
+            parameters += [
+                inspect.Parameter(option, p.kind, default=default, annotation=hint)
+                for option, hint, default in _SWEEP
+                if option not in own.parameters
+            ]
+        elif name != "common":
+            parameters.append(p)
     shared = [
         inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=hint)
         for name, hint, default in _COMMON
     ]
+    sweeps = "sweep" in own.parameters
 
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         if kwargs.get("resume") is not None:
             kwargs = recorded_options(kwargs["resume"], kwargs)
         common = CommonOptions(**{name: kwargs.pop(name) for name, _, _ in _COMMON})
+        if sweeps:
+            kwargs["sweep"] = SweepOptions(**{name: kwargs.pop(name) for name, _, _ in _SWEEP})
         return command(*args, common=common, **kwargs)
 
     wrapper.__signature__ = own.replace(parameters=[*parameters, *shared])  # type: ignore[attr-defined]

@@ -9,21 +9,19 @@ the paper's significance statements on our counts. The run always ends with its 
 from __future__ import annotations
 
 import dataclasses
-from typing import Annotated, Any
+from typing import Any
 
 import typer
 
-from orlcli.cli.common import check_dask, execute, run_seed
+from orlcli.cli.common import check_dask, execute_sweep, run_seed
 from orlcli.cli.options import (
-    DASK_TIMEOUT_DEFAULT,
     CommonOptions,
-    DaskOption,
-    DaskTimeoutOption,
-    ResumeOption,
-    WorkersOption,
+    SweepOptions,
     common_options,
+    option,
     parse_count,
     resolve_workers,
+    unset_option,
 )
 
 COMMAND = "paper"
@@ -31,26 +29,16 @@ COMMAND = "paper"
 
 @common_options
 def paper(
-    trials: Annotated[
-        int | None,
-        typer.Option(
-            parser=parse_count,
-            help="Trials per setting (default: 500, the paper's; 3 with --quick).",
-            show_default=False,
-        ),
-    ] = None,
-    quick: Annotated[
+    trials: unset_option(
+        int, "Trials per setting (default: 500, the paper's; 3 with --quick).", parser=parse_count
+    ) = None,
+    quick: option(
         bool,
-        typer.Option(
-            "--quick",
-            help="Tiny budgets (300 episodes per trial, a 21x21 Fig. 2): checks the pipeline "
-            "in seconds; not the paper's numbers.",
-        ),
-    ] = False,
-    workers: WorkersOption = None,
-    dask: DaskOption = None,
-    dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
-    resume: ResumeOption = None,
+        "Tiny budgets (300 episodes per trial, a 21x21 Fig. 2): checks the pipeline "
+        "in seconds; not the paper's numbers.",
+        "--quick",
+    ) = False,
+    sweep: SweepOptions = SweepOptions(),
     *,
     common: CommonOptions,
 ) -> None:
@@ -67,19 +55,18 @@ def paper(
     from orlcli.experiments.paper import PaperConfig, run_paper
     from orlcli.output.figures_paper import figures
 
-    n_workers = resolve_workers(workers)
-    config = PaperConfig(trials=trials, quick=quick, seed=run_seed(common, resume))
-    check_dask(dask, dask_timeout)
-    code = execute(
+    n_workers = resolve_workers(sweep.workers)
+    config = PaperConfig(trials=trials, quick=quick, seed=run_seed(common, sweep.resume))
+    check_dask(sweep.dask, sweep.dask_timeout)
+    code = execute_sweep(
         COMMAND,
         _with_report(common),
         config,
-        lambda ctx: run_paper(
-            config, workers=n_workers, progress=ctx.progress, log=ctx.trial_log(), dask_address=dask
-        ),
+        run_paper,
+        sweep,
+        workers=n_workers,
         figures=figures,
         render=_render,
-        resume_dir=resume,
     )
     raise typer.Exit(code)
 

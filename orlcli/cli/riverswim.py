@@ -6,14 +6,10 @@ import enum
 
 import typer
 
-from orlcli.cli.common import check_dask, execute, run_seed
+from orlcli.cli.common import check_dask, execute_sweep, run_seed
 from orlcli.cli.options import (
-    DASK_TIMEOUT_DEFAULT,
     CommonOptions,
-    DaskOption,
-    DaskTimeoutOption,
-    ResumeOption,
-    WorkersOption,
+    SweepOptions,
     common_options,
     count_option,
     option,
@@ -48,10 +44,7 @@ def riverswim(
         "(every K-th step) or both, comma-separated, e.g. log:200,every:10000; T is always "
         "recorded. At most 1e6 times per run and 1e7 over all runs.",
     ) = "log:200",
-    workers: WorkersOption = None,
-    dask: DaskOption = None,
-    dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
-    resume: ResumeOption = None,
+    sweep: SweepOptions = SweepOptions(),
     *,
     common: CommonOptions,
 ) -> None:
@@ -73,24 +66,19 @@ def riverswim(
         variants=tuple(v.value for v in variant) if variant else ("standard",),
         runs=runs,
         record=record,
-        seed=run_seed(common, resume),
+        seed=run_seed(common, sweep.resume),
     )
-    n_workers = resolve_workers(workers)
-    check_dask(dask, dask_timeout)
-    code = execute(
+    n_workers = resolve_workers(sweep.workers)
+    check_dask(sweep.dask, sweep.dask_timeout)
+    code = execute_sweep(
         COMMAND,
         common,
         config,
-        lambda ctx: run_riverswim(
-            config,
-            workers=n_workers,
-            progress=ctx.progress,
-            log=ctx.trial_log(),
-            dask_address=dask,
-        ),
+        run_riverswim,
+        sweep,
+        workers=n_workers,
         figures=figures,
         render=_render,
-        resume_dir=resume,
     )
     raise typer.Exit(code)
 

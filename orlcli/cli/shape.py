@@ -5,78 +5,54 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
-from orlcli.cli.common import check_dask, execute, run_seed
+from orlcli.cli.common import check_dask, execute_sweep, run_seed
 from orlcli.cli.options import (
-    DASK_TIMEOUT_DEFAULT,
     CommonOptions,
-    DaskOption,
-    DaskTimeoutOption,
-    ResumeOption,
+    SweepOptions,
     common_options,
     count_option,
+    option,
     parse_count,
+    unset_option,
 )
 
 
 @common_options
 def shape(
-    states: Annotated[
-        int | None,
-        typer.Option(
-            parser=parse_count,
-            help="States of the RiverSwim MDP (2..1000; 6 if omitted); not with --mdp.",
-            show_default=False,
-        ),
-    ] = None,
-    gamma: Annotated[float, typer.Option(help="Discount, strictly between 0 and 1.")] = 0.98,
-    mdp: Annotated[
-        Path | None,
-        typer.Option(
-            help="JSON file with any finite MDP: P (S x A x S), R (S x A), optional "
-            "states/actions names (see docs/shape.md).",
-            show_default=False,
-        ),
-    ] = None,
-    phi: Annotated[
+    states: unset_option(
+        int,
+        "States of the RiverSwim MDP (2..1000; 6 if omitted); not with --mdp.",
+        parser=parse_count,
+    ) = None,
+    gamma: option(float, "Discount, strictly between 0 and 1.") = 0.98,
+    mdp: unset_option(
+        Path,
+        "JSON file with any finite MDP: P (S x A x S), R (S x A), optional "
+        "states/actions names (see docs/shape.md).",
+    ) = None,
+    phi: option(
         str,
-        typer.Option(
-            help="Potential: arithmetic in s (state number) and n (number of states), "
-            "e.g. 's/2' or 'sqrt(s)'; or 'vstar' for Phi = V*.",
-        ),
-    ] = "s/2",
-    index_base: Annotated[
-        int, typer.Option(help="Number of the first state in s: 1 (as in the course) or 0.")
-    ] = 1,
-    tolerance: Annotated[
+        "Potential: arithmetic in s (state number) and n (number of states), "
+        "e.g. 's/2' or 'sqrt(s)'; or 'vstar' for Phi = V*.",
+    ) = "s/2",
+    index_base: option(int, "Number of the first state in s: 1 (as in the course) or 0.") = 1,
+    tolerance: option(
         float,
-        typer.Option(
-            help="Relative tolerance of the checks (times max(1, max|Q*_M|); comparisons "
-            "with M' add 64 * eps * max|Phi| / (1 - gamma) for rounding)."
-        ),
-    ] = 1e-8,
-    learn: Annotated[
-        bool, typer.Option("--learn", help="Also compare Q-learning with and without shaping.")
-    ] = False,
-    runs: Annotated[
-        int, typer.Option(parser=parse_count, help="Learning runs per setting (with --learn).")
-    ] = 20,
-    steps: Annotated[
-        int, typer.Option(parser=parse_count, help="Steps per learning run (with --learn).")
-    ] = 300_000,
-    epsilon: Annotated[
-        float, typer.Option(help="Exploration probability of the epsilon-greedy learner.")
-    ] = 0.15,
-    step_exponent: Annotated[
-        float, typer.Option(help="omega in the Q-learning step size 1/N(s,a)^omega, in (0.5, 1].")
-    ] = 0.6,
+        "Relative tolerance of the checks (times max(1, max|Q*_M|); comparisons "
+        "with M' add 64 * eps * max|Phi| / (1 - gamma) for rounding).",
+    ) = 1e-8,
+    learn: option(bool, "Also compare Q-learning with and without shaping.", "--learn") = False,
+    runs: count_option("Learning runs per setting (with --learn).") = 20,
+    steps: count_option("Steps per learning run (with --learn).") = 300_000,
+    epsilon: option(float, "Exploration probability of the epsilon-greedy learner.") = 0.15,
+    step_exponent: option(
+        float, "omega in the Q-learning step size 1/N(s,a)^omega, in (0.5, 1]."
+    ) = 0.6,
     workers: count_option("Processes for the learning runs (same results).") = 1,
-    dask: DaskOption = None,
-    dask_timeout: DaskTimeoutOption = DASK_TIMEOUT_DEFAULT,
-    resume: ResumeOption = None,
+    sweep: SweepOptions = SweepOptions(),
     *,
     common: CommonOptions,
 ) -> None:
@@ -102,26 +78,22 @@ def shape(
         epsilon=epsilon,
         step_exponent=step_exponent,
     )  # every input error comes before a seed is drawn (and announced)
-    check_workers(workers)
+    check_workers(sweep.workers)
     problem = load_problem(config)
-    check_dask(dask, dask_timeout)
-    config = replace(config, seed=run_seed(common, resume))
-    code = execute(
+    check_dask(sweep.dask, sweep.dask_timeout)
+    config = replace(config, seed=run_seed(common, sweep.resume))
+    code = execute_sweep(
         "shape",
         common,
         config,
-        lambda ctx: run_shape(
-            config,
-            problem=problem,
-            workers=workers,
-            progress=ctx.progress,
-            log=ctx.trial_log() if learn or resume else None,  # --resume: its header checks --learn
-            dask_address=dask,
-        ),
+        run_shape,
+        sweep,
+        workers=sweep.workers,
+        logged=learn or sweep.resume is not None,  # --resume: its header checks --learn
         figures=figures,
         render=_render,
         exit_code_of=lambda result: 0 if result.identities_hold else 1,
-        resume_dir=resume,
+        problem=problem,
     )
     raise typer.Exit(code)
 

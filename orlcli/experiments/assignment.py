@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from orlcli.errors import ConfigError, OrlError
-from orlcli.progress import SILENT, Progress
+from orlcli.progress import SILENT, Phase, Progress
 from orlcli.sweep import TrialSink
 
 
@@ -195,22 +195,6 @@ class PartRun:
     files: tuple[str, ...] = ()  # the part's files, relative to the run (set once written)
 
 
-class _PartProgress:
-    """The run's progress, with each phase named after its part."""
-
-    def __init__(self, inner: Progress, part: Part) -> None:
-        self.inner, self.part = inner, part
-
-    def start(self, description: str, total: int) -> None:
-        self.inner.start(f"{self.part.name}: {description}", total)
-
-    def advance(self, n: int = 1) -> None:
-        self.inner.advance(n)
-
-    def note(self, text: str) -> None:
-        self.inner.note(text)
-
-
 @dataclass(frozen=True)
 class AssignmentResult:
     config: AssignmentConfig
@@ -270,7 +254,7 @@ def run_assignment(
                 part.command,
                 engine_config,
                 workers=workers,
-                progress=_PartProgress(progress, part),
+                progress=Phase(progress, part.name),
                 log=log,
             )
         except OrlError as error:

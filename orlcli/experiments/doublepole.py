@@ -41,7 +41,7 @@ import time
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
@@ -51,12 +51,11 @@ from orlcli.algos.enac_kernel import run_enac_trial
 from orlcli.algos.random_search import RandomSearch
 from orlcli.algos.search import Evaluation, run_search
 from orlcli.envs import doublepole
-from orlcli.errors import ConfigError
-from orlcli.progress import SILENT, Progress
-from orlcli.records import Table, to_json
+from orlcli.errors import ConfigError, check_range
+from orlcli.records import Table, fields_of, to_json
 from orlcli.seeding import generator, int_seed
 from orlcli.stats import two_proportions, wilson_interval
-from orlcli.sweep import TrialSink, run_sweep
+from orlcli.sweep import SweepSettings, run_sweep
 
 
 class OptimizerName(enum.StrEnum):
@@ -101,9 +100,10 @@ STREAM = {OptimizerName.CMA: 1, OptimizerName.RANDOM: 2, OptimizerName.NAC: 3}
 CMA_POPSIZE = 6
 #: The CMA-ES engines: pycma's algorithm batched over trials, or pycma itself.
 CMA_ENGINES = ("batch", "pycma")
-#: Trials of a CMA-ES setting per task of the batched engine (a setting of 500 is 10 tasks,
-#: so two workers share it and an interrupted run resumes within it).
-CMA_CHUNK = 50
+#: Trials of a CMA-ES setting per task of the batched engine: the more in one lockstep, the
+#: fuller the kernel's vector lanes and the less Python per candidate; a setting of 500 is
+#: 2 tasks, so two workers share it and an interrupted run resumes within it.
+CMA_CHUNK = 250
 #: Random-search candidates scored per kernel call (does not change the search).
 RANDOM_BATCH = 100
 
@@ -137,6 +137,16 @@ class Setting:
         if self.nac_sigma is not None:
             text += f" nac_sigma={self.nac_sigma:g}"
         return text
+
+
+@dataclass(frozen=True)
+class SettingColumns:
+    """The columns that name a setting: the first ones of table1.csv and of curves.csv."""
+
+    optimizer: str
+    parameter: str
+    value: float
+    nac_sigma: float | None
 
 
 def _positive_list(name: str, values: Sequence[float], most: float) -> tuple[float, ...]:
@@ -201,22 +211,17 @@ class DoublePoleConfig:
         object.__setattr__(self, "theta_max", _positive_list("theta_max", self.theta_max, 1e6))
         object.__setattr__(self, "alpha", _positive_list("alpha", self.alpha, 1e3))
         object.__setattr__(self, "nac_sigma", _positive_list("nac_sigma", self.nac_sigma, 1e6))
-        if not 8 <= self.nac_episodes <= 10_000:
-            raise ConfigError(
-                "nac_episodes", "an integer from 8 (n + 1) to 10000", self.nac_episodes
-            )
+        check_range(
+            "nac_episodes", self.nac_episodes, 8, 10_000, "an integer from 8 (n + 1) to 10000"
+        )
         if self.start_radius is not None and not (
             math.isfinite(self.start_radius) and 0 <= self.start_radius <= 100
         ):
             raise ConfigError("start_radius", "a number from 0 to 100", self.start_radius)
-        if not 1 <= self.trials <= 100_000:
-            raise ConfigError("trials", "an integer from 1 to 100000", self.trials)
-        if not 1 <= self.budget <= 10_000_000:
-            raise ConfigError("budget", "an integer from 1 to 1e7", self.budget)
-        if not 0 <= self.max_redraws <= 1_000_000:
-            raise ConfigError("max_redraws", "an integer from 0 to 1e6", self.max_redraws)
-        if not 0 <= self.seed <= 2**32 - 1:
-            raise ConfigError("seed", "an integer from 0 to 2^32-1", self.seed)
+        check_range("trials", self.trials, 1, 100_000, "an integer from 1 to 100000")
+        check_range("budget", self.budget, 1, 10_000_000, "an integer from 1 to 1e7")
+        check_range("max_redraws", self.max_redraws, 0, 1_000_000, "an integer from 0 to 1e6")
+        check_range("seed", self.seed, 0, 2**32 - 1, "an integer from 0 to 2^32-1")
         engine = self.cma_engine
         if engine is None:
             engine = "pycma" if self.cma_active or self.cma_stop else "batch"
@@ -317,6 +322,26 @@ class TrialSpec:
         """The trial's resume-log key, the same as its ``TrialResult.key``."""
         return trial_key(self.setting, self.trial)
 
+    def result(self, **outcome: Any) -> TrialResult:
+        """This trial's ``TrialResult``: its setting and seed, and the run's ``outcome``."""
+        return TrialResult(
+            optimizer=OptimizerName(self.setting.optimizer).value,
+            value=self.setting.value,
+            nac_sigma=self.setting.nac_sigma,
+            trial=self.trial,
+            seed=self.seed,
+            **outcome,
+        )
+
+    def cma_options(self) -> dict[str, Any]:
+        """What both CMA-ES engines take from the trial: the paper's box and population."""
+        return {
+            "bound": doublepole.BOX,
+            "max_redraws": self.max_redraws,
+            "popsize": CMA_POPSIZE,
+            "flat_sigma_increase": self.flat_escape,
+        }
+
 
 def trial_key(setting: Setting, trial: int) -> str:
     """The resume-log key of trial ``trial`` of ``setting``."""
@@ -324,8 +349,8 @@ def trial_key(setting: Setting, trial: int) -> str:
 
 
 @dataclass(frozen=True)
-class TrialResult:
-    """One trial, as the trial log holds it (``orlcli.records.to_json`` / ``from_json``)."""
+class TrialOutcome:
+    """What trials.csv and the trial log both hold of a trial: its setting, seed and outcome."""
 
     optimizer: str
     value: float
@@ -335,12 +360,18 @@ class TrialResult:
     solved: bool
     episodes: int  # episodes used: up to and including the solving one, or the budget
     best_steps: int
-    theta_best: tuple[float, ...]  # the solution, or the best policy seen (first on ties)
     stop_reason: str
     redraws: int  # CMA-ES candidates discarded outside the box (cost no episode)
     fallbacks: int  # CMA-ES candidates clipped into the box after max_redraws
     flat_generations: int  # CMA-ES generations with best fitness = ceil(0.7 lambda)-th best
     skipped_updates: int  # eNAC updates skipped because the regression was not finite
+
+
+@dataclass(frozen=True)
+class TrialResult(TrialOutcome):
+    """One trial, as the trial log holds it (``orlcli.records.to_json`` / ``from_json``)."""
+
+    theta_best: tuple[float, ...]  # the solution, or the best policy seen (first on ties)
     curve: tuple[tuple[int, int], ...]  # (episode, best steps so far) where the best rose
     wall_s: float  # timing only (batched CMA-ES: from its batch's start); differs between runs
 
@@ -353,41 +384,13 @@ class TrialResult:
         return trial_key(self.setting, self.trial)
 
     def row(self) -> TrialRow:
-        return TrialRow(
-            self.optimizer,
-            self.value,
-            self.nac_sigma,
-            self.trial,
-            self.seed,
-            self.solved,
-            self.episodes,
-            self.best_steps,
-            self.stop_reason,
-            self.redraws,
-            self.fallbacks,
-            self.flat_generations,
-            self.skipped_updates,
-            *self.theta_best,
-        )
+        return TrialRow(*fields_of(self, TrialOutcome).values(), *self.theta_best)
 
 
 @dataclass(frozen=True)
-class TrialRow:
+class TrialRow(TrialOutcome):
     """Row of trials.csv: a trial without its curve and timing, theta_best spread out."""
 
-    optimizer: str
-    value: float
-    nac_sigma: float | None
-    trial: int
-    seed: int
-    solved: bool
-    episodes: int
-    best_steps: int
-    stop_reason: str
-    redraws: int
-    fallbacks: int
-    flat_generations: int
-    skipped_updates: int
     theta_1: float
     theta_2: float
     theta_3: float
@@ -459,12 +462,9 @@ def run_trial(spec: TrialSpec) -> TrialResult:
             np.zeros(doublepole.N_STATE),
             spec.setting.value,
             opt_seq,
-            bound=doublepole.BOX,
-            max_redraws=spec.max_redraws,
-            popsize=CMA_POPSIZE,
             honour_stop=spec.cma_stop,
-            flat_sigma_increase=spec.flat_escape,
             active=spec.cma_active,
+            **spec.cma_options(),
         )
     else:
         optimizer = RandomSearch(
@@ -472,12 +472,7 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         )
     search = run_search(optimizer, evaluator, spec.budget)
     steps = [r[0] for r in search.records]
-    return TrialResult(
-        optimizer=name.value,
-        value=spec.setting.value,
-        nac_sigma=spec.setting.nac_sigma,
-        trial=spec.trial,
-        seed=spec.seed,
+    return spec.result(
         solved=search.solved,
         episodes=search.evaluations,
         best_steps=int(search.record_best[0]),
@@ -513,12 +508,7 @@ def run_nac_trial(spec: TrialSpec) -> TrialResult:
         spec.budget,
         generator(noise_seq),
     )
-    return TrialResult(
-        optimizer=OptimizerName.NAC.value,
-        value=spec.setting.value,
-        nac_sigma=spec.setting.nac_sigma,
-        trial=spec.trial,
-        seed=spec.seed,
+    return spec.result(
         solved=trial.solved,
         episodes=trial.episodes,
         best_steps=trial.best_steps,
@@ -563,13 +553,7 @@ def run_batch(batch: TrialBatch) -> BatchResult:
     first = batch.trials[0]
     generators = [generator(np.random.SeedSequence(t.seed).spawn(3)[0]) for t in batch.trials]
     optimizer = BatchCMAES(
-        np.zeros(doublepole.N_STATE),
-        first.setting.value,
-        generators,
-        bound=doublepole.BOX,
-        max_redraws=first.max_redraws,
-        popsize=CMA_POPSIZE,
-        flat_sigma_increase=first.flat_escape,
+        np.zeros(doublepole.N_STATE), first.setting.value, generators, **first.cma_options()
     )
 
     def evaluate(thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -579,12 +563,7 @@ def run_batch(batch: TrialBatch) -> BatchResult:
     done = run_lockstep(optimizer, evaluate, first.budget)
     return BatchResult(
         tuple(
-            TrialResult(
-                optimizer=OptimizerName.CMA.value,
-                value=spec.setting.value,
-                nac_sigma=None,
-                trial=spec.trial,
-                seed=spec.seed,
+            spec.result(
                 solved=t.solved,
                 episodes=t.evaluations,
                 best_steps=int(-t.f_best),
@@ -645,13 +624,9 @@ def curve_values(curve: Sequence[tuple[int, int]], grid: np.ndarray) -> np.ndarr
 
 
 @dataclass(frozen=True)
-class SettingSummary:
+class SettingSummary(SettingColumns):
     """One row of Table 1."""
 
-    optimizer: str
-    parameter: str
-    value: float
-    nac_sigma: float | None
     label: str
     trials: int
     successes: int
@@ -701,10 +676,7 @@ def summarise_setting(
         paper_p = two_proportions(successes, n, paper, PAPER_TRIALS)[2]
     solved_episodes = [t.episodes for t in trials if t.solved]
     return SettingSummary(
-        optimizer=setting.optimizer,
-        parameter=setting.parameter,
-        value=setting.value,
-        nac_sigma=setting.nac_sigma,
+        **fields_of(setting, SettingColumns),
         label=setting.label,
         trials=n,
         successes=successes,
@@ -764,21 +736,17 @@ class CurveSummary:
     q75: tuple[float, ...]
 
     def points(self) -> list[CurvePoint]:
-        s = self.setting
+        columns = fields_of(self.setting, SettingColumns)
         return [
-            CurvePoint(s.optimizer, s.parameter, s.value, s.nac_sigma, *p)
-            for p in zip(self.episodes, self.median, self.q25, self.q75, strict=True)
+            CurvePoint(**columns, episode=e, median=m, q25=low, q75=high)
+            for e, m, low, high in zip(self.episodes, self.median, self.q25, self.q75, strict=True)
         ]
 
 
 @dataclass(frozen=True)
-class CurvePoint:
+class CurvePoint(SettingColumns):
     """Row of curves.csv: one setting's quartiles of the best steps so far at one episode."""
 
-    optimizer: str
-    parameter: str
-    value: float
-    nac_sigma: float | None
     episode: int
     median: float
     q25: float
@@ -841,15 +809,8 @@ def warm_up() -> None:
     run_enac_trial(np.zeros(doublepole.N_STATE), 1.0, 0.01, doublepole.N_STATE + 2, 1, noise)
 
 
-def run_doublepole(
-    config: DoublePoleConfig,
-    *,
-    workers: int = 1,
-    progress: Progress = SILENT,
-    log: TrialSink | None = None,
-    dask_address: str | None = None,
-) -> DoublePoleResult:
-    """Every trial (those finished in ``log`` are reused, not rerun), then Table 1 and Fig. 1."""
+def run_doublepole(config: DoublePoleConfig, **sweep: Unpack[SweepSettings]) -> DoublePoleResult:
+    """Every trial (those finished in the log are reused, not rerun), then Table 1 and Fig. 1."""
     warm_up()
     tasks = task_specs(config)
     batched = any(isinstance(t, TrialBatch) for t in tasks)
@@ -857,11 +818,8 @@ def run_doublepole(
         run_task,
         tasks,
         TrialResult | BatchResult,  # type: ignore[arg-type]  # from_json tries each
-        workers=workers,
-        progress=progress,
-        log=log,
-        dask_address=dask_address,
         description=f"tasks (CMA-ES: {CMA_CHUNK} trials each)" if batched else "trials",
+        **sweep,
     )
     trials = tuple(t for r in done for t in (r.trials if isinstance(r, BatchResult) else (r,)))
     by_setting: dict[Setting, list[TrialResult]] = {s: [] for s in config.settings}

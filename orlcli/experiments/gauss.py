@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from orlcli.errors import ConfigError
+from orlcli.errors import ConfigError, check_range
 from orlcli.progress import SILENT, Progress
 from orlcli.records import Table, to_json
 from orlcli.seeding import child_sequences, generator
@@ -53,13 +53,10 @@ class GaussConfig:
     RESOLVED: ClassVar[tuple[str, ...]] = ("m_values",)
 
     def __post_init__(self) -> None:
-        if not 1 <= self.dim <= 200:
-            raise ConfigError("dim", "an integer from 1 to 200", self.dim)
-        if not 2 <= self.samples <= 10_000_000:
-            raise ConfigError("samples", "an integer from 2 to 10000000", self.samples)
+        check_range("dim", self.dim, 1, 200, "an integer from 1 to 200")
+        check_range("samples", self.samples, 2, 10_000_000, "an integer from 2 to 10000000")
         for m in self.m:
-            if not 1 <= m <= 1000:
-                raise ConfigError("m", "integers from 1 to 1000", m)
+            check_range("m", m, 1, 1000, "integers from 1 to 1000")
         if len(set(self.m)) != len(self.m):
             listed = ",".join(map(str, self.m))
             raise ConfigError("m", "distinct integers (each m is checked once)", listed)

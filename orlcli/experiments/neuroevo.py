@@ -28,21 +28,21 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
 from orlcli.algos.cmaes import CMAES, default_popsize
 from orlcli.algos.search import Evaluation, SearchResult, run_search
 from orlcli.envs import cartpole
-from orlcli.errors import ConfigError
+from orlcli.errors import ConfigError, check_range
 from orlcli.output.verdicts import neuroevo_reading
 from orlcli.policies.layout import n_params, policy_document
 from orlcli.progress import SILENT, Progress
-from orlcli.records import Table, to_json
+from orlcli.records import Table, fields_of, to_json
 from orlcli.seeding import child_sequences, generator, int_seed
 from orlcli.stats import Interval, mann_whitney, mean_ci, median_ci, skewed_mean_ci
-from orlcli.sweep import TrialSink, run_sweep
+from orlcli.sweep import SweepSettings, run_sweep
 
 #: Fitness pycma sees for a 500-step episode (the notebook's convention).
 SOLVED_FITNESS = -1000.0
@@ -67,8 +67,7 @@ def architecture_name(bias: bool) -> str:
 
 
 def _check_episodes(episodes: int) -> None:
-    if not 1 <= episodes <= 1_000_000:
-        raise ConfigError("test_episodes", "an integer from 1 to 1e6", episodes)
+    check_range("test_episodes", episodes, 1, 1_000_000, "an integer from 1 to 1e6")
 
 
 @dataclass(frozen=True)
@@ -100,15 +99,12 @@ class NeuroevoConfig:
             raise ConfigError("sigma0", "a number > 0 and at most 1e3", self.sigma0)
         if self.popsize is not None and not 2 <= self.popsize <= 10_000:
             raise ConfigError("popsize", "an integer from 2 to 10000", self.popsize)
-        if not 1 <= self.budget <= 100_000_000:
-            raise ConfigError("budget", "an integer from 1 to 1e8", self.budget)
-        if not 1 <= self.trials <= 100_000:
-            raise ConfigError("trials", "an integer from 1 to 100000", self.trials)
+        check_range("budget", self.budget, 1, 100_000_000, "an integer from 1 to 1e8")
+        check_range("trials", self.trials, 1, 100_000, "an integer from 1 to 100000")
         _check_episodes(self.test_episodes)
         if not (math.isfinite(self.init_std) and self.init_std >= 0):
             raise ConfigError("init_std", "a finite number >= 0", self.init_std)
-        if not 0 <= self.seed <= 2**32 - 1:
-            raise ConfigError("seed", "an integer from 0 to 2^32-1", self.seed)
+        check_range("seed", self.seed, 0, 2**32 - 1, "an integer from 0 to 2^32-1")
 
     @property
     def architectures(self) -> tuple[bool, ...]:
@@ -269,12 +265,26 @@ class HeldOutEpisodeRow:
 
 
 @dataclass(frozen=True)
-class TrialResult:
-    """One trial: training, its policy and the held-out test (the trial log's record)."""
+class TrialId:
+    """Which trial: the first fields of its spec and of its result."""
 
     bias: bool
     trial: int  # 1-based
     seed: int  # the trial's seed, from which the whole trial is reproducible
+
+    @property
+    def architecture(self) -> str:
+        return architecture_name(self.bias)
+
+    @property
+    def key(self) -> str:
+        return f"{self.architecture}-{self.trial}"
+
+
+@dataclass(frozen=True)
+class TrialResult(TrialId):
+    """One trial: training, its policy and the held-out test (the trial log's record)."""
+
     solved: bool
     evaluations: int
     generations: int
@@ -288,14 +298,6 @@ class TrialResult:
     test_episodes: tuple[tuple[int, int], ...]  # held out: (reset_seed, steps)
     test_mirror_steps: tuple[int, ...]  # steps from the mirrored start -s of each held-out s
     wall_s: float  # timing only: differs between runs
-
-    @property
-    def architecture(self) -> str:
-        return architecture_name(self.bias)
-
-    @property
-    def key(self) -> str:
-        return f"{self.architecture}-{self.trial}"
 
     @property
     def policy_file(self) -> str:
@@ -363,22 +365,15 @@ class TrialResult:
 
 
 @dataclass(frozen=True)
-class TrialSpec:
+class TrialSpec(TrialId):
     """A picklable task: everything a worker needs to run one trial."""
 
-    bias: bool
-    trial: int
-    seed: int
     start: StartMode
     sigma0: float
     popsize: int | None
     budget: int
     held_out_episodes: int  # the config's test_episodes
     init_std: float
-
-    @property
-    def key(self) -> str:
-        return f"{architecture_name(self.bias)}-{self.trial}"
 
 
 def trial_specs(config: NeuroevoConfig) -> list[TrialSpec]:
@@ -432,9 +427,7 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         for g in search.history
     )
     return TrialResult(
-        bias=spec.bias,
-        trial=spec.trial,
-        seed=spec.seed,
+        **fields_of(spec, TrialId),
         solved=search.solved,
         evaluations=search.evaluations,
         generations=search.generations,
@@ -631,33 +624,17 @@ class NeuroevoResult:
         }
 
 
-def run_neuroevo(
-    config: NeuroevoConfig,
-    *,
-    workers: int = 1,
-    progress: Progress = SILENT,
-    log: TrialSink | None = None,
-    dask_address: str | None = None,
-) -> NeuroevoResult:
-    """Every trial (those finished in ``log`` are reused), then the summaries and comparison.
+def run_neuroevo(config: NeuroevoConfig, **sweep: Unpack[SweepSettings]) -> NeuroevoResult:
+    """Every trial (those finished in the log are reused), then the summaries and comparison.
 
-    ``log`` is a trial log (``orlcli.output.trial_log.TrialLog``) keyed like ``bias-3``;
-    results do not depend on ``workers`` or on ``dask_address`` (a Dask scheduler).
+    ``sweep``'s log is a trial log (``orlcli.output.trial_log.TrialLog``) keyed like
+    ``bias-3``; results do not depend on its ``workers`` or ``dask_address``.
     """
     # Compile (or load from cache) the kernel here, so workers load it instead of compiling it.
     cartpole.rollout_mlp(np.zeros((1, 25)), False, np.zeros((1, 4)), 1)
     cartpole.rollout_policy(np.zeros(25), False, np.zeros((1, 4)), 1)
     trials = tuple(
-        run_sweep(
-            run_trial,
-            trial_specs(config),
-            TrialResult,
-            workers=workers,
-            progress=progress,
-            log=log,
-            dask_address=dask_address,
-            description="trials",
-        )
+        run_sweep(run_trial, trial_specs(config), TrialResult, description="trials", **sweep)
     )
     summaries = tuple(
         summarise_architecture(b, [t for t in trials if t.bias == b]) for b in config.architectures

@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields, make_dataclass, replace
 from functools import cache
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Unpack
 
 from orlcli.errors import ConfigError
 from orlcli.experiments.doublepole import (
@@ -45,9 +45,9 @@ from orlcli.experiments.doublepole import (
     run_doublepole,
 )
 from orlcli.experiments.landscape import LandscapeConfig, LandscapeResult, run_landscape
-from orlcli.progress import SILENT, Progress
-from orlcli.records import Table, to_json
-from orlcli.sweep import TrialSink
+from orlcli.progress import SILENT, Phase
+from orlcli.records import Table, row_of, to_json
+from orlcli.sweep import SweepSettings, TrialSink
 
 #: The paper's protocol: 500 trials of 10000 episodes per setting; Fig. 2 on 201 x 201 grids.
 PAPER_BUDGET = 10_000
@@ -173,22 +173,6 @@ class PrefixedLog:
 
     def append(self, key: str, result: Any) -> None:
         self.inner.append(self.prefix + key, result)
-
-
-class _Phase:
-    """The run's progress, each phase named after its piece of the paper."""
-
-    def __init__(self, inner: Progress, name: str) -> None:
-        self.inner, self.name = inner, name
-
-    def start(self, description: str, total: int) -> None:
-        self.inner.start(f"{self.name}: {description}", total)
-
-    def advance(self, n: int = 1) -> None:
-        self.inner.advance(n)
-
-    def note(self, text: str) -> None:
-        self.inner.note(text)
 
 
 # ----------------------------------------------------------------------------- statements
@@ -511,7 +495,7 @@ def in_sweep(record_type: type) -> type:
 
 def _swept(sweep: str, record_type: type, records: Sequence[Any]) -> list[Any]:
     row = in_sweep(record_type)
-    return [row(sweep, *(getattr(r, f.name) for f in fields(record_type))) for r in records]
+    return [row(sweep, *row_of(r)) for r in records]
 
 
 @dataclass(frozen=True)
@@ -572,32 +556,25 @@ class PaperResult:
         }
 
 
-def run_paper(
-    config: PaperConfig,
-    *,
-    workers: int = 1,
-    progress: Progress = SILENT,
-    log: TrialSink | None = None,
-    dask_address: str | None = None,
-) -> PaperResult:
+def run_paper(config: PaperConfig, **sweep: Unpack[SweepSettings]) -> PaperResult:
     """Table 1, Fig. 1d and Fig. 2, then the paper's statements checked on our counts.
 
-    ``log`` is the run's one trial log; finished trials in it are reused, not rerun.
+    ``sweep``'s log is the run's one trial log; finished trials in it are reused, not rerun.
     """
-    table1 = run_doublepole(
-        config.table1_config(),
-        workers=workers,
-        progress=_Phase(progress, "Table 1"),
-        log=None if log is None else PrefixedLog(log, "table1/"),
-        dask_address=dask_address,
+    progress = sweep.pop("progress", SILENT)
+    log = sweep.pop("log", None)
+    table1, fig1d = (
+        run_doublepole(
+            piece_config(),
+            progress=Phase(progress, name),
+            log=None if log is None else PrefixedLog(log, prefix),
+            **sweep,
+        )
+        for piece_config, name, prefix in (
+            (config.table1_config, "Table 1", "table1/"),
+            (config.fig1d_config, "Fig. 1d", "fig1d/"),
+        )
     )
-    fig1d = run_doublepole(
-        config.fig1d_config(),
-        workers=workers,
-        progress=_Phase(progress, "Fig. 1d"),
-        log=None if log is None else PrefixedLog(log, "fig1d/"),
-        dask_address=dask_address,
-    )
-    landscape = run_landscape(config.landscape_config(), progress=_Phase(progress, "Fig. 2"))
+    landscape = run_landscape(config.landscape_config(), progress=Phase(progress, "Fig. 2"))
     statements = check_statements(table1.settings, fig1d.settings[0])
     return PaperResult(config, table1, fig1d, landscape, statements)

@@ -18,16 +18,16 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
 from orlcli.envs.riverswim import ACTION_NAMES, VARIANTS, noisy_pair, riverswim_model
-from orlcli.errors import ConfigError
+from orlcli.errors import ConfigError, check_range
 from orlcli.output.verdicts import RIVERSWIM_SETTLE_NOTE, riverswim_difference, riverswim_overall
-from orlcli.progress import SILENT, Progress
 from orlcli.records import Table
 from orlcli.stats import mann_whitney, mean_sd_ci, welch
+from orlcli.sweep import SweepSettings, run_sweep
 
 METRICS = ("q_error", "policy_diff", "return_loss")
 #: The most recorded times a run may keep (the grid's memory is the only part that grows).
@@ -173,8 +173,7 @@ class RiverSwimConfig:
         _check_int("runs", self.runs, 1, MAX_RUNS)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise ConfigError("seed", "an integer from 0 to 2^32 - 1", self.seed)
-        if not 0 <= self.seed <= 2**32 - 1:
-            raise ConfigError("seed", "an integer from 0 to 2^32 - 1", self.seed)
+        check_range("seed", self.seed, 0, 2**32 - 1, "an integer from 0 to 2^32 - 1")
         variants = tuple(self.variants)
         if not variants:
             raise ConfigError("variant", f"one or more of {', '.join(VARIANTS)}", "none")
@@ -522,32 +521,20 @@ def compare_variants(
     }
 
 
-def run_riverswim(
-    config: RiverSwimConfig,
-    *,
-    workers: int = 1,
-    progress: Progress = SILENT,
-    log: Any = None,
-    dask_address: str | None = None,
-) -> RiverSwimResult:
+def run_riverswim(config: RiverSwimConfig, **sweep: Unpack[SweepSettings]) -> RiverSwimResult:
     """All runs of every variant; the same config (seed included) gives the same result.
 
     The runs go through ``orlcli.sweep.run_sweep``, on ``workers`` local processes or on
-    the Dask scheduler at ``dask_address``. ``log`` (a trial log, see ``run_sweep``) gets
-    every finished run, and the runs it already holds are not run again.
+    the Dask scheduler at ``dask_address``. Its ``log`` (a trial log, see ``run_sweep``)
+    gets every finished run, and the runs it already holds are not run again.
     """
-    from orlcli.sweep import run_sweep
-
     specs = run_specs(config)
     records = run_sweep(
         run_trial,
         specs,
         RunRecord,
-        workers=workers,
-        progress=progress,
-        log=log,
-        dask_address=dask_address,
         description=f"CE-OPO, {len(specs)} runs of {config.horizon} steps",
+        **sweep,
     )
     model = true_riverswim(config.states, config.gamma, "standard")
     variants = {

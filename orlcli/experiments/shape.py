@@ -27,11 +27,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
-from orlcli.errors import ConfigError
+from orlcli.errors import ConfigError, check_range
 from orlcli.mdp.potential import VSTAR, parse_potential
 from orlcli.mdp.shaping import (
     DEFAULT_TOLERANCE,
@@ -46,16 +46,14 @@ from orlcli.mdp.shaping import (
     verifiable_potential,
     verify_shaping,
 )
-from orlcli.progress import SILENT, Progress
+from orlcli.parallel import check_workers
 from orlcli.records import Table
-from orlcli.sweep import TrialSink, run_sweep
+from orlcli.sweep import SweepSettings, run_sweep
 
 #: RiverSwim size when neither --states nor --mdp is given (the assignment's 6 states).
 DEFAULT_STATES = 6
 #: Learning-curve points per run (geometrically spaced steps, so early learning shows).
 CHECKPOINTS = 120
-#: Most processes for the learning runs.
-MAX_WORKERS = 256
 
 
 @dataclass(frozen=True)
@@ -90,12 +88,9 @@ class ShapeConfig:
             )
         if not (math.isfinite(self.tolerance) and 0.0 < self.tolerance <= 1e-3):
             raise ConfigError("tolerance", "a number in (0, 1e-3]", self.tolerance)
-        if not 1 <= self.runs <= 10_000:
-            raise ConfigError("runs", "an integer from 1 to 10000", self.runs)
-        if not 1 <= self.steps <= 100_000_000:
-            raise ConfigError("steps", "an integer from 1 to 1e8", self.steps)
-        if not 0.0 <= self.epsilon <= 1.0:
-            raise ConfigError("epsilon", "a probability in [0, 1]", self.epsilon)
+        check_range("runs", self.runs, 1, 10_000, "an integer from 1 to 10000")
+        check_range("steps", self.steps, 1, 100_000_000, "an integer from 1 to 1e8")
+        check_range("epsilon", self.epsilon, 0.0, 1.0, "a probability in [0, 1]")
         if not 0.5 < self.step_exponent <= 1.0:
             raise ConfigError(
                 "step_exponent", "a number in (0.5, 1] (Robbins-Monro)", self.step_exponent
@@ -106,12 +101,6 @@ class ShapeConfig:
     @property
     def is_vstar(self) -> bool:
         return self.phi.strip() == VSTAR
-
-
-def check_workers(workers: int) -> None:
-    """Refuse a process count outside 1..``MAX_WORKERS`` (results never depend on it)."""
-    if not 1 <= workers <= MAX_WORKERS:
-        raise ConfigError("workers", f"an integer from 1 to {MAX_WORKERS}", workers)
 
 
 @dataclass(frozen=True)
@@ -659,22 +648,16 @@ class ShapeResult:
 
 
 def run_shape(
-    config: ShapeConfig,
-    *,
-    problem: ShapeProblem | None = None,
-    workers: int = 1,
-    progress: Progress = SILENT,
-    log: TrialSink | None = None,
-    dask_address: str | None = None,
+    config: ShapeConfig, *, problem: ShapeProblem | None = None, **sweep: Unpack[SweepSettings]
 ) -> ShapeResult:
     """Shape, verify and (with ``config.learn``) compare learning; same numbers for any workers.
 
     ``problem`` is ``load_problem(config)``, loaded here when not given (the CLI loads it
     first, so a bad file or potential is refused before a run directory exists). The
-    learning runs go through ``orlcli.sweep.run_sweep``: ``log`` keeps each finished run
+    learning runs go through ``orlcli.sweep.run_sweep``: its ``log`` keeps each finished run
     (and skips the runs it already holds), ``dask_address`` sends them to a Dask scheduler.
     """
-    check_workers(workers)
+    check_workers(sweep.get("workers", 1))
     if problem is None:
         problem = load_problem(config)
     R_shaped = shaped_reward(problem.P, problem.R, problem.gamma, problem.phi)
@@ -687,11 +670,8 @@ def run_shape(
             run_learning_trial,
             learning_trials(config, problem, check),
             LearningRun,
-            workers=workers,
-            progress=progress,
-            log=log,
-            dask_address=dask_address,
             description="Q-learning runs",
+            **sweep,
         )
         learning = summarise_learning(config, problem, check, runs)
     return ShapeResult(config, problem, R_shaped, check, learning)

@@ -627,12 +627,12 @@ def test_batched_trials_do_not_depend_on_their_batch_and_keep_the_protocol() -> 
         assert trial.curve[-1][1] == trial.best_steps and trial.curve[0][0] == 1
     wide = [t for t in together if t.value == 50.0]
     assert sum(t.redraws for t in wide) > 0  # sigma0 = 50 draws most candidates outside
-    # a setting of 500 trials is ten tasks of CMA_CHUNK
+    # a setting of 500 trials is two tasks of CMA_CHUNK
     paper = DoublePoleConfig(optimizers=("cma", "random"), sigma0=(1.0,), theta_max=(5.0,))
     many = task_specs(paper)
     batches = [t for t in many if isinstance(t, TrialBatch)]
-    assert [len(b.trials) for b in batches] == [CMA_CHUNK] * 10
-    assert batches[-1].key == "cma sigma0=1 #451-500" and len(many) == 10 + 500
+    assert [len(b.trials) for b in batches] == [CMA_CHUNK] * 2
+    assert batches[-1].key == "cma sigma0=1 #251-500" and len(many) == 2 + 500
 
 
 def test_a_batched_run_resumes_from_the_log_of_its_batches() -> None:
