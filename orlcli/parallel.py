@@ -27,7 +27,7 @@ import struct
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, CancelledError, Future, ProcessPoolExecutor, wait
+from concurrent.futures import CancelledError, Future, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
@@ -163,10 +163,10 @@ def run_tasks(
             on_result(i, results[i])
 
     try:
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                collect(future)
+        # as_completed waits on every future once; a wait() per result would walk all the
+        # pending futures each time, quadratic in a sweep of tens of thousands of trials.
+        for future in as_completed(list(pending)):
+            collect(future)
     except BaseException:
         for future in [f for f in pending if f.done() and not f.cancelled()]:
             if future.exception() is None:

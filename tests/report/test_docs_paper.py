@@ -56,6 +56,27 @@ def test_the_committed_pdf_report_is_current(tmp_path: Path) -> None:
         assert len(old.images) == len(new.images), again
 
 
+@committed
+def test_the_page_states_the_committed_cma_row() -> None:
+    """The CMA-ES counts the page's findings quote are the committed run's Table 1."""
+    import csv
+
+    page = " ".join(PAGE.read_text().split(MARKER, 1)[0].split())
+    with open(RUN / "table1.csv", newline="") as handle:
+        rows = {r["label"]: r for r in csv.DictReader(handle) if r["optimizer"] == "cma"}
+    assert {r["trials"] for r in rows.values()} == {"500"}
+    low = [rows[f"cma sigma0={v}"]["successes"] for v in ("0.001", "0.01")]
+    assert f"{low[0]} and {low[1]} of 500" in page
+    for value in ("1", "10", "15", "20"):
+        row = rows[f"cma sigma0={value}"]
+        quoted = f"{value}, {row['successes']} against {row['paper_successes']}"
+        assert quoted in page, quoted
+        assert f"(p = {float(row['paper_p_value']):#.2g})" in page
+    row = rows["cma sigma0=50"]
+    assert f"ours is lower: {row['successes']} of 500" in page
+    assert f"p = {float(row['paper_p_value']):#.2g}" in page
+
+
 def test_the_page_states_the_findings_and_cites_shark() -> None:
     page = " ".join(PAGE.read_text().split(MARKER, 1)[0].split())
     for fact in (
