@@ -57,6 +57,13 @@ natural actor-critic from pre-drawn noise, returning each episode's length and i
 summed log-likelihood gradient. numba does no bounds checks, so the Python
 wrappers check every shape first.
 
+``rollout_linear`` advances all its episodes together (``step_lanes``), a control
+step at a time in loops that LLVM vectorises, with the sines and cosines of
+``orlcli.envs.sincos`` (glibc's, transcribed); a step that leaves their range is
+redone with libm, so every episode is bit for bit the one-at-a-time kernel's
+(``_episode``), about three times faster on long episodes. Where the transcription
+does not equal this machine's libm, ``rollout_linear`` runs episodes one at a time.
+
 >>> import numpy as np
 >>> rollout_linear(np.zeros((2, 6))).tolist()
 [5, 5]
