@@ -65,6 +65,7 @@ _BIG = _double(0x42C8000000000000)  # 1.5 * 2**45: big + |x| rounds |x| to a mul
 _TAYLOR_LIMIT = _double(0x3FC020C49BA5E354)  # 0.126: below it, sin is a polynomial
 _EXACT_LIMIT = _double(0x3FEB600000000000)  # 0.85546875: the end of the transcribed range
 _TINY_LIMIT = _double(0x3E40000000000000)  # 2**-27: below it, sin x = x and cos x = 1
+_LAST_ROW = 109.0 / 128.0  # the table's last argument
 _SN3 = _double(0xBFC5555555555515)
 _SN5 = _double(0x3F811110E829872F)
 _CS2 = _double(0x3FE0000000000000)
@@ -534,7 +535,9 @@ def sincos(x: float):
     """
     ax = abs(x)
     hi = (_BIG + ax) - _BIG
-    k = 4 * min(int(hi * 128.0), 109)  # clamped: a lane outside the range reads a valid row
+    # clamped before the conversion (NaN included: the comparison is false), so a lane
+    # outside the range converts a small number and reads a valid row
+    k = 4 * int((hi if hi < _LAST_ROW else _LAST_ROW) * 128.0)
     sn = _TABLE[k]
     ssn = _TABLE[k + 1]
     cs = _TABLE[k + 2]
