@@ -64,28 +64,16 @@ def _ask_tell_nac_trial(spec):
 
 
 def _compiled_nac_trial(spec, vectorised: bool):
-    """The eNAC trial as ``run_nac_trial`` runs it, its update's episodes one at a time or not."""
-    from orlcli.algos.enac_kernel import run_enac_trial
-    from orlcli.envs import doublepole
-    from orlcli.seeding import generator
+    """``run_nac_trial``'s trial, its update's episodes together or one at a time."""
+    from orlcli.experiments.doublepole import run_nac_trial
 
-    _opt_seq, noise_seq, _start_seq = np.random.SeedSequence(spec.seed).spawn(3)
-    trial = run_enac_trial(
-        np.zeros(doublepole.N_STATE),
-        spec.setting.nac_sigma,
-        spec.setting.value,
-        spec.nac_episodes,
-        spec.budget,
-        generator(noise_seq),
-        vectorised=vectorised,
-    )
-    return (trial.solved, trial.episodes, trial.best_steps, trial.theta_best, trial.skipped_updates)
+    t = run_nac_trial(spec, vectorised=vectorised)
+    return (t.solved, t.episodes, t.best_steps, t.theta_best, t.skipped_updates)
 
 
 def bench_enac(args: argparse.Namespace) -> None:
     from orlcli.experiments.doublepole import (
         DoublePoleConfig,
-        run_doublepole,
         trial_specs,
         warm_up,
     )
@@ -140,10 +128,7 @@ def bench_enac(args: argparse.Namespace) -> None:
     )
     if args.grid_trials:
         grid = DoublePoleConfig(optimizers=("nac",), trials=args.grid_trials, seed=args.seed)
-        started = time.perf_counter()
-        result = run_doublepole(grid, workers=args.workers)
-        wall = time.perf_counter() - started
-        done = sum(t.episodes for t in result.trials)
+        result, wall, done = _timed_sweep(grid, args.workers)
         solved = sum(t.solved for t in result.trials)
         print(
             f"  paper grid with {args.grid_trials} trials per setting: {done:,} episodes, "
@@ -202,9 +187,19 @@ def bench_kernel(args: argparse.Namespace) -> None:
         print(f"    ratio vectorised/scalar time: {ours / base:.3f} ({base / ours:.1f}x faster)")
 
 
+def _timed_sweep(config, workers: int):
+    """``run_doublepole(config)`` on ``workers``: (result, wall seconds, episodes run)."""
+    from orlcli.experiments.doublepole import run_doublepole
+
+    started = time.perf_counter()
+    result = run_doublepole(config, workers=workers)
+    wall = time.perf_counter() - started
+    return result, wall, sum(t.episodes for t in result.trials)
+
+
 def _cma_setting(engine: str, args: argparse.Namespace):
-    """One CMA-ES setting of Table 1 through ``run_doublepole``: (result, wall seconds)."""
-    from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
+    """One CMA-ES setting of Table 1 through ``run_doublepole``: (result, wall s, episodes)."""
+    from orlcli.experiments.doublepole import DoublePoleConfig
 
     config = DoublePoleConfig(
         optimizers=("cma",),
@@ -213,9 +208,7 @@ def _cma_setting(engine: str, args: argparse.Namespace):
         seed=args.cma_seed,
         cma_engine=engine,
     )
-    started = time.perf_counter()
-    result = run_doublepole(config, workers=args.workers)
-    return result, time.perf_counter() - started
+    return _timed_sweep(config, args.workers)
 
 
 def bench_cma(args: argparse.Namespace) -> None:
@@ -235,9 +228,8 @@ def bench_cma(args: argparse.Namespace) -> None:
         f"{args.cma_seed}, {args.workers} workers, no active update:"
     )
     counts = {}
-    for engine, (result, wall) in runs.items():
+    for engine, (result, wall, episodes) in runs.items():
         row = result.settings[0]
-        episodes = sum(t.episodes for t in result.trials)
         counts[engine] = row.successes
         label = {"pycma": "pycma (today's engine)", "batch": "batched (lockstep)"}[engine]
         print(
@@ -249,13 +241,10 @@ def bench_cma(args: argparse.Namespace) -> None:
     p = two_proportions(counts["batch"], args.cma_trials, counts["pycma"], args.cma_trials)[2]
     print(f"  speed-up: {speedup:.1f}x; success counts: Fisher p = {p:.3g}")
     if args.cma_row:
-        from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
+        from orlcli.experiments.doublepole import DoublePoleConfig
 
         row = DoublePoleConfig(optimizers=("cma",), trials=args.cma_row, seed=args.cma_seed)
-        started = time.perf_counter()
-        result = run_doublepole(row, workers=args.workers)
-        wall = time.perf_counter() - started
-        episodes = sum(t.episodes for t in result.trials)
+        result, wall, episodes = _timed_sweep(row, args.workers)
         print(
             f"  the CMA-ES row (10 settings x {args.cma_row} trials), batched: {wall:.1f} s, "
             f"{episodes:,} episodes; per setting: "
@@ -265,16 +254,13 @@ def bench_cma(args: argparse.Namespace) -> None:
 
 def bench_random(args: argparse.Namespace) -> None:
     """One random-search setting of Table 1 (theta_max = 5), its episodes per second."""
-    from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole, warm_up
+    from orlcli.experiments.doublepole import DoublePoleConfig, warm_up
 
     warm_up()
     config = DoublePoleConfig(
         optimizers=("random",), theta_max=(5.0,), trials=args.cma_trials, seed=args.cma_seed
     )
-    started = time.perf_counter()
-    result = run_doublepole(config, workers=args.workers)
-    wall = time.perf_counter() - started
-    episodes = sum(t.episodes for t in result.trials)
+    result, wall, episodes = _timed_sweep(config, args.workers)
     print(
         f"random search theta_max=5, {args.cma_trials} trials: {wall:.1f} s, "
         f"{result.settings[0].successes} solved, {episodes:,} episodes, "

@@ -154,3 +154,18 @@ def whole_numbers(labels: list[str]) -> bool:
     return all(
         label.replace(",", "").replace("\u2212", "-").lstrip("-").isdigit() for label in labels
     )
+
+
+class MemoryLog:
+    """A trial log in memory (``orlcli.sweep.TrialSink``): ``finished`` as opened, ``appended``
+    since (key to result, in order)."""
+
+    def __init__(self, finished: dict | None = None) -> None:
+        self._finished = dict(finished or {})
+        self.appended: dict[str, object] = {}
+
+    def finished(self) -> dict:
+        return dict(self._finished)
+
+    def append(self, key: str, result: object) -> None:
+        self.appended[key] = result

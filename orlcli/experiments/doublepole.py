@@ -487,11 +487,12 @@ def run_trial(spec: TrialSpec) -> TrialResult:
     )
 
 
-def run_nac_trial(spec: TrialSpec) -> TrialResult:
+def run_nac_trial(spec: TrialSpec, *, vectorised: bool = True) -> TrialResult:
     """One eNAC trial in one compiled call (``orlcli.algos.enac_kernel.run_enac_trial``).
 
     The trial is bit for bit the one ``run_search`` gives over ``EpisodicNAC`` and
-    ``LinearPolicyEvaluator`` with the same start and noise generator.
+    ``LinearPolicyEvaluator`` with the same start and noise generator, with each
+    update's episodes run together (``vectorised``) or one at a time.
     """
     started = time.perf_counter()
     _opt_seq, noise_seq, start_seq = np.random.SeedSequence(spec.seed).spawn(3)
@@ -507,6 +508,7 @@ def run_nac_trial(spec: TrialSpec) -> TrialResult:
         spec.nac_episodes,
         spec.budget,
         generator(noise_seq),
+        vectorised=vectorised,
     )
     return spec.result(
         solved=trial.solved,

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from orltest import MemoryLog
 from scipy import stats
 
 from orlcli.envs import doublepole
@@ -31,20 +32,6 @@ from orlcli.stats import two_proportions, wilson_interval
 
 def timeless(result):
     return dataclasses.replace(result, wall_s=0.0)
-
-
-class MemoryLog:
-    """A trial log in memory: ``finished`` as it was opened, ``appended`` since."""
-
-    def __init__(self, finished: dict | None = None) -> None:
-        self._finished = dict(finished or {})
-        self.appended: dict[str, object] = {}
-
-    def finished(self) -> dict:
-        return dict(self._finished)
-
-    def append(self, key: str, result: object) -> None:
-        self.appended[key] = result
 
 
 def spec_of(optimizer: str, value: float, seed: int, trial: int = 1, **kw):

@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 import pytest
+from orltest import MemoryLog
 from scipy import stats
 
 from orlcli.errors import ConfigError
@@ -32,20 +33,6 @@ from orlcli.experiments.paper import (
 from orlcli.output.writers import csv_text
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-class MemoryLog:
-    """A trial log in memory: ``finished`` as it was opened, ``appended`` since."""
-
-    def __init__(self, finished: dict | None = None) -> None:
-        self._finished = dict(finished or {})
-        self.appended: dict[str, object] = {}
-
-    def finished(self) -> dict:
-        return dict(self._finished)
-
-    def append(self, key: str, result: object) -> None:
-        self.appended[key] = result
 
 
 CONFIG = PaperConfig(trials=2, quick=True, seed=11)

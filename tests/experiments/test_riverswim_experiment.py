@@ -8,6 +8,7 @@ import json
 
 import numpy as np
 import pytest
+from orltest import MemoryLog
 
 from orlcli.errors import ConfigError
 from orlcli.experiments.riverswim import (
@@ -237,27 +238,12 @@ def test_a_run_record_survives_the_trial_log_exactly() -> None:
     )
 
 
-class MemoryLog:
-    """A trial log in memory (the ``TrialSink`` protocol of ``orlcli.sweep``)."""
-
-    def __init__(self, finished: dict | None = None) -> None:
-        self.entries = dict(finished or {})
-        self.appended: list[str] = []
-
-    def finished(self) -> dict:
-        return dict(self.entries)
-
-    def append(self, key: str, result) -> None:
-        self.entries[key] = json.loads(json.dumps(result))
-        self.appended.append(key)
-
-
 def test_a_resumed_sweep_runs_only_the_missing_runs_and_gives_the_same_result() -> None:
     config = small(seed=8)
     full = MemoryLog()
     whole = run_riverswim(config, log=full)
     assert sorted(full.appended) == sorted(s.key for s in run_specs(config))
-    kept = {key: full.entries[key] for key in ("standard-0", "uniform-reward-2")}
+    kept = {key: full.appended[key] for key in ("standard-0", "uniform-reward-2")}
     partial = MemoryLog(kept)
     resumed = run_riverswim(config, log=partial)
     assert sorted(partial.appended) == sorted(set(full.appended) - set(kept))
