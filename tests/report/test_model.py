@@ -174,7 +174,7 @@ def test_a_failed_part_is_reported(tmp_path: Path) -> None:
 def test_the_network_is_read_from_the_installed_source(monkeypatch, tmp_path: Path) -> None:
     import importlib.util
 
-    from orlcli.report.parts import network_source
+    from orlcli.report.sections.neuroevo import network_source
 
     excerpt = network_source()[-1]
     spec = importlib.util.find_spec("orlcli.policies.mlp")
