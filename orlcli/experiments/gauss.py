@@ -306,28 +306,28 @@ def _vector_claims(rng: np.random.Generator, n: int) -> tuple[list[Claim], np.nd
     claims = [
         check_close(
             "aaT.rank",
-            f"rank(a a^T) = 1 (fraction of {A_DRAWS} random a in R^{n} with SVD rank 1)",
+            f"rank(aaᵀ) = 1 (fraction of {A_DRAWS} random a in ℝ{superscript(n)} with SVD rank 1)",
             1.0,
             float(np.mean(np.equal(ranks, 1))),
             0.0,
         ),
         check_close(
             "aaT.eigenvector",
-            f"a is an eigenvector of a a^T (max ||Ca - ||a||^2 a|| / ||a||^3 over {A_DRAWS} a)",
+            f"a is an eigenvector of aaᵀ (max ‖Ca − ‖a‖²a‖ / ‖a‖³ over {A_DRAWS} a)",
             0.0,
             float(max(residuals)),
             1e-12,
         ),
         check_close(
             "aaT.eigenvalue",
-            "its eigenvalue is ||a||^2 (largest eigenvalue of a a^T, first a)",
+            "its eigenvalue is ‖a‖² (largest eigenvalue of aaᵀ, first a)",
             squared_norm,
             top_eigenvalue,
             1e-10 * squared_norm,
         ),
         check_close(
             "likelihood.argmax",
-            f"N(0, s^2) likelihood of a = {scalar:.4g} is maximal at s^2 = a^2",
+            f"N(0, σ²) likelihood of a = {scalar:.4g} is maximal at σ² = a²",
             scalar**2,
             argmax,
             1e-6 * scalar**2,
@@ -336,6 +336,14 @@ def _vector_claims(rng: np.random.Generator, n: int) -> tuple[list[Claim], np.nd
     return claims, a
 
 
+
+_SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def superscript(value: int) -> str:
+    """``value`` in superscript digits (ℝ⁵ reads as R to the 5 in plain text)."""
+    return str(value).translate(_SUPERSCRIPTS)
+
 def _rank_claim(rng: np.random.Generator, n: int, m: int) -> Claim:
     hits = 0
     for _ in range(RANK_DRAWS):
@@ -343,7 +351,7 @@ def _rank_claim(rng: np.random.Generator, n: int, m: int) -> Claim:
         hits += svd_rank(x.T @ x) == min(m, n)
     return check_close(
         f"scatter.rank[m={m}]",
-        f"rank(sum x_i x_i^T) = min(m, n) = {min(m, n)} (fraction of {RANK_DRAWS} draws)",
+        f"rank(Σᵢ xᵢxᵢᵀ) = min(m, n) = {min(m, n)} (fraction of {RANK_DRAWS} draws)",
         1.0,
         hits / RANK_DRAWS,
         0.0,

@@ -4,6 +4,9 @@
 (``html``, ``markdown``, ``pdf``) lay the same ``Report`` out, so the three formats
 cannot say different things. A block holds text and paths only; a renderer escapes
 the text for its format. Paths are relative to the run directory, in POSIX form.
+``Prose`` is the one block with markup of its own: Markdown with LaTeX math, written
+by the package (the answers to the assignment), converted once per format by
+``orlcli.report.prose``.
 
 Every number in a report comes from the run's files through ``number`` and its
 siblings here, so one rule decides how a value reads in all three formats.
@@ -72,6 +75,19 @@ class Text:
 
 
 @dataclass(frozen=True)
+class Prose:
+    """Paragraphs the package writes (an answer, a derivation), with the run's numbers in them.
+
+    ``source`` is Markdown with LaTeX math (``$...$`` inline, ``$$...$$`` displayed): the one
+    source of every formula, rendered as MathML in HTML, as GitHub math in Markdown and by
+    Typst in the PDF. Values from the run are escaped before they enter it.
+    """
+
+    source: str
+    kind: ClassVar[str] = "prose"
+
+
+@dataclass(frozen=True)
 class Quote:
     """A sentence an engine wrote into the run (a verdict), quoted verbatim with its source."""
 
@@ -109,13 +125,21 @@ class Table:
 
 @dataclass(frozen=True)
 class Figure:
-    """A PNG of the run, with its pixel size (read from the file's header)."""
+    """A PNG of the run, with its pixel size and resolution (read from the file's header).
+
+    Printed at its natural width (``width / dpi`` inches), at most the page's text width.
+    """
 
     path: str
     caption: str
     width: int
     height: int
+    dpi: float = 100.0
     kind: ClassVar[str] = "figure"
+
+    @property
+    def width_in(self) -> float:
+        return self.width / self.dpi
 
 
 @dataclass(frozen=True)
@@ -134,7 +158,7 @@ class Media:
     kind: ClassVar[str] = "media"
 
 
-Block = Text | Quote | Code | Table | Figure | Media
+Block = Text | Prose | Quote | Code | Table | Figure | Media
 
 
 @dataclass(frozen=True)
@@ -147,6 +171,11 @@ class Section:
     subsections: tuple[Section, ...] = ()
     command: str | None = None
     notice: str | None = None  # a warning shown under the heading, e.g. "--quick" budgets
+    #: An item of the assignment ("1.1.1(a)"): then the section reads question, answer,
+    #: evidence, and ``blocks`` are the evidence.
+    item: str | None = None
+    question: Prose | None = None
+    answer: tuple[Block, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -158,6 +187,15 @@ class Report:
     sections: tuple[Section, ...]
     notice: str | None = None
     date: str | None = None  # the run's start, ISO-8601 UTC (timing.started), if recorded
+
+    def prose(self) -> list[Prose]:
+        """Every ``Prose`` block, questions and answers included, in reading order."""
+        found: list[Prose] = []
+        for _, section in self.walk():
+            if section.question is not None:
+                found.append(section.question)
+            found += [b for b in (*section.answer, *section.blocks) if isinstance(b, Prose)]
+        return found
 
     def walk(self) -> list[tuple[int, Section]]:
         """Every section with its depth (1 for a top-level section), in reading order."""

@@ -70,8 +70,8 @@ class RunFiles:
         if not self.has(name):
             return None
         self.claimed.add(self.rel(name))
-        width, height = png_size(self.path / name)
-        return Figure(self.rel(name), caption, width, height)
+        width, height, dpi = png_info(self.path / name)
+        return Figure(self.rel(name), caption, width, height, dpi)
 
     def media(self, name: str, caption: str, still: str | None = None) -> Media | None:
         """The animation ``name`` (GIF, MP4, WebM), with the PNG ``still`` for paper, or None.
@@ -119,11 +119,41 @@ def _is_still(path: Path) -> bool:
 
 def png_size(path: Path) -> tuple[int, int]:
     """Width and height of a PNG, from its IHDR chunk (no image library needed)."""
+    width, height, _ = png_info(path)
+    return width, height
+
+
+#: The resolution assumed for a PNG that does not state one (no pHYs chunk).
+DEFAULT_DPI = 100.0
+
+
+def png_info(path: Path) -> tuple[int, int, float]:
+    """Width, height and resolution (dots per inch) of a PNG, from IHDR and pHYs.
+
+    matplotlib writes its ``dpi`` into pHYs; a PNG without one reads as ``DEFAULT_DPI``.
+    Only the chunks before the image data are read.
+    """
     with open(path, "rb") as handle:
         head = handle.read(24)
-    if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n":
-        raise ConfigError("dir", "a run directory whose .png files are PNG images", str(path))
-    return struct.unpack(">II", head[16:24])
+        if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n":
+            raise ConfigError("dir", "a run directory whose .png files are PNG images", str(path))
+        width, height = struct.unpack(">II", head[16:24])
+        handle.seek(8)
+        dpi = DEFAULT_DPI
+        for _ in range(64):  # the pHYs chunk comes before IDAT, among the first few
+            header = handle.read(8)
+            if len(header) < 8:
+                break
+            length, name = struct.unpack(">I4s", header)
+            if name == b"IDAT":
+                break
+            if name == b"pHYs" and length == 9:
+                x_per_metre, _, unit = struct.unpack(">IIB", handle.read(9))
+                if unit == 1 and x_per_metre > 0:
+                    dpi = x_per_metre * 0.0254
+                break
+            handle.seek(length + 4, 1)
+    return width, height, dpi
 
 
 def read_summary(directory: Path) -> dict[str, Any]:

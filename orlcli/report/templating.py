@@ -88,11 +88,19 @@ def html_environment(run_dir: Path) -> jinja2.Environment:
     return env
 
 
+def _prose(report: Any, to: str) -> dict[str, str]:
+    from orlcli.report.prose import rendered
+
+    return rendered([block.source for block in report.prose()], to)
+
+
 def render_html(report: Any, run_dir: Path) -> str:
-    """The report as one self-contained HTML page (figures embedded as data URIs)."""
-    return html_environment(run_dir).get_template("report.html.j2").render(report=report)
+    """The report as one self-contained HTML page (figures as data URIs, math as MathML)."""
+    template = html_environment(run_dir).get_template("report.html.j2")
+    return template.render(report=report, prose=_prose(report, "html"))
 
 
 def render_markdown(report: Any, link_base: str = "") -> str:
     """The report as GitHub-flavoured Markdown; figures are linked, relative to the file."""
-    return markdown_environment(link_base).get_template("report.md.j2").render(report=report)
+    template = markdown_environment(link_base).get_template("report.md.j2")
+    return template.render(report=report, prose=_prose(report, "gfm"))

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from orlcli.report.model import MISSING, Block, Quote, Section, Table, estimate, number
+from orlcli.report.model import MISSING, Block, Media, Quote, Section, Table, estimate, number
 from orlcli.report.runfiles import SUMMARY, RunFiles, anchor
 
 #: The heading of each command's report when it ran on its own.
@@ -124,10 +124,40 @@ def settings(run: RunFiles) -> Section:
     )
 
 
-def policy_animation(run: RunFiles) -> list[Section]:
+def policy_media(run: RunFiles) -> Media | None:
     """The run's best policy, animated (HTML plays it; the PDF shows its filmstrip)."""
     caption = "The best policy of the run, animated"
     if run.has("best_policy.txt"):
         caption = (run.path / "best_policy.txt").read_text(encoding="utf-8").strip()
-    media = run.media("best_policy.gif", caption, still="best_policy_filmstrip.png")
+    return run.media("best_policy.gif", caption, still="best_policy_filmstrip.png")
+
+
+def policy_animation(run: RunFiles) -> list[Section]:
+    """A section holding the run's best policy, animated, if the run has one."""
+    media = policy_media(run)
     return [] if media is None else [make_section("The best policy, animated", media)]
+
+
+def item_section(
+    number: str,
+    values: dict[str, Any],
+    evidence: list[Block | None],
+    *,
+    answer_blocks: tuple[Block, ...] = (),
+) -> Section:
+    """The section of one item of the assignment: its question, its answer, its evidence.
+
+    ``values`` fill in the answer's text (``orlcli.report.answers``); ``answer_blocks``
+    follow it (a code excerpt, say); ``evidence`` are the run's tables and figures.
+    """
+    from orlcli.report.answers import BY_NUMBER, answer, question
+
+    item = BY_NUMBER[number]
+    return Section(
+        anchor(item.heading),
+        item.heading,
+        tuple(b for b in evidence if b is not None),
+        item=item.number,
+        question=question(item),
+        answer=(answer(item, **values), *answer_blocks),
+    )
