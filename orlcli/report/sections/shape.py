@@ -194,7 +194,7 @@ def shape(run: RunFiles) -> list[Section]:
                 "S": len(states),
                 "table": _markdown_table(["s", *(f"R'(s, {a})" for a in actions)], answer_rows),
                 "r_right_S": number(shaped[-1][1], 4) if case else MISSING,
-                **_ranges(shaped) if case else {},
+                **(_ranges(shaped) if case else {}),
                 "max_difference": max_difference,
             },
             [rewards_table, *run.figures(("rewards.png", "R and R' for each action, by state"))],
