@@ -2,7 +2,10 @@
 
 Times ``orl report DIR --out TMP`` as a subprocess (interpreter start, imports,
 reading the run, HTML, Markdown and PDF) ``--repeats`` times and prints the median,
-then the in-process time of each format. DIR defaults to the committed run of
+beside a baseline measured in the same run: the interpreter starting and importing
+the CLI (``orl`` doing nothing), and the ratio of the two. Then the in-process time
+of each format (pandoc converts the prose and its math; Typst typesets the PDF).
+The CPU it ran on is printed first. DIR defaults to the committed run of
 ``orl assignment --seed 2025`` in docs/assignment/run; any run directory works.
 
 Usage: ``python bench/bench_report.py [DIR] [--repeats 5]``
@@ -26,24 +29,41 @@ def orl() -> list[str]:
     return [sys.executable, "-c", "from orlcli.cli.app import main; main()"]
 
 
+def cpu_name() -> str:
+    """The CPU's model name, as lscpu prints it (or the platform's word for it)."""
+    import platform
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def timed(command: list[str]) -> float:
+    started = time.perf_counter()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - started
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", nargs="?", type=Path, default=ROOT / "docs/assignment/run")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    times = []
+    times, baseline = [], []
+    print(f"CPU: {cpu_name()}")
     with tempfile.TemporaryDirectory() as scratch:
-        for _ in range(args.repeats):
-            started = time.perf_counter()
-            subprocess.run(
-                [*orl(), "report", str(args.run_dir), "--out", scratch],
-                check=True,
-                stdout=subprocess.DEVNULL,
-            )
-            times.append(time.perf_counter() - started)
-        median = statistics.median(times)
+        for _ in range(args.repeats):  # interleaved, so both see the same machine load
+            baseline.append(timed([sys.executable, "-c", "import orlcli.cli.app"]))
+            times.append(timed([*orl(), "report", str(args.run_dir), "--out", scratch]))
+        median, base = statistics.median(times), statistics.median(baseline)
         print(f"orl report {args.run_dir} (html, md, pdf), {args.repeats} runs:")
-        print(f"  median {median:.2f} s, min {min(times):.2f} s, max {max(times):.2f} s")
+        print(f"  baseline (start and import the CLI): median {base:.2f} s")
+        print(f"  ours: median {median:.2f} s, min {min(times):.2f} s, max {max(times):.2f} s")
+        print(f"  ratio ours / baseline: {median / base:.1f}")
         print(f"  target <= {TARGET_S:g} s: {'met' if median <= TARGET_S else 'MISSED'}")
 
         from orlcli.report import write_report

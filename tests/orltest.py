@@ -169,3 +169,15 @@ class MemoryLog:
 
     def append(self, key: str, result: object) -> None:
         self.appended[key] = result
+
+
+#: Flags for Chromium as root in a closed network; Playwright adds a fresh --user-data-dir.
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]

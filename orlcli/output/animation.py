@@ -54,8 +54,15 @@ WIDTH, HEIGHT = 560, 200
 WORLD_WIDTH, WORLD_BOTTOM = 5.6, -0.35
 DPI = 100
 CART_WIDTH, CART_HEIGHT = 0.5, 0.25
-#: Frames of a filmstrip (the PDF report's stand-in for the animation).
-FILMSTRIP_FRAMES = 8
+#: Frames of a filmstrip (the PDF report's stand-in for the animation), and frames per row:
+#: two frames to a row of the report's text column are 3.1 in wide, poles and all visible.
+FILMSTRIP_FRAMES = 4
+FILMSTRIP_COLUMNS = 2
+#: Resolution of the filmstrip PNG (written into it): at it the PNG is the text column wide,
+#: so it prints at its natural size with every word at its point size.
+FILMSTRIP_DPI = 200
+#: Pixels between two frames of a filmstrip, and on its left and right.
+FILMSTRIP_GAP, FILMSTRIP_MARGIN = 20, 4
 
 _TRACK = "#555555"
 _LIMIT = "#c0392b"
@@ -119,9 +126,15 @@ def frame_height(width: int) -> int:
 
 
 class Stage:
-    """One figure on an Agg canvas whose moving artists are redrawn for each frame."""
+    """One figure on an Agg canvas whose moving artists are redrawn for each frame.
 
-    def __init__(self, system: str, *, width: int = WIDTH, title: str = "") -> None:
+    ``labelled=False`` draws the scene without any words (limits, caption, overlay): the
+    filmstrip writes them around its frames, at sizes that read on paper.
+    """
+
+    def __init__(
+        self, system: str, *, width: int = WIDTH, title: str = "", labelled: bool = True
+    ) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
         from matplotlib.lines import Line2D
@@ -172,6 +185,9 @@ class Stage:
         ]
         self.verdict = ax.text(0.01, 0.84, "", transform=ax.transAxes, color=_LIMIT,
                                animated=True, **style)  # fmt: skip
+        if not labelled:
+            for text in ax.texts:
+                text.set_visible(False)
         self._background: Any = None
         self._steps: int | None = None
 
@@ -281,10 +297,11 @@ def frames(
     *,
     width: int = WIDTH,
     title: str = "",
+    labelled: bool = True,
     progress: Progress = SILENT,
 ) -> Iterator[np.ndarray]:
     """The frames of ``steps`` (from ``frame_steps``), drawn on one ``Stage``."""
-    stage = Stage(episode.system, width=width, title=title)
+    stage = Stage(episode.system, width=width, title=title, labelled=labelled)
     progress.start("frames", len(steps))
     for step in steps:
         yield stage.frame(episode, step)
@@ -435,24 +452,91 @@ def write_animation(
     return replace(info, file=os.fspath(path.resolve()))
 
 
-def filmstrip_png(
-    episode: Episode, count: int = FILMSTRIP_FRAMES, *, width: int = 420, title: str = ""
-) -> bytes:
-    """``count`` frames from the first step to the last, 4 to a row, as one PNG."""
-    from PIL import Image
+def filmstrip_steps(length: int, count: int = FILMSTRIP_FRAMES) -> list[int]:
+    """The steps a filmstrip of an episode of ``length`` steps shows: first to last, spread."""
+    return sorted({int(round(s)) for s in np.linspace(1, length, count)})
 
-    steps = sorted({int(round(s)) for s in np.linspace(1, episode.length, count)})
-    images = list(frames(episode, steps, width=width, title=title))
-    columns = min(4, len(images))
+
+def filmstrip_frame_width(columns: int = FILMSTRIP_COLUMNS) -> int:
+    """The (even) width in pixels of a filmstrip frame: ``columns`` fill the text column."""
+    from orlcli.output.plotting import FIGURE_WIDTH_IN
+
+    total = round(FIGURE_WIDTH_IN * FILMSTRIP_DPI) - 2 * FILMSTRIP_MARGIN
+    return 2 * ((total - (columns - 1) * FILMSTRIP_GAP) // columns // 2)
+
+
+def filmstrip_figure(episode: Episode, count: int = FILMSTRIP_FRAMES, *, title: str = "") -> Any:
+    """``count`` frames from the first step to the last, ``FILMSTRIP_COLUMNS`` to a row.
+
+    A matplotlib ``Figure`` (no pyplot) laid out in pixels at ``FILMSTRIP_DPI``: each frame
+    (drawn by a ``Stage`` without words) fills its axes pixel for pixel; the words are the
+    figure's, sized in points: the title on top, each frame's step, time and force above
+    it, a failure in red on the frame, and what the marks mean below.
+    """
+    from matplotlib.figure import Figure
+
+    steps = filmstrip_steps(episode.length, count)
+    width = filmstrip_frame_width()
+    images = list(frames(episode, steps, width=width, labelled=False))
+    columns = min(FILMSTRIP_COLUMNS, len(images))
     rows = math.ceil(len(images) / columns)
-    gap = 4
+    dpi, gap, margin = FILMSTRIP_DPI, FILMSTRIP_GAP, FILMSTRIP_MARGIN
     h, w = images[0].shape[:2]
-    sheet = Image.new("RGB", (columns * w + (columns - 1) * gap, rows * h + (rows - 1) * gap),
-                      "#bbbbbb")  # fmt: skip
-    for i, im in enumerate(images):
-        sheet.paste(Image.fromarray(im), ((i % columns) * (w + gap), (i // columns) * (h + gap)))
+    # a single frame is too narrow for the key on one line: it takes two
+    key_lines = 1 if columns > 1 else 2
+    top, label, bottom = round(0.3 * dpi), round(0.22 * dpi), round((0.14 + 0.14 * key_lines) * dpi)
+    sheet_w = columns * w + (columns - 1) * gap + 2 * margin
+    sheet_h = top + rows * (label + h) + (rows - 1) * gap + bottom
+    fig = Figure(figsize=(sheet_w / dpi, sheet_h / dpi), dpi=dpi)
+    for i, (step, image) in enumerate(zip(steps, images, strict=True)):
+        row, col = divmod(i, columns)
+        x = margin + col * (w + gap)
+        y = sheet_h - top - row * (label + h + gap) - label - h  # from the bottom, in pixels
+        ax = fig.add_axes((x / sheet_w, y / sheet_h, w / sheet_w, h / sheet_h))
+        ax.imshow(image, interpolation="none", aspect="auto")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        for spine in ax.spines.values():
+            spine.set_color("#bbbbbb")
+        force = float(episode.forces[step - 1])
+        ax.set_title(
+            f"step {step}/{episode.length}   t = {step * episode.time_step:.2f} s   "
+            f"F = {force:+.1f} N",
+            fontsize=8,
+            loc="left",
+            pad=3,
+        )
+        failure = failure_of(episode.system, episode.states[step])
+        if failure is not None:
+            ax.text(0.01, 0.95, f"failed: {failure}", transform=ax.transAxes, ha="left",
+                    va="top", fontsize=8, color=_LIMIT)  # fmt: skip
+    spec = _system(episode.system)
+    name = " · ".join(line for line in (title or spec["name"]).splitlines() if line.strip())
+    shown = f"{len(steps)} of {episode.length} step{'s' if episode.length != 1 else ''}"
+    fig.text(0.5, 1 - 0.05 / (sheet_h / dpi), f"{name}: {shown}", ha="center", va="top",
+             fontsize=10)  # fmt: skip
+    degrees = round(math.degrees(spec["limit"]))
+    between = " " if key_lines == 1 else "\n"
+    fig.text(
+        0.5,
+        0.08 / (sheet_h / dpi),
+        f"red: the track's ±{spec['track']:.1f} m limits;{between}"
+        f"dashed: the ±{degrees}° failure angles; green arrow: the force",
+        ha="center",
+        va="bottom",
+        fontsize=7.5,
+        color="#333333",
+    )
+    return fig
+
+
+def filmstrip_png(episode: Episode, count: int = FILMSTRIP_FRAMES, *, title: str = "") -> bytes:
+    """The filmstrip (``filmstrip_figure``) as a PNG of ``FILMSTRIP_DPI`` (written into it):
+    at most the report's text column wide, so it prints at its natural size."""
     buffer = io.BytesIO()
-    sheet.save(buffer, format="PNG", optimize=True)
+    filmstrip_figure(episode, count, title=title).savefig(
+        buffer, format="png", dpi=FILMSTRIP_DPI, metadata={"Software": None}
+    )
     return buffer.getvalue()
 
 
@@ -464,7 +548,7 @@ class PolicyMedia:
     """The best policy of a run, animated: what ``orl report`` embeds."""
 
     gif: bytes  # the animation (HTML)
-    filmstrip: bytes  # PNG: FILMSTRIP_FRAMES frames, 4 to a row (the PDF's stand-in)
+    filmstrip: bytes  # PNG: FILMSTRIP_FRAMES frames, 2 to a row (the PDF's stand-in)
     caption: str  # which policy, from which start, and how the episode ended
     steps: int  # the episode's length
     frames: int  # frames in the GIF

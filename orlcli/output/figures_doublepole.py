@@ -1,11 +1,12 @@
 """Figure 1 of ``orl doublepole``: median best steps against episodes, quartile bands.
 
-One panel per optimizer in the run (the paper's Fig. 1a CMA-ES, 1b random search,
-1c eNAC; with ``--start-radius`` the eNAC panel is Fig. 1d). Each line is one
-setting: the median over its trials of the best episode length so far, the band
-its 25-75% quartiles. The x axis is logarithmic so the early episodes, where
-most of the differences are, stay readable. The legend gives each setting's
-successes, and a panel where no trial solved says so.
+One panel per optimizer in the run, one above the other (the paper's Fig. 1a CMA-ES, 1b
+random search, 1c eNAC; with ``--start-radius`` the eNAC panel is Fig. 1d). Each line is
+one setting: the median over its trials of the best episode length so far, the band
+its 25-75% quartiles; settings differ in colour, line style and marker. The x axis is
+logarithmic so the early episodes, where most of the differences are, stay readable.
+The legend, beside its panel, gives each setting's successes, and a panel where no
+trial solved says so.
 """
 
 from __future__ import annotations
@@ -17,7 +18,9 @@ from orlcli.output.plotting import (
     at_least_zero,
     integer_ticks,
     note_on_axes,
+    page_size,
     plain_log_ticks,
+    series_style,
     subplots,
 )
 
@@ -41,44 +44,53 @@ def _panel_curves(curves: list[CurveSummary]) -> tuple[list[CurveSummary], str]:
     return [c for c in curves if c.setting.value == alpha], f", alpha = {alpha:g} only"
 
 
-def _legend(curve: CurveSummary, summary: SettingSummary) -> str:
+def _legend(curve: CurveSummary, summary: SettingSummary, one_alpha: bool = False) -> str:
+    """A setting's legend entry; ``one_alpha``: the panel's title names eNAC's one alpha."""
     s = curve.setting
     solved = f" ({summary.successes}/{summary.trials} solved)"
     if s.optimizer == "cma":
         return f"sigma0 = {s.value:g}" + solved
     if s.optimizer == "random":
         return f"theta_max = {s.value:g}" + solved
+    if one_alpha:
+        return f"sigma = {s.nac_sigma:g}" + solved
     return f"alpha = {s.value:g}, sigma = {s.nac_sigma:g}" + solved
 
 
 def figure1(result: DoublePoleResult) -> Any:
     """Fig. 1: one panel per optimizer, one line (median) and band (quartiles) per setting."""
-    from matplotlib import colormaps
-
     optimizers = list(dict.fromkeys(c.setting.optimizer for c in result.curves))
     fig, axes = subplots(
-        1, len(optimizers), figsize=(5.2 * len(optimizers), 4.2), squeeze=False, sharey=True
+        len(optimizers),
+        1,
+        figsize=page_size(0.6 + 2.35 * len(optimizers)),
+        squeeze=False,
+        sharey=True,
     )
-    cmap = colormaps["viridis"]
     summaries = {s.label: s for s in result.settings}
-    for ax, name in zip(axes[0], optimizers, strict=True):
+    for ax, name in zip((row[0] for row in axes), optimizers, strict=True):
         curves, cut = _panel_curves([c for c in result.curves if c.setting.optimizer == name])
+        band_alpha = 0.15 if len(curves) <= 4 else 0.07  # many bands at 0.15 paint it over
         for i, c in enumerate(curves):
-            color = cmap(i / max(1, len(curves) - 1))
+            style = series_style(i, len(curves))
+            color = style["color"]
             summary = summaries[c.setting.label]
             # a budget of 1 leaves one point per curve, on the axis' edge: a line through it
             # would not show, a marker clipped there would show half
             single = len(c.episodes) == 1
+            if single:
+                style.update(marker="o", markevery=None)
             ax.plot(
                 c.episodes,
                 c.median,
-                color=color,
                 lw=1.5,
-                marker="o" if single else None,
                 clip_on=not single,
-                label=_legend(c, summary),
+                label=_legend(c, summary, one_alpha=bool(cut)),
+                **style,
             )
-            ax.fill_between(c.episodes, at_least_zero(c.q25), c.q75, color=color, alpha=0.15, lw=0)
+            ax.fill_between(
+                c.episodes, at_least_zero(c.q25), c.q75, color=color, alpha=band_alpha, lw=0
+            )
         if not any(summaries[c.setting.label].successes for c in curves):
             note_on_axes(ax, "no trial solved", x=0.75, y=0.95)
         title = TITLES[name]
@@ -91,14 +103,15 @@ def figure1(result: DoublePoleResult) -> Any:
         plain_log_ticks(ax)
         ax.set_ylim(0, 1050)
         integer_ticks(ax, "y")
-        ax.set_xlabel("episodes")
+        ax.set_xlabel("episodes", fontsize=9)
+        ax.set_ylabel("best steps balanced\n(median, 25-75%)", fontsize=9)
+        ax.tick_params(labelsize=8)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper left")
-    axes[0][0].set_ylabel("best steps balanced so far (median, 25-75%)")
+        # beside the panel: twelve entries inside it would hide the curves
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     trials = result.config.trials
     per = f"{trials} trial{'s' if trials != 1 else ''} per setting"
     fig.suptitle(f"Double-pole balancing, {per}", fontsize=11)
-    fig.tight_layout()
     return fig
 
 

@@ -1,4 +1,10 @@
-"""Figures of ``orl gauss``: likelihood curve, projection histograms, covariance, rank by m."""
+"""Figures of ``orl gauss``: likelihood curve, projection histograms, covariance, rank by m.
+
+The covariance figure shows what is checked: the empirical covariance of z_w minus its
+theory (sum w_i^2) I, on a diverging colour map centred at 0, beside the standard error
+of one entry, so sampling noise reads as noise (a plot of the two matrices would show two
+near-identical identities).
+"""
 
 from __future__ import annotations
 
@@ -7,14 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from orlcli.experiments.gauss import GaussResult
-from orlcli.output.plotting import integer_ticks, note_on_axes, subplots
+from orlcli.experiments.gauss import K_SE, GaussResult
+from orlcli.output.plotting import integer_ticks, note_on_axes, page_size, subplots
 
 
 def likelihood_figure(result: GaussResult) -> Any:
     """L(s^2) of the observation a = a_1, with its maximum at s^2 = a^2 marked."""
     a = float(result.a[0])
-    fig, ax = subplots(figsize=(6, 4))
+    fig, ax = subplots(figsize=page_size(3.6))
     if a == 0.0:  # L grows without bound as s^2 -> 0: there is no maximum to draw
         note_on_axes(ax, "a = 0: L(σ²) has no maximum (it grows as σ² → 0)")
     else:
@@ -26,14 +32,14 @@ def likelihood_figure(result: GaussResult) -> Any:
         ax.legend()
     ax.set_xlabel(r"$\sigma^2$")
     ax.set_ylabel("likelihood of one observation")
-    ax.set_title(f"Likelihood of a = {a:.3g} under N(0, σ²)")
+    ax.set_title(f"Likelihood of a = {a:.3g} under N(0, σ²)", fontsize=11)
     return fig
 
 
 def projections_figure(result: GaussResult) -> Any:
     """Histograms of u^T z and u^T z_w against their theoretical normal densities."""
     rows = len(result.sums)
-    fig, axes = subplots(rows, 2, figsize=(9, 2.8 * rows), squeeze=False)
+    fig, axes = subplots(rows, 2, figsize=page_size(0.6 + 2.3 * rows), squeeze=False)
     for row, sums in enumerate(result.sums):
         for col, (name, data, var) in enumerate(
             (
@@ -46,35 +52,71 @@ def projections_figure(result: GaussResult) -> Any:
             grid = np.linspace(data.min(), data.max(), 300)
             density = np.exp(-grid * grid / (2 * var)) / math.sqrt(2 * math.pi * var)
             ax.plot(grid, density, color="C3", label=f"N(0, {var:.3g})")
-            ax.set_title(f"u·{name}, m = {sums.m}")
-            ax.set_xlabel(f"u·{name}")
-            ax.set_ylabel("density")
+            ax.set_title(f"u·{name}, m = {sums.m}", fontsize=10)
+            ax.set_xlabel(f"u·{name}", fontsize=9)
+            ax.set_ylabel("density", fontsize=9)
+            ax.tick_params(labelsize=8)
             ax.legend(fontsize=8)
-    fig.suptitle("Projections on a random unit vector u: u·z ~ N(0, m), u·z_w ~ N(0, Σw²)")
-    fig.tight_layout()
+    fig.suptitle(
+        "Projections on a random unit vector u: u·z ~ N(0, m), u·z_w ~ N(0, Σw²)", fontsize=10
+    )
     return fig
 
 
 def covariance_figure(result: GaussResult) -> Any:
-    """Empirical covariance of z_w beside (sum w_i^2) I, per m; coordinates numbered from 1."""
+    """Empirical minus theoretical Cov(z_w), one panel per m; coordinates numbered from 1.
+
+    The theory is (sum w_i^2) I. Each panel has its own symmetric colour scale, +-max |diff|,
+    and its title gives that maximum beside the standard error of one entry (Isserlis:
+    sqrt((C_jk^2 + C_jj C_kk) / N) for N samples, the claims' own), so a difference reads
+    against its noise.
+    """
     n = result.config.dim
-    rows = len(result.sums)
-    fig, axes = subplots(rows, 2, figsize=(9, 3.6 * rows), squeeze=False)
-    for row, sums in enumerate(result.sums):
-        theory = float(sums.weights @ sums.weights) * np.eye(n)
-        empirical = result.empirical_cov_zw[sums.m]
-        vmax = float(max(theory.max(), empirical.max()))
-        for col, (title, matrix) in enumerate((("empirical", empirical), ("theory", theory))):
-            ax = axes[row][col]
-            # cells centred on 1..n, the numbering of covariance_zw.csv
-            extent = (0.5, n + 0.5, n + 0.5, 0.5)
-            image = ax.imshow(matrix, vmin=-vmax, vmax=vmax, cmap="RdBu_r", extent=extent)
-            ax.set_title(f"{title} Cov(z_w), m = {sums.m}")
-            ax.set_xlabel("coordinate j")
-            ax.set_ylabel("coordinate i")
-            integer_ticks(ax)
-            fig.colorbar(image, ax=ax, shrink=0.8, label="covariance")
-    fig.tight_layout()
+    samples = result.config.samples
+    count = len(result.sums)
+    cols = 1 if count == 1 else 2 if count <= 8 else 3
+    rows = math.ceil(count / cols)
+    panel = min(6.3 / cols * 0.75, 3.6)
+    fig, axes = subplots(rows, cols, figsize=page_size(0.5 + rows * (panel + 0.55)), squeeze=False)
+    for k, sums in enumerate(result.sums):
+        ax = axes[k // cols][k % cols]
+        variance = float(sums.weights @ sums.weights)
+        theory = variance * np.eye(n)
+        difference = result.empirical_cov_zw[sums.m] - theory
+        worst = float(np.abs(difference).max())
+        diagonal = np.diag(theory)
+        se = np.sqrt((theory**2 + np.outer(diagonal, diagonal)) / samples)
+        limit = worst if worst > 0 else 1.0  # a zero difference still needs a scale
+        # cells centred on 1..n, the numbering of covariance_zw.csv
+        extent = (0.5, n + 0.5, n + 0.5, 0.5)
+        image = ax.imshow(
+            difference, vmin=-limit, vmax=limit, cmap="RdBu_r", extent=extent, aspect="auto"
+        )
+        se_text = f"SE {se[0, 0]:.2g} (diagonal)"
+        if n > 1:
+            se_text += f", {se[0, 1]:.2g} (off)"
+        head = f"m = {sums.m}, Σw² = {variance:.3g}"
+        worst_text = f"max |diff| = {worst:.2g}"
+        if cols == 3:  # a third of the page is too narrow for two lines
+            lines = (head, worst_text, se_text.replace("diagonal", "diag."))
+        else:
+            lines = (f"{head}: {worst_text}", f"standard error of an entry: {se_text[3:]}")
+        ax.set_title("\n".join(lines), fontsize=7.5 if cols > 1 else 10)
+        ax.set_xlabel("coordinate j", fontsize=9)
+        ax.set_ylabel("coordinate i", fontsize=9)
+        ax.tick_params(labelsize=8)
+        integer_ticks(ax)
+        bar = fig.colorbar(image, ax=ax)
+        bar.set_label("empirical − theory", fontsize=8)
+        bar.ax.tick_params(labelsize=7)
+        bar.ax.yaxis.get_offset_text().set_fontsize(7)
+    for k in range(count, rows * cols):
+        axes[k // cols][k % cols].set_visible(False)
+    fig.suptitle(
+        f"Empirical minus theoretical Cov(z_w) = (Σw²) I, N = {samples:,} samples per m\n"
+        f"(a claim allows {K_SE:g} standard errors per entry)",
+        fontsize=10,
+    )
     return fig
 
 
@@ -83,7 +125,7 @@ def rank_figure(result: GaussResult) -> Any:
     ms = [m for m, _ in result.rank_curve]
     ranks = [r for _, r in result.rank_curve]
     n = result.config.dim
-    fig, ax = subplots(figsize=(6, 4))
+    fig, ax = subplots(figsize=page_size(3.6))
     ax.plot(ms, [min(m, n) for m in ms], color="C3", label="min(m, n)")
     ax.plot(ms, ranks, "o", label="SVD rank")
     ax.set_xlabel("m (number of vectors)")

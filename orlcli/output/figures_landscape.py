@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.landscape import LandscapeResult, SliceResult
-from orlcli.output.plotting import NOTE_COLOR, plain_log_ticks, subplots
+from orlcli.output.plotting import NOTE_COLOR, page_size, plain_log_ticks, subplots
 
 
 def _edges(values: np.ndarray) -> tuple[float, float]:
@@ -50,8 +50,9 @@ def _panel(ax: Any, piece: SliceResult, norm: Any, center: tuple[float, ...], st
     # Zoomed slices have long tick labels (-13.2605...); few ticks keep them apart.
     ax.xaxis.set_major_locator(MaxNLocator(5))
     ax.yaxis.set_major_locator(MaxNLocator(6))
-    ax.set_xlabel(f"$\\theta_{piece.i}$")
-    ax.set_ylabel(f"$\\theta_{piece.j}$")
+    ax.set_xlabel(f"$\\theta_{piece.i}$", fontsize=10)
+    ax.set_ylabel(f"$\\theta_{piece.j}$", fontsize=10)
+    ax.tick_params(labelsize=8)
     ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
     if piece.steps.min() == piece.steps.max():
         # one colour over the whole panel reads as "no data" unless it says what it is
@@ -68,7 +69,7 @@ def _panel(ax: Any, piece: SliceResult, norm: Any, center: tuple[float, ...], st
 
 
 def landscape_figure(result: LandscapeResult) -> Any:
-    """All slices side by side (up to 3 per row) on one log colour scale of steps balanced.
+    """All slices, two to a row, on one log colour scale of steps balanced.
 
     A log scale shows the plateaus of bad quality (a few to a few tens of steps) that a
     linear scale would paint one colour. The bar runs from the smallest count on any
@@ -79,10 +80,10 @@ def landscape_figure(result: LandscapeResult) -> Any:
 
     cfg = result.config
     n = len(result.slices)
-    cols = min(n, 3)
+    cols = min(n, 2)
     rows = math.ceil(n / cols)
-    fig, axes = subplots(rows, cols, figsize=(5.2 * cols, 4.6 * rows), squeeze=False)
-    fig.set_layout_engine("constrained")
+    height = 4.6 if cols == 1 else 0.8 + 2.75 * rows
+    fig, axes = subplots(rows, cols, figsize=page_size(height), squeeze=False)
     lowest = min(int(piece.steps.min()) for piece in result.slices)
     vmin = max(1, lowest) if lowest < cfg.max_steps else cfg.max_steps / 2  # all cells equal
     norm = LogNorm(vmin=vmin, vmax=cfg.max_steps)
@@ -93,20 +94,20 @@ def landscape_figure(result: LandscapeResult) -> Any:
         image = _panel(ax, piece, norm, cfg.center, star)
         share = float(np.mean(piece.steps == cfg.max_steps))
         ax.set_title(
-            f"$\\theta_{piece.i}$ x $\\theta_{piece.j}$: {100 * share:.3g}% of cells "
+            f"$\\theta_{piece.i}$ x $\\theta_{piece.j}$\n{100 * share:.3g}% of cells "
             f"balance {cfg.max_steps}",
-            fontsize=10,
+            fontsize=9,
         )
     for k in range(n, rows * cols):
         axes[k // cols][k % cols].set_visible(False)
     fixed = "others fixed at θ*" if star else "others fixed at the center"
-    between = "\n" if cols == 1 else ", "  # one panel is too narrow for one line
     fig.suptitle(
-        f"Double-pole fitness (steps balanced){between}{cfg.grid}x{cfg.grid} grid per slice, "
-        f"{fixed}",
-        fontsize=11,
+        f"Double-pole fitness (steps balanced)\n{cfg.grid}x{cfg.grid} grid per slice, {fixed}",
+        fontsize=10,
     )
-    bar = fig.colorbar(image, ax=axes, shrink=0.9, label="steps balanced (log scale)")
+    bar = fig.colorbar(image, ax=axes, shrink=0.9)
+    bar.set_label("steps balanced (log scale)", fontsize=9)
+    bar.ax.tick_params(labelsize=8)
     plain_log_ticks(bar.ax, "y")
     return fig
 

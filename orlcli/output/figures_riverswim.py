@@ -1,8 +1,8 @@
 """Figures of `orl riverswim`: one per metric against t (log x-axis), variants overlaid.
 
-Each figure shows, per variant, the mean over runs (solid line), a 95% band (the
-t-interval of the mean at each recorded time, shaded), and every single run drawn
-faintly. The band is clipped to the range the runs cover at that time, so a count
+Each figure shows, per variant, the mean over runs (a thick line, solid for the standard
+variant, dashed for uniform-reward), a 95% band (the t-interval of the mean at each
+recorded time, shaded), and every single run drawn faintly and thin, so the mean stands out. The band is clipped to the range the runs cover at that time, so a count
 never shows a band below 0 and a log axis never a band through 0. The Q error also
 gets a log y-axis, since it falls over orders of magnitude.
 """
@@ -14,7 +14,14 @@ from typing import Any
 import numpy as np
 
 from orlcli.experiments.riverswim import METRICS, RiverSwimResult
-from orlcli.output.plotting import integer_ticks, note_on_axes, plain_log_ticks, subplots
+from orlcli.output.plotting import (
+    LINE_STYLES,
+    integer_ticks,
+    note_on_axes,
+    page_size,
+    plain_log_ticks,
+    subplots,
+)
 from orlcli.stats import t_band
 
 LABELS = {
@@ -23,18 +30,20 @@ LABELS = {
     "return_loss": r"ReturnLoss$(t) = Q^*(1,\mathrm{right}) - Q^{\hat\pi_t}(1,\mathrm{right})$",
 }
 COLORS = {"standard": "tab:blue", "uniform-reward": "tab:orange"}
+STYLES = {"standard": "-", "uniform-reward": "--"}
 
 
 def metric_figure(result: RiverSwimResult, metric: str) -> Any:
     """The figure of one metric for every variant of a run."""
     cfg = result.config
     t = result.times
-    fig, ax = subplots(figsize=(7.5, 4.5))
-    for name, vr in result.variants.items():
-        color = COLORS.get(name, None)
+    fig, ax = subplots(figsize=page_size(4.0))
+    for k, (name, vr) in enumerate(result.variants.items()):
+        color = COLORS.get(name, f"C{k}")
+        style = STYLES.get(name, LINE_STYLES[k % len(LINE_STYLES)])
         values = vr.metric(metric).astype(float)
         for run in values:
-            ax.plot(t, run, color=color, alpha=0.15, linewidth=0.7)
+            ax.plot(t, run, color=color, alpha=0.15, linewidth=0.6, linestyle=style)
         mean, lo, hi = t_band(values)
         # the t-interval is clipped to the range the runs cover (it cannot go below a count of 0)
         lo, hi = np.maximum(lo, values.min(axis=0)), np.minimum(hi, values.max(axis=0))
@@ -43,7 +52,7 @@ def metric_figure(result: RiverSwimResult, metric: str) -> Any:
         label = f"{name}: mean of {runs} runs" if runs > 1 else f"{name}: 1 run (no band)"
         # a line through one or two recorded times would be invisible: mark the points
         marker = "o" if len(t) < 3 else None
-        ax.plot(t, mean, color=color, linewidth=2, marker=marker, label=label)
+        ax.plot(t, mean, color=color, linewidth=2.2, linestyle=style, marker=marker, label=label)
     ax.set_xscale("log")
     if metric == "q_error" and np.all(np.asarray(result_values(result, metric)) > 0):
         ax.set_yscale("log")
@@ -53,10 +62,11 @@ def metric_figure(result: RiverSwimResult, metric: str) -> Any:
         integer_ticks(ax, "y")
     plain_log_ticks(ax, "x")
     ax.set_xlabel("t (steps)")
-    ax.set_ylabel(LABELS[metric])
+    ax.set_ylabel(LABELS[metric], fontsize=9)
     ax.set_title(
         f"CE-OPO on {cfg.states}-state RiverSwim ($\\gamma$={cfg.gamma}, "
-        f"$\\epsilon$={cfg.epsilon}, $\\alpha$={cfg.alpha}); band: 95% CI of the mean",
+        f"$\\epsilon$={cfg.epsilon}, $\\alpha$={cfg.alpha})\n"
+        "thick: mean over runs, band: its 95% CI, thin: each run",
         fontsize=9,
     )
     ax.grid(True, which="both", alpha=0.3)

@@ -10,10 +10,19 @@ from __future__ import annotations
 
 from typing import Any
 
+import math
+
 import numpy as np
 
 from orlcli.experiments.shape import ShapeResult
-from orlcli.output.plotting import integer_ticks, note_on_axes, plain_log_ticks, subplots
+from orlcli.output.plotting import (
+    integer_ticks,
+    note_on_axes,
+    page_size,
+    plain_log_ticks,
+    series_style,
+    subplots,
+)
 
 
 def plain(text: str) -> str:
@@ -24,17 +33,26 @@ def plain(text: str) -> str:
 #: Most states drawn as bars; beyond, R and R' are lines (16 000 bars at S = 2000 and A = 4
 #: took 20 s to draw).
 MAX_BAR_STATES = 60
+#: Most states with a tick each; beyond, a few whole-number ticks.
+MAX_TICKED_STATES = 12
 
 
 def rewards_figure(result: ShapeResult) -> Any:
     """Grouped bars of R(s, a) and R'(s, a) by state (lines for many states), one panel per
-    action."""
+    action, two panels to a row."""
     problem = result.problem
     S, A = problem.R.shape
     numbers = np.array(problem.state_numbers)
-    fig, axes = subplots(1, A, figsize=(min(4.5 * A, 18), 3.6), squeeze=False, sharey=True)
+    cols = 1 if A == 1 else 2
+    rows = math.ceil(A / cols)
+    fig, grid = subplots(
+        rows, cols, figsize=page_size(0.7 + 2.5 * rows), squeeze=False, sharey=True
+    )
+    panels = list(grid.flat)
+    for ax in panels[A:]:
+        ax.set_visible(False)
     width = 0.4
-    for a, ax in enumerate(axes[0]):
+    for a, ax in enumerate(panels[:A]):
         if S > MAX_BAR_STATES:
             ax.plot(numbers, problem.R[:, a], label="R (original)", color="#4c72b0", lw=0.8)
             ax.plot(
@@ -52,18 +70,31 @@ def rewards_figure(result: ShapeResult) -> Any:
                 color="#dd8452",
             )
         ax.axhline(0.0, color="black", linewidth=0.6)
-        ax.set_title(f"action {plain(problem.action_names[a])}")
-        ax.set_xlabel(f"state s (numbered from {problem.index_base})")
-        if S <= 30:
+        ax.set_title(f"action {plain(problem.action_names[a])}", fontsize=10)
+        ax.set_xlabel(f"state s (numbered from {problem.index_base})", fontsize=9)
+        ax.tick_params(labelsize=8)
+        if S <= MAX_TICKED_STATES:
             ax.set_xticks(numbers)
-    axes[0][0].set_ylabel("reward")
-    axes[0][0].legend(fontsize=8)
+        else:
+            integer_ticks(ax, "x")
+    for row in grid:
+        row[0].set_ylabel("reward", fontsize=9)
+    panels[0].legend(fontsize=8)
     fig.suptitle(
-        f"Potential-based shaping, Phi = {plain(result.config.phi.strip())}, "
-        f"gamma = {problem.gamma:g}"
+        _wrapped(
+            f"Potential-based shaping, Phi = {plain(result.config.phi.strip())}, "
+            f"gamma = {problem.gamma:g}"
+        ),
+        fontsize=10,
     )
-    fig.tight_layout()
     return fig
+
+
+def _wrapped(text: str, width: int = 90) -> str:
+    """``text`` in lines of at most ``width`` characters (a long --phi would run off the page)."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width)) or text
 
 
 def learning_figure(result: ShapeResult) -> Any:
@@ -74,36 +105,43 @@ def learning_figure(result: ShapeResult) -> Any:
     """
     learning = result.learning
     t = learning.checkpoints
-    fig, (left, right) = subplots(1, 2, figsize=(11, 4))
+    fig, (top, bottom) = subplots(2, 1, figsize=page_size(6.0), sharex=True)
     # a line through one or two checkpoints would be invisible: mark the points
-    marker = "o" if len(t) < 3 else None
-    for setting in learning.settings:
+    few = len(t) < 3
+    count = len(learning.settings)
+    for k, setting in enumerate(learning.settings):
+        style = series_style(k, count)
+        if few:
+            style.update(marker="o", markevery=None)
         label = plain(setting.name)
-        line = left.plot(t, setting.policy_diff_mean, label=label, marker=marker)[0]
-        left.fill_between(t, *setting.policy_diff_band, color=line.get_color(), alpha=0.2)
-        line = right.plot(t, setting.v_error_mean, label=label, marker=marker)[0]
-        right.fill_between(t, *setting.v_error_band, color=line.get_color(), alpha=0.2)
+        for ax, mean, band in (
+            (top, setting.policy_diff_mean, setting.policy_diff_band),
+            (bottom, setting.v_error_mean, setting.v_error_band),
+        ):
+            ax.plot(t, mean, label=label, linewidth=1.8, **style)
+            ax.fill_between(t, *band, color=style["color"], alpha=0.15, linewidth=0)
     runs = len(learning.settings[0].settled_steps)
-    for ax, label in ((left, "PolicyDiff(t)"), (right, "||V* - V_t||_inf (in M's terms)")):
+    for ax, label in ((top, "PolicyDiff(t)"), (bottom, "||V* - V_t||_inf (in M's terms)")):
         ax.set_xscale("log")
-        ax.set_xlabel("step t")
-        ax.set_ylabel(label)
+        ax.set_ylabel(label, fontsize=9)
+        ax.tick_params(labelsize=8)
         ax.grid(alpha=0.3)
-        plain_log_ticks(ax, "x")
-        if len(t) < 3:
+        ax.set_ylim(bottom=0.0)
+        if few:
             note_on_axes(ax, f"only {len(t)} checkpoint{'s' if len(t) > 1 else ''}", y=0.9)
-    integer_ticks(left, "y")
-    left.set_ylim(bottom=0.0)
-    right.set_ylim(bottom=0.0)
-    left.legend(fontsize=8)
+    for ax in (top, bottom):
+        plain_log_ticks(ax, "x")
+    bottom.set_xlabel("step t", fontsize=9)
+    top.xaxis.set_tick_params(labelbottom=True)  # each panel reads on its own
+    integer_ticks(top, "y")
+    top.legend(fontsize=8)
+    what = f"mean and 95% band over {runs} runs" if runs > 1 else "1 run (no band)"
     fig.suptitle(
-        f"Q-learning with and without shaping: mean and 95% band over {runs} runs "
-        if runs > 1
-        else "Q-learning with and without shaping: 1 run (no band) "
-        f"(epsilon = {result.config.epsilon:g}, alpha = 1/N(s,a)^{result.config.step_exponent:g})",
+        f"Q-learning with and without shaping: {what}\n"
+        f"(epsilon = {result.config.epsilon:g}, "
+        f"alpha = 1/N(s,a)^{result.config.step_exponent:g})",
         fontsize=10,
     )
-    fig.tight_layout()
     return fig
 
 

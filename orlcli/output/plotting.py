@@ -1,5 +1,12 @@
 """Shared matplotlib plumbing of the figure modules: figures without pyplot, count ticks, notes.
 
+Every figure is drawn for the page of the PDF report: that prints a PNG at its natural size
+(pixel width / the dpi written in the file), at most ``PRINT_WIDTH_IN`` wide, scaling a
+wider one down. Figures are ``FIGURE_WIDTH_IN`` wide, so they print at 100%, with no text
+under ``DESIGN_MIN_PT``; what they must never print below is ``MIN_PRINTED_PT``.
+Multi-panel figures stack their panels in rows, and lines differ in colour, line style
+and marker (``series_style``), not only in a shade of one colour map.
+
 A panel with no data (no trial solved) or one value (every cell equal) writes a note
 saying so (``note_on_axes``, ``note_at_category``) instead of drawing an empty axis.
 
@@ -15,18 +22,87 @@ from typing import Any
 
 import numpy as np
 
+#: Width (inches) of the PDF report's text column (160 mm): a figure prints at its natural
+#: width up to this, a wider one is scaled down by PRINT_WIDTH_IN / width.
+PRINT_WIDTH_IN = 6.3
+#: The smallest size (points) any text of a figure may have where the report prints it.
+MIN_PRINTED_PT = 6.0
+#: The smallest font size (points) the figures are drawn with (a margin over MIN_PRINTED_PT).
+DESIGN_MIN_PT = 7.0
+#: Width (inches) every figure is drawn at: the text column, so it prints at 100%.
+FIGURE_WIDTH_IN = PRINT_WIDTH_IN
+#: The tallest figure (inches): an A4 page holds it with its caption.
+MAX_FIGURE_HEIGHT_IN = 8.0
+#: Resolution of the PNGs written (matplotlib writes it into the file's pHYs chunk).
+FIGURE_DPI = 120
+#: Margin (inches) kept around a figure's drawn content when it is cropped to it; with a
+#: constrained layout's own margins the PNG stays within FIGURE_WIDTH_IN.
+PAD_INCHES = 0.04
 
-def new_figure(figsize: tuple[float, float]) -> Any:
-    """A ``matplotlib.figure.Figure`` outside pyplot: no global registry, nothing to close."""
+#: Line styles and markers cycled beside tab10's colours (``series_style``).
+LINE_STYLES = ("-", "--", "-.", ":")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
+def printed_scale(width_in: float) -> float:
+    """The factor the report prints a figure ``width_in`` inches wide at (1 up to the column)."""
+    return min(1.0, PRINT_WIDTH_IN / width_in)
+
+
+def page_size(height: float) -> tuple[float, float]:
+    """``(FIGURE_WIDTH_IN, height)``, the height capped at ``MAX_FIGURE_HEIGHT_IN``."""
+    return FIGURE_WIDTH_IN, min(float(height), MAX_FIGURE_HEIGHT_IN)
+
+
+def new_figure(figsize: tuple[float, float], layout: str | None = "constrained") -> Any:
+    """A ``matplotlib.figure.Figure`` outside pyplot: no global registry, nothing to close.
+
+    The constrained layout keeps titles, labels, legends and colour bars inside the figure,
+    so the PNG (cropped to its content) is never wider than ``figsize``.
+    """
     from matplotlib.figure import Figure
 
-    return Figure(figsize=figsize)
+    return Figure(figsize=figsize, layout=layout)
 
 
 def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs: Any):
     """``(figure, axes)`` like ``pyplot.subplots``, but on a figure of ``new_figure``."""
     fig = new_figure(figsize)
     return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
+def png_bytes(figure: Any) -> bytes:
+    """``figure`` as the PNG ``orl`` writes: ``FIGURE_DPI``, cropped to its content."""
+    import io
+
+    buffer = io.BytesIO()
+    figure.savefig(
+        buffer,
+        format="png",
+        dpi=FIGURE_DPI,
+        bbox_inches="tight",
+        pad_inches=PAD_INCHES,
+        metadata={"Software": None},
+    )
+    return buffer.getvalue()
+
+
+def series_style(index: int, count: int | None = None) -> dict[str, Any]:
+    """Line keywords of series ``index``: a tab10 colour, a line style and a sparse marker.
+
+    Colour and line style cycle with periods 10 and 4, so 20 series differ in the pair;
+    markers (every tenth of the line's length) tell the first eight apart in grey print too.
+    ``count`` of 1 gives the plain first style (no marker needed to tell one line apart).
+    """
+    from matplotlib import colormaps
+
+    style: dict[str, Any] = {
+        "color": colormaps["tab10"](index % 10),
+        "linestyle": LINE_STYLES[index % len(LINE_STYLES)],
+    }
+    if count != 1:
+        style.update(marker=MARKERS[index % len(MARKERS)], markevery=0.1, markersize=4)
+    return style
 
 
 def plain_log_ticks(ax: Any, axis: str = "x") -> None:

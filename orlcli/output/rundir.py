@@ -239,14 +239,11 @@ class RunDir:
         return atomic.write_bytes(self._target(relative), data)
 
     def save_figure(self, relative: str, figure: Any) -> Path:
-        """Render a matplotlib figure to PNG in memory, then write it atomically."""
-        import io
+        """Render a matplotlib figure to PNG in memory (``plotting.png_bytes``), then write it
+        atomically."""
+        from orlcli.output.plotting import png_bytes
 
-        buffer = io.BytesIO()
-        figure.savefig(
-            buffer, format="png", dpi=120, bbox_inches="tight", metadata={"Software": None}
-        )
-        return self.write_bytes(relative, buffer.getvalue())
+        return self.write_bytes(relative, png_bytes(figure))
 
 
 def _parents_below(target: Path, root: Path) -> list[Path]:

@@ -23,8 +23,12 @@ def neuroevo_number(x: float | None) -> str:
     return f"{x:.4g}"
 
 
-def neuroevo_verdict(rank_test: Any, what: str, lower_is_better: bool) -> str:
-    """One sentence: the two medians, U and p, and which network is better at 5% (if any)."""
+def neuroevo_verdict(rank_test: Any, what: str, median: str, lower_is_better: bool) -> str:
+    """One sentence: the two medians, U and p, and which network is better at 5% (if any).
+
+    ``median`` says what the medians are taken over, e.g. ``"median with unsolved trials
+    ranked last"``.
+    """
     if rank_test.p_value is None:
         return f"{what}: not testable ({rank_test.note.split('; ')[-1]})."
     better = None
@@ -32,7 +36,7 @@ def neuroevo_verdict(rank_test: Any, what: str, lower_is_better: bool) -> str:
         bias_better = (rank_test.median_bias < rank_test.median_nobias) == lower_is_better
         better = "with bias" if bias_better else "without bias"
     medians = (
-        f"median {neuroevo_number(rank_test.median_bias)} with bias"
+        f"{median}, {neuroevo_number(rank_test.median_bias)} with bias"
         f" vs {neuroevo_number(rank_test.median_nobias)} without"
     )
     stat = f"Mann-Whitney U = {rank_test.u_bias:g}, p = {rank_test.p_value:.3g}"
@@ -45,8 +49,18 @@ def neuroevo_reading(evaluations: Any, lengths: Any) -> str:
     """The comparison's paragraph: speed, then balance length, then the sample's caveat."""
     return " ".join(
         [
-            neuroevo_verdict(evaluations, "Evaluations to solve (unsolved trials rank last)", True),
-            neuroevo_verdict(lengths, "Balance length from random starts", lower_is_better=False),
+            neuroevo_verdict(
+                evaluations,
+                "Evaluations to solve",
+                "median with unsolved trials ranked last",
+                lower_is_better=True,
+            ),
+            neuroevo_verdict(
+                lengths,
+                "Balance length from random starts",
+                "median over the solutions of each one's mean test length",
+                lower_is_better=False,
+            ),
             f"Sample: {evaluations.n_bias} and {evaluations.n_nobias} trials; a p-value is for "
             "this seed's trials, and small samples detect only large differences.",
         ]
@@ -83,7 +97,7 @@ def riverswim_difference(
     n_runs: tuple[int, int],
     level: float,
 ) -> str:
-    """One quantity's sentence: b - a with its CI and both tests, then what that means.
+    """One quantity's sentence: b - a of the means over runs, its CI, both tests, and a verdict.
 
     ``primary`` (``"welch"`` or ``"mann-whitney"``) is the test that decided
     ``meaningful``; ``identical`` is the common value when every run of both variants
@@ -94,7 +108,9 @@ def riverswim_difference(
     if difference_ci is not None:
         ci = f", 95% CI [{number(difference_ci[0])}, {number(difference_ci[1])}]"
     tests = f"Welch t-test p = {number(welch_p)}; Mann-Whitney p = {number(mann_whitney_p)}"
-    head = f"{quantity}: {names[1]} - {names[0]} = {number(difference)}{ci} ({tests})"
+    head = (
+        f"{quantity}, mean over runs: {names[1]} - {names[0]} = {number(difference)}{ci} ({tests})"
+    )
     p = welch_p if primary == "welch" else mann_whitney_p
     n_a, n_b = n_runs
     if identical is not None:

@@ -345,7 +345,8 @@ def test_results_block(compare_result) -> None:
         "order statistics"
     )
     reading = results["comparison"]["reading"]
-    assert reading.startswith("Evaluations to solve (unsolved trials rank last): median")
+    assert reading.startswith("Evaluations to solve: median with unsolved trials ranked last, ")
+    assert "median over the solutions of each one's mean test length, " in reading
     assert results["comparison"]["test_steps"]["quantity"] == "mean test steps"
 
 

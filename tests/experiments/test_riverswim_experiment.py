@@ -216,6 +216,7 @@ def test_comparison_wording() -> None:
     near = compare("x", rng.normal(0, 1, 10), rng.normal(0.1, 1, 10), ("a", "b"))
     assert not near["meaningful"] and "no meaningful difference" in near["statement"]
     assert "n = 10" in near["statement"]
+    assert near["statement"].startswith("x, mean over runs: b - a = ")  # a difference of means
     single = compare("x", np.array([1.0]), np.array([2.0]), ("a", "b"))
     assert single["welch_p"] is None and "too few runs" in single["statement"]
 

@@ -150,15 +150,35 @@ def test_frames_are_dropped_to_keep_a_file_small_and_real_time() -> None:
     assert small.frames == len(an.frame_steps(60, None, small.stride))
 
 
-def test_filmstrip_is_eight_frames_four_to_a_row(theta_star) -> None:
+def test_filmstrip_is_four_frames_two_to_a_row_the_text_column_wide(theta_star) -> None:
     from PIL import Image
+
+    from orlcli.output.plotting import PRINT_WIDTH_IN
 
     png = an.filmstrip_png(theta_star)
     image = Image.open(io.BytesIO(png))
-    height = an.frame_height(420)
-    assert image.format == "PNG" and image.size == (4 * 420 + 3 * 4, 2 * height + 4)
-    last = np.asarray(image.convert("RGB"))[height + 4 :, 3 * 424 :]  # frame 8: step 1000
+    assert image.format == "PNG" and an.FILMSTRIP_FRAMES == 4
+    dpi = image.info["dpi"][0]
+    assert dpi == pytest.approx(an.FILMSTRIP_DPI, rel=1e-3)
+    assert image.size[0] / dpi == pytest.approx(PRINT_WIDTH_IN, abs=0.01)  # prints at 100%
+    width = an.filmstrip_frame_width()
+    assert 2 * width > 0.95 * image.size[0]  # two frames fill a row
+    pixels = np.asarray(image.convert("RGB"))
+    rows, cols = pixels.shape[:2]
+    last = pixels[rows // 2 :, cols // 2 :]  # frame 4: step 1000
     assert pole_angle(last, POLE_1) == pytest.approx(math.degrees(theta_star.states[-1][2]), abs=1)
+    assert an.filmstrip_steps(theta_star.length) == [1, 334, 667, 1000]
+
+
+def test_filmstrip_frames_are_the_stage_drawn_without_words(theta_star) -> None:
+    figure = an.filmstrip_figure(theta_star)
+    titles = [ax.get_title(loc="left") for ax in figure.axes]
+    assert titles[0].startswith("step 1/1000") and titles[-1].startswith("step 1000/1000")
+    (image,) = figure.axes[0].get_images()
+    frame = next(an.frames(theta_star, [1], width=an.filmstrip_frame_width(), labelled=False))
+    assert np.array_equal(image.get_array(), frame)
+    stage = an.Stage("doublepole", labelled=False)
+    assert not any(text.get_visible() for text in stage.axes.texts)
 
 
 def test_state_frame_draws_gymnasium_cartpole_without_pygame() -> None:

@@ -41,7 +41,7 @@ def test_every_figure_renders_with_labelled_axes(config: GaussConfig) -> None:
     coordinates = [str(k) for k in range(1, n + 1)]
     for ax in _panels(covariance):  # coordinates numbered 1..n, like covariance_zw.csv
         assert tick_labels(ax, "x") == coordinates and tick_labels(ax, "y") == coordinates
-    assert len(_panels(covariance)) == 2 * len(result.sums)
+    assert len(_panels(covariance)) == len(result.sums)  # empirical minus theory, per m
     (ax,) = rank.axes
     assert whole_numbers(tick_labels(ax, "x")) and whole_numbers(tick_labels(ax, "y"))
     assert ax.get_ylim()[0] == 0  # a rank is never below 0

@@ -13,22 +13,13 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from orltest import CHROMIUM_ARGS
 
 from orlcli.experiments.assignment import PARTS
 from orlcli.report.model import number
 
 pytestmark = pytest.mark.slow
 
-#: Flags for Chromium as root in a closed network; Playwright adds a fresh --user-data-dir.
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 SUBSECTIONS = {
     "gauss": ["Claims", "Figures"],
     "neuroevo": ["The network", "Per architecture", "Mann-Whitney tests", "Figures"],

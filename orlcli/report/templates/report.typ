@@ -13,10 +13,8 @@
   paper: "a4",
   margin: (x: 25mm, top: 22mm, bottom: 24mm),
   footer: context {
-    if counter(page).get().first() > 1 {
-      set text(size: 8pt, fill: muted)
-      grid(columns: (1fr, auto), data.title, counter(page).display("1 / 1", both: true))
-    }
+    set text(size: 8pt, fill: muted)
+    grid(columns: (1fr, auto), data.title, counter(page).display("page 1 of 1", both: true))
   },
 )
 #set text(font: "Libertinus Serif", size: 10.5pt, lang: "en")
@@ -45,6 +43,8 @@
 #let show-table(b) = {
   let n = b.header.len()
   let align-of(i) = if b.numeric.at(i) { right } else { left }
+  // A short table stays on one page; a long one breaks, its header repeated.
+  show figure: set block(breakable: b.rows.len() > 12)
   figure(
     kind: table,
     caption: [#b.caption #source-note(b.source)],
@@ -64,7 +64,10 @@
   )
 }
 
+// Figures float to the top or bottom of a page where they fit, so a tall one never
+// leaves the rest of a page empty; place.flush() keeps them inside their part.
 #let show-figure(b) = figure(
+  placement: auto,
   image("/" + b.path, width: calc.min(b.width_in, 6.3) * 1in),
   caption: [#b.caption #source-note(b.path)],
 )
@@ -92,6 +95,7 @@
   } else if b.kind == "media" {
     if b.still != none {
       figure(
+        placement: auto,
         image("/" + b.still.path, width: calc.min(b.still.width_in, 6.3) * 1in),
         caption: [#b.caption. On paper a filmstrip of the animation #raw(b.path), which the HTML report plays.],
       )
@@ -127,7 +131,7 @@
 }
 
 // The title page: what ran, where, when.
-#page(footer: none)[
+#page[
   #v(3cm)
   #text(size: 22pt, weight: "bold", data.title)
   #v(0.5cm)
