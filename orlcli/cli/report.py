@@ -1,7 +1,7 @@
 """``orl report DIR``: a run directory as report.html, report.md and report.pdf.
 
 Works on any run directory: one command's, ``orl assignment``'s, or any multi-part
-run's. The report's libraries (Jinja2, fpdf2) load only when it runs.
+run's. The report's libraries (Jinja2, pandoc, Typst) load only when it runs.
 """
 
 from __future__ import annotations

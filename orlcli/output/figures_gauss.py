@@ -100,7 +100,7 @@ def covariance_figure(result: GaussResult) -> Any:
         if cols == 3:  # a third of the page is too narrow for two lines
             lines = (head, worst_text, se_text.replace("diagonal", "diag."))
         else:
-            lines = (f"{head}: {worst_text}", f"standard error of an entry: {se_text[3:]}")
+            lines = (f"{head}: {worst_text}", se_text)
         ax.set_title("\n".join(lines), fontsize=7.5 if cols > 1 else 10)
         ax.set_xlabel("coordinate j", fontsize=9)
         ax.set_ylabel("coordinate i", fontsize=9)
@@ -114,7 +114,7 @@ def covariance_figure(result: GaussResult) -> Any:
         axes[k // cols][k % cols].set_visible(False)
     fig.suptitle(
         f"Empirical minus theoretical Cov(z_w) = (Σw²) I, N = {samples:,} samples per m\n"
-        f"(a claim allows {K_SE:g} standard errors per entry)",
+        f"(SE: the standard error of one entry; a claim allows {K_SE:g} SE)",
         fontsize=10,
     )
     return fig

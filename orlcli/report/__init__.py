@@ -1,11 +1,13 @@
 """``orl report``: a run directory as a document a person reads, in HTML, Markdown and PDF.
 
 ``read_report`` (``orlcli.report.reader``) reads the run's summary.json and CSVs
-into a ``Report`` (``orlcli.report.model``): sections of tables, figures, quotes
-and source excerpts, every number already text. Three renderers lay out that one
-model: HTML and Markdown through Jinja2 templates (``templates/``), PDF through
-fpdf2. ``write_report`` writes the chosen formats into the run directory or
-another one. The libraries load only here, when a report is made.
+into a ``Report`` (``orlcli.report.model``): sections of tables, figures, quotes,
+source excerpts and the package's prose (the assignment's answers, with math),
+every number already text. Three renderers lay out that one model: HTML and
+Markdown through Jinja2 templates (``templates/``), the PDF through Typst
+(``templates/report.typ``); pandoc converts the prose for each. ``write_report``
+writes the chosen formats into the run directory or another one. The libraries
+load only here, when a report is made.
 """
 
 from __future__ import annotations

@@ -16,20 +16,18 @@ import pytest
 from orltest import CHROMIUM_ARGS
 
 from orlcli.experiments.assignment import PARTS
+from orlcli.report.answers import ITEMS
 from orlcli.report.model import number
 
 pytestmark = pytest.mark.slow
 
+#: Each part's sections: its items of the assignment, then what follows them.
 SUBSECTIONS = {
-    "gauss": ["Claims", "Figures"],
-    "neuroevo": ["The network", "Per architecture", "Mann-Whitney tests", "Figures"],
-    "riverswim": [
-        "The three metrics",
-        "Final values",
-        "Part (iii): uniform-reward against standard",
-    ],
-    "shape": ["R and R'", "Verification", "Learning with and without shaping"],
+    command: [item.heading for item in ITEMS if item.command == command]
+    for command in ("gauss", "neuroevo", "riverswim", "shape")
 }
+SUBSECTIONS["gauss"].append("How the claims are checked")
+SUBSECTIONS["neuroevo"].append("Every trial")
 
 
 def summary_of(run: Path, part: str = "") -> dict:

@@ -82,7 +82,7 @@ def test_help_does_not_load_the_report_libraries() -> None:
     code = (
         "import sys\n"
         "from orlcli.cli.app import app\n"
-        "loaded = ('jinja2', 'fpdf', 'PIL', 'orlcli.report')\n"
+        "loaded = ('jinja2', 'typst', 'pypandoc', 'PIL', 'orlcli.report')\n"
         "print(','.join(m for m in loaded if m in sys.modules))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
