@@ -76,9 +76,13 @@ def test_the_report_follows_the_gauss_run(gauss_run: Path) -> None:
     report = read_report(gauss_run)
     (section,) = report.sections
     assert section.command == " ".join(summary["environment"]["argv"])
-    claims = next(b for _, s in report.walk() for b in s.blocks if isinstance(b, Table))
-    assert len(claims.rows) == len(summary["results"]["claims"])
-    assert [row[0] for row in claims.rows] == [c["statement"] for c in summary["results"]["claims"]]
+    tables = [b for _, s in report.walk() for b in s.blocks if isinstance(b, Table)]
+    claims = [row for t in tables if t.source.endswith("results.claims") for row in t.rows]
+    assert sorted(row[0] for row in claims) == sorted(
+        c["statement"] for c in summary["results"]["claims"]
+    )
+    items = [s.item for _, s in report.walk() if s.item]
+    assert items == ["1.1.1(a)", "1.1.1(b)", "1.1.1(c)", "1.1.2(a)", "1.1.2(b)", "1.1.2(c)"]
     assert dict(report.facts)["Seed"] == "5"
     assert dict(report.facts)["Date (UTC)"] == summary["timing"]["started"]
     figures = {b.path for _, s in report.walk() for b in s.blocks if b.kind == "figure"}
@@ -139,7 +143,7 @@ def test_any_command_and_extra_media_get_a_section(tmp_path: Path) -> None:
     _png(run / "extra.png")
     (run / "media").mkdir()
     _gif(run / "media" / "policy.gif")
-    _png(run / "media" / "policy.png")  # the animation's still
+    _png(run / "media" / "policy.png", 5, 3)  # the animation's still (not extra.png's twin)
     _gif(run / "media" / "alone.gif")  # no still: the PDF shows its first frame
     report = read_report(run)
     titles = [s.title for _, s in report.walk()]

@@ -99,6 +99,12 @@
         image("/" + b.still.path, width: calc.min(b.still.width_in, 6.3) * 1in),
         caption: [#b.caption. On paper a filmstrip of the animation #raw(b.path), which the HTML report plays.],
       )
+    } else if b.mime == "image/gif" {
+      figure(
+        placement: auto,
+        image("/" + b.path, width: 60%),
+        caption: [#b.caption. On paper the first frame of the animation #raw(b.path), which the HTML report plays.],
+      )
     } else {
       par[#b.caption: the file #raw(b.path) (played in the HTML report).]
     }
