@@ -58,6 +58,13 @@ def report(
             help="Comma-separated formats to write: html, md, pdf.",
         ),
     ] = "html,md,pdf",
+    force: Annotated[
+        bool,
+        typer.Option(
+            "--force",
+            help="Replace report files at the destination that orl report did not write.",
+        ),
+    ] = False,
 ) -> None:
     """Write the report of a run: one self-contained HTML page, Markdown and an A4 PDF.
 
@@ -69,10 +76,11 @@ def report(
 
     chosen = parse_formats(formats)
     try:
-        written = write_report(directory, out, chosen)
+        written = write_report(directory, out, chosen, force=force)
     except ConfigError as error:
         shown = "" if error.got is None else f" (got {error.got})"
-        raise typer.BadParameter(f"expected {error.accepts}{shown}", param_hint="DIR") from None
+        hint = {"out": "--out", "force": "--force"}.get(error.field, "DIR")
+        raise typer.BadParameter(f"expected {error.accepts}{shown}", param_hint=hint) from None
     for path in written:
         print(path)
 

@@ -22,19 +22,32 @@ FILE_NAMES = {"html": "report.html", "md": "report.md", "pdf": "report.pdf"}
 
 
 def write_report(
-    run_dir: Path | str, out: Path | str | None = None, formats: Iterable[str] = FORMATS
+    run_dir: Path | str,
+    out: Path | str | None = None,
+    formats: Iterable[str] = FORMATS,
+    *,
+    force: bool = False,
 ) -> list[Path]:
     """Write the report of the run in ``run_dir`` into ``out`` (default: the run directory).
 
-    Returns the paths written, in ``FORMATS`` order. Each file is written atomically.
+    The run is recognised first (its summary.json), and the destination checked (a
+    directory that can be written, created if missing) before any work. A report file
+    already there is replaced only if an earlier report wrote it, or with ``force``.
+    The best policy's animation is drawn only when the destination is the run itself:
+    a report writes nothing outside its destination. Returns the paths written, in
+    ``FORMATS`` order. Each file is written atomically.
     """
     from orlcli.output import atomic
     from orlcli.report.reader import read_report
+    from orlcli.report.runfiles import read_summary
 
     run_dir = Path(run_dir)
+    read_summary(run_dir)
     target = run_dir if out is None else Path(out)
     chosen = [f for f in FORMATS if f in set(formats)]
-    add_policy_media(run_dir)
+    prepare_destination(target, [FILE_NAMES[kind] for kind in chosen], force=force)
+    if _same_directory(run_dir, target):
+        add_policy_media(run_dir)
     report = read_report(run_dir)
     written = []
     for kind in chosen:
@@ -55,6 +68,69 @@ def write_report(
     return written
 
 
+#: What each report file carries that says orl report wrote it, and where to look.
+MARKERS = {
+    "report.html": (b'<meta name="generator" content="orl report">', "head"),
+    "report.md": (b"Written by orl report from the files of the run.", "tail"),
+    "report.pdf": (b"/Author(orl report)", "tail"),
+}
+
+
+def written_by_report(path: Path) -> bool:
+    """Whether the file at ``path`` is a report that ``orl report`` wrote (by its marker)."""
+    import os
+    import stat
+
+    marker, where = MARKERS.get(path.name, (b"", "head"))
+    try:
+        info = os.lstat(path)
+        if not marker or not stat.S_ISREG(info.st_mode):
+            return False
+        with open(path, "rb") as handle:
+            if where == "tail":
+                handle.seek(max(0, info.st_size - 65536))
+            return marker in handle.read(65536)
+    except OSError:
+        return False
+
+
+def prepare_destination(target: Path, names: list[str], *, force: bool = False) -> None:
+    """Make sure ``target`` is a writable directory and no report file there is someone else's.
+
+    Raises ``ConfigError`` naming ``out`` (the directory) or ``force`` (a file that an
+    earlier report did not write), before anything is computed or written.
+    """
+    import os
+
+    from orlcli.errors import ConfigError
+
+    if target.exists() and not target.is_dir():
+        raise ConfigError("out", "a directory, or a path where one can be created", str(target))
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise ConfigError("out", "a directory that can be created", f"{target}: {reason}") from None
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise ConfigError("out", "a directory this user can write", str(target))
+    for name in names:
+        path = target / name
+        if (path.exists() or path.is_symlink()) and not force and not written_by_report(path):
+            raise ConfigError(
+                "force",
+                "replacing only a report that orl report wrote; pass --force to replace "
+                "another file",
+                str(path),
+            )
+
+
+def _same_directory(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve()
+    except OSError:
+        return False
+
+
 #: The animation of a run's best policy, and the filmstrip that stands in for it on paper.
 MEDIA_NAME, FILMSTRIP_NAME = "best_policy.gif", "best_policy_filmstrip.png"
 #: Steps animated in a report (10 s at 50 fps): enough to see a policy hold or fall.
@@ -67,18 +143,17 @@ def add_policy_media(run_dir: Path) -> list[Path]:
     Written once, beside the run's figures (``best_policy.gif`` and its 8-frame filmstrip);
     an existing animation is kept, so reports of the same run stay byte-identical.
     """
-    import json
-
+    from orlcli.errors import ConfigError
     from orlcli.output import atomic
+    from orlcli.report.runfiles import read_summary
 
     written = []
-    for summary in sorted(run_dir.glob("**/summary.json")):
-        directory = summary.parent
-        if (directory / MEDIA_NAME).exists():
+    for directory in _run_directories(run_dir):
+        if (directory / MEDIA_NAME).exists() or (directory / MEDIA_NAME).is_symlink():
             continue
         try:
-            command = json.loads(summary.read_text(encoding="utf-8")).get("command")
-        except (OSError, ValueError, AttributeError):
+            command = read_summary(directory, run_dir).get("command")
+        except ConfigError:
             continue
         if command not in ("neuroevo", "doublepole"):
             continue
@@ -91,6 +166,26 @@ def add_policy_media(run_dir: Path) -> list[Path]:
         written.append(atomic.write_bytes(directory / FILMSTRIP_NAME, media.filmstrip))
         atomic.write_text(directory / "best_policy.txt", media.caption + "\n")
     return written
+
+
+def _run_directories(run_dir: Path) -> list[Path]:
+    """The run itself and, for a multi-part run, each part it lists (never a walk)."""
+    from orlcli.errors import ConfigError
+    from orlcli.report.reader import part_names
+    from orlcli.report.runfiles import read_summary
+
+    try:
+        names = part_names(read_summary(run_dir).get("results"))
+    except ConfigError:
+        return []
+    inside = []
+    for directory in (run_dir, *(run_dir / name for name in names)):
+        try:
+            if not directory.is_symlink() and directory.resolve().is_relative_to(run_dir.resolve()):
+                inside.append(directory)
+        except OSError:
+            continue
+    return inside
 
 
 def link_base(run_dir: Path, target: Path) -> str:

@@ -11,9 +11,11 @@ outputs (an animation, say) appear in the report before a builder knows them.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
+from orlcli.errors import ConfigError
 from orlcli.report import sections as parts
 from orlcli.report.model import Report, Section, Table, Text, number
 from orlcli.report.runfiles import SUMMARY, RunFiles, anchor, command_line, part_command
@@ -36,8 +38,7 @@ def read_report(run_dir: Path) -> Report:
         extra = run.unclaimed_media(skip=tuple(f"{name}/" for name in run.results["parts"]))
         title = f"orl {command}: {parts.title_of(command)}"
     else:
-        builder = parts.BUILDERS.get(command, parts.generic)
-        subsections = _shown([*builder(run), parts.settings(run)])
+        subsections = _shown([*_built(run), parts.settings(run)])
         extra = run.unclaimed_media()
         sections = [
             Section(
@@ -51,6 +52,8 @@ def read_report(run_dir: Path) -> Report:
         title = f"orl {command}: report"
     if extra:
         sections.append(Section("other-media", "Other figures and media", tuple(extra)))
+    if run.skipped:
+        sections.append(_skipped(run))
     timing = summary.get("timing") or {}
     return Report(
         title=title,
@@ -61,12 +64,56 @@ def read_report(run_dir: Path) -> Report:
     )
 
 
+#: What a part's name may be: one plain directory name inside the run.
+_PART_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
+
+
 def _is_multi_part(results: Any) -> bool:
     parts = results.get("parts") if isinstance(results, dict) else None
-    return isinstance(parts, dict) and all(
-        isinstance(entry, dict) and isinstance(entry.get("command"), str)
-        for entry in parts.values()
+    return (
+        isinstance(parts, dict)
+        and bool(parts)
+        and all(
+            isinstance(name, str)
+            and _PART_NAME.match(name) is not None
+            and isinstance(entry, dict)
+            and isinstance(entry.get("command"), str)
+            for name, entry in parts.items()
+        )
     )
+
+
+def part_names(results: Any) -> list[str]:
+    """The parts of a multi-part run's results, in order; none for a single command's."""
+    return list(results["parts"]) if _is_multi_part(results) else []
+
+
+def _built(run: RunFiles) -> list[Section]:
+    """The sections of ``run``'s builder; a summary.json of the wrong shape is bad input."""
+    builder = parts.BUILDERS.get(run.summary["command"], parts.generic)
+    try:
+        return builder(run)
+    except (KeyError, TypeError, AttributeError, IndexError, ValueError) as error:
+        if isinstance(error, ConfigError):
+            raise
+        path = run.path / SUMMARY
+        raise ConfigError(
+            "dir",
+            f"a {SUMMARY} with the fields and types orl writes for {run.summary['command']}",
+            f"{path}: {type(error).__name__}: {error}",
+        ) from None
+
+
+def _skipped(run: RunFiles) -> Section:
+    rows = tuple((name, reason) for name, reason in sorted(run.skipped.items()))
+    table = Table(
+        "Files of the run directory that the report did not read or show, and why",
+        ("file", "reason"),
+        rows,
+        (False, False),
+        ".",
+    )
+    return Section("skipped-files", "Files skipped", (table,))
 
 
 def _quick_notice(summary: dict[str, Any]) -> str | None:
@@ -138,15 +185,14 @@ def _overview(run: RunFiles, argv: str | None) -> Section:
 def _part_section(run: RunFiles, name: str, entry: dict[str, Any]) -> Section:
     title = parts.part_title(name)
     command = part_command(entry)
-    part = RunFiles(run.root, f"{name}/", run.claimed)
-    if entry.get("error") is not None or not (part.path / SUMMARY).is_file():
+    part = run.part(name)
+    if entry.get("error") is not None or not part.has(SUMMARY):
         failure = entry.get("error") or f"no {SUMMARY} in {name}/"
         blocks = (
             Text(f"This part failed (exit code {number(entry.get('exit_code'))}): {failure}"),
         )
         return Section(anchor(name), title, blocks, command=command)
-    builder = parts.BUILDERS.get(part.summary["command"], parts.generic)
-    subsections = _shown([*builder(part), parts.settings(part)])
+    subsections = _shown([*_built(part), parts.settings(part)])
     extra = part.unclaimed_media()
     if extra:
         subsections.append(Section("other-media", "Other figures and media", tuple(extra)))

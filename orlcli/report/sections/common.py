@@ -126,9 +126,7 @@ def settings(run: RunFiles) -> Section:
 
 def policy_media(run: RunFiles) -> Media | None:
     """The run's best policy, animated (HTML plays it; the PDF shows its filmstrip)."""
-    caption = "The best policy of the run, animated"
-    if run.has("best_policy.txt"):
-        caption = (run.path / "best_policy.txt").read_text(encoding="utf-8").strip()
+    caption = run.text("best_policy.txt") or "The best policy of the run, animated"
     return run.media("best_policy.gif", caption, still="best_policy_filmstrip.png")
 
 
