@@ -1,7 +1,7 @@
 """Replay modes of ``orl neuroevo --evaluate FILE --render OUT`` and ``orl doublepole --replay``.
 
 Both replay one policy's episode (nothing is trained) and write it into a run directory
-like any command: trajectory.csv (every state, the start first), filmstrip.png (8
+like any command: trajectory.csv (every state, the start first), filmstrip.png (4
 frames, with ``--plots``) and summary.json (the episode's length and the animation's
 file, frames, frame rate and size). The animation itself goes where ``--render`` says,
 a path relative to the working directory like ``--out``, not into the run directory.

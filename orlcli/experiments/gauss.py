@@ -336,13 +336,13 @@ def _vector_claims(rng: np.random.Generator, n: int) -> tuple[list[Claim], np.nd
     return claims, a
 
 
-
 _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
 def superscript(value: int) -> str:
     """``value`` in superscript digits (ℝ⁵ reads as R to the 5 in plain text)."""
     return str(value).translate(_SUPERSCRIPTS)
+
 
 def _rank_claim(rng: np.random.Generator, n: int, m: int) -> Claim:
     hits = 0

@@ -62,7 +62,7 @@ FILMSTRIP_COLUMNS = 2
 #: so it prints at its natural size with every word at its point size.
 FILMSTRIP_DPI = 200
 #: Pixels between two frames of a filmstrip, and on its left and right.
-FILMSTRIP_GAP, FILMSTRIP_MARGIN = 20, 4
+FILMSTRIP_GAP, FILMSTRIP_MARGIN = 20, 3  # so the PNG stays under 6.3 in (pHYs rounds)
 
 _TRACK = "#555555"
 _LIMIT = "#c0392b"

@@ -37,28 +37,51 @@ def likelihood_figure(result: GaussResult) -> Any:
 
 
 def projections_figure(result: GaussResult) -> Any:
-    """Histograms of u^T z and u^T z_w against their theoretical normal densities."""
-    rows = len(result.sums)
-    fig, axes = subplots(rows, 2, figsize=page_size(0.6 + 2.3 * rows), squeeze=False)
-    for row, sums in enumerate(result.sums):
-        for col, (name, data, var) in enumerate(
+    """Histograms of u^T z and u^T z_w against their theoretical normal densities.
+
+    One row per m (the z and z_w panels side by side); beyond three m, two m to a row.
+    """
+    from matplotlib.ticker import MaxNLocator
+
+    count = len(result.sums)
+    per_row = 1 if count <= 3 else 2  # m values per row
+    cols, rows = 2 * per_row, math.ceil(count / per_row)
+    fig, axes = subplots(
+        rows, cols, figsize=page_size(0.7 + (2.3 if per_row == 1 else 1.8) * rows), squeeze=False
+    )
+    small = per_row > 1
+    for k, sums in enumerate(result.sums):
+        for half, (name, data, var) in enumerate(
             (
                 ("z", sums.z @ sums.direction, float(sums.m)),
                 ("z_w", sums.z_w @ sums.direction, float(sums.weights @ sums.weights)),
             )
         ):
-            ax = axes[row][col]
-            ax.hist(data, bins=80, density=True, alpha=0.6, label="samples")
+            ax = axes[k // per_row][2 * (k % per_row) + half]
+            ax.hist(data, bins=60 if small else 80, density=True, alpha=0.6, label="samples")
             grid = np.linspace(data.min(), data.max(), 300)
             density = np.exp(-grid * grid / (2 * var)) / math.sqrt(2 * math.pi * var)
             ax.plot(grid, density, color="C3", label=f"N(0, {var:.3g})")
-            ax.set_title(f"u·{name}, m = {sums.m}", fontsize=10)
-            ax.set_xlabel(f"u·{name}", fontsize=9)
-            ax.set_ylabel("density", fontsize=9)
-            ax.tick_params(labelsize=8)
-            ax.legend(fontsize=8)
+            theory = f"N(0, {var:.3g})"
+            title = (
+                f"u·{name}, m = {sums.m}\n{theory}"
+                if small
+                else f"u·{name}, m = {sums.m}, against {theory}"
+            )
+            ax.set_title(title, fontsize=8 if small else 10)
+            ax.set_xlabel(f"u·{name}", fontsize=8 if small else 9)
+            ax.set_ylabel("density", fontsize=8 if small else 9)
+            ax.tick_params(labelsize=7 if small else 8)
+            if small:
+                ax.xaxis.set_major_locator(MaxNLocator(4))
+                ax.yaxis.set_major_locator(MaxNLocator(4))
+    for k in range(count, rows * per_row):  # an odd count leaves the last row half empty
+        for half in (0, 1):
+            axes[k // per_row][2 * (k % per_row) + half].set_visible(False)
     fig.suptitle(
-        "Projections on a random unit vector u: u·z ~ N(0, m), u·z_w ~ N(0, Σw²)", fontsize=10
+        "Projections on a random unit vector u: u·z ~ N(0, m), u·z_w ~ N(0, Σw²)\n"
+        "bars: the samples; red line: the theoretical density",
+        fontsize=10,
     )
     return fig
 

@@ -33,8 +33,7 @@ def best_so_far(trials: list[TrialResult]) -> tuple[np.ndarray, np.ndarray]:
     ``evaluations[i]`` episodes, held at its last value once the trial has stopped.
     """
     records = [
-        (np.array([h[1] for h in t.history]), np.array([h[3] for h in t.history]))
-        for t in trials
+        (np.array([h[1] for h in t.history]), np.array([h[3] for h in t.history])) for t in trials
     ]
     start = max(int(evals[0]) for evals, _ in records)
     grid = np.unique(np.concatenate([evals for evals, _ in records]))

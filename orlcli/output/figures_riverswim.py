@@ -2,9 +2,10 @@
 
 Each figure shows, per variant, the mean over runs (a thick line, solid for the standard
 variant, dashed for uniform-reward), a 95% band (the t-interval of the mean at each
-recorded time, shaded), and every single run drawn faintly and thin, so the mean stands out. The band is clipped to the range the runs cover at that time, so a count
-never shows a band below 0 and a log axis never a band through 0. The Q error also
-gets a log y-axis, since it falls over orders of magnitude.
+recorded time, shaded), and every single run drawn faintly and thin, so the mean stands
+out. The band is clipped to the range the runs cover at that time, so a count never
+shows a band below 0 and a log axis never a band through 0. The Q error also gets a log
+y-axis, since it falls over orders of magnitude.
 """
 
 from __future__ import annotations

@@ -8,9 +8,8 @@ from an --mdp file) is escaped: a '$' would otherwise start mathtext.
 
 from __future__ import annotations
 
-from typing import Any
-
 import math
+from typing import Any
 
 import numpy as np
 

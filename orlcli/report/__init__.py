@@ -140,7 +140,7 @@ MEDIA_FRAMES = 500
 def add_policy_media(run_dir: Path) -> list[Path]:
     """Animate the best policy of every neuroevo or doublepole (part) directory of the run.
 
-    Written once, beside the run's figures (``best_policy.gif`` and its 8-frame filmstrip);
+    Written once, beside the run's figures (``best_policy.gif`` and its 4-frame filmstrip);
     an existing animation is kept, so reports of the same run stay byte-identical.
     """
     from orlcli.errors import ConfigError

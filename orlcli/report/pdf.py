@@ -19,10 +19,12 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from orlcli.output.plotting import PRINT_WIDTH_IN
 from orlcli.report.model import Block, Figure, Report, Section
 
-#: The text width of the page, in inches: a figure prints at its natural width up to this.
-TEXT_WIDTH_IN = 6.3
+#: The text width of the page, in inches: a figure prints at its natural width up to this,
+#: the width the figures are designed for (so their text prints at the size it was drawn).
+TEXT_WIDTH_IN = PRINT_WIDTH_IN
 
 
 class TypesetError(RuntimeError):
@@ -79,6 +81,7 @@ def document(report: Report) -> dict[str, Any]:
         "title": report.title,
         "notice": report.notice,
         "facts": [list(fact) for fact in report.facts],
+        "text_width_in": TEXT_WIDTH_IN,
         "sections": [_section(s, markup) for s in report.sections],
     }
 

@@ -97,6 +97,7 @@ BUILDERS = {
     "shape": lambda: figures_shape.figures(
         run_shape(ShapeConfig(phi="s/2", learn=True, runs=3, steps=200, seed=2))
     ),
+    "shape 40 states": lambda: figures_shape.figures(run_shape(ShapeConfig(states=40, seed=2))),
     "neuroevo": lambda: figures_neuroevo.figures(
         ne.run_neuroevo(
             ne.NeuroevoConfig(compare=True, trials=3, seed=4, budget=250, test_episodes=3),
@@ -128,6 +129,39 @@ def _texts(figure) -> list[matplotlib.text.Text]:
     ]
 
 
+def _drawn_boxes(figure) -> list[tuple[str, object]]:
+    """Each drawn text and its box on a fresh Agg canvas (ticks outside the view are not drawn)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    undrawn = set()
+    for ax in figure.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            low, high = sorted(axis.get_view_interval())
+            slack = 1e-9 * (high - low)
+            for tick in [*axis.get_major_ticks(), *axis.get_minor_ticks()]:
+                if not low - slack <= tick.get_loc() <= high + slack:
+                    undrawn.update((id(tick.label1), id(tick.label2)))
+    return [
+        (text.get_text(), text.get_window_extent(renderer))
+        for text in _texts(figure)
+        if id(text) not in undrawn
+    ]
+
+
+def _overlaps(figure) -> list[tuple[str, str]]:
+    """Pairs of drawn texts whose boxes overlap (a sliver of 1-5% of a box is let pass)."""
+    boxes = [(text, box.shrunk(0.98, 0.9)) for text, box in _drawn_boxes(figure)]
+    return [
+        (a[:30], b[:30])
+        for i, (a, box_a) in enumerate(boxes)
+        for b, box_b in boxes[i + 1 :]
+        if box_a.overlaps(box_b)
+    ]
+
+
 def _printed_inches(png: bytes) -> tuple[float, float]:
     """A PNG's natural size in inches (its pixels over the dpi written into it)."""
     image = Image.open(io.BytesIO(png))
@@ -154,6 +188,7 @@ def test_every_text_of_every_figure_prints_at_6_pt_or_more(case: str) -> None:
         assert small == [], f"{case} {name} ({width:.2f} in wide): {small}"
         # the margin the figures are designed with, over the printed minimum
         assert min(t.get_fontsize() for t in texts) >= DESIGN_MIN_PT, (case, name)
+        assert _overlaps(figure) == [], f"{case} {name}: texts on top of each other"
 
 
 @pytest.mark.parametrize("case", ["riverswim", "shape", "doublepole"])
@@ -218,24 +253,21 @@ EPISODES = {
 def test_filmstrip_frames_and_words_read_in_print(case: str) -> None:
     episode = EPISODES[case]()
     title = "double pole\ntheta*" if "double" in case else "CartPole-v1\nbest-nobias-1"
-    png = an.filmstrip_png(episode, title=title)
-    width, height = _printed_inches(png)
+    width, height = _printed_inches(an.filmstrip_png(episode, title=title))
+    assert width <= PRINT_WIDTH_IN and height <= MAX_FIGURE_HEIGHT_IN  # printed at 100%
     printed = min(width, PRINT_WIDTH_IN)
-    pixels = Image.open(io.BytesIO(png)).size[0]
-    frame = an.filmstrip_frame_width()
-    assert printed * frame / pixels >= MIN_FRAME_IN, f"frames print {printed * frame / pixels} in"
-    assert height <= MAX_FIGURE_HEIGHT_IN
     figure = an.filmstrip_figure(episode, title=title)
+    assert len(figure.axes) == an.FILMSTRIP_FRAMES
+    for ax in figure.axes:  # each frame's share of the PNG's width, as printed
+        frame_in = ax.get_position().width * printed
+        assert frame_in >= MIN_FRAME_IN, f"a frame prints {frame_in:.2f} in wide"
     texts = _texts(figure)
     assert len(texts) >= 2 + len(figure.axes)  # title, key and each frame's step
     scale = printed / width
     assert min(t.get_fontsize() for t in texts) * scale >= MIN_PRINTED_PT
     # every word lies inside the PNG (the filmstrip is not cropped to its content)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    renderer = FigureCanvasAgg(figure).get_renderer()
     box = figure.bbox
-    for text in texts:
-        extent = text.get_window_extent(renderer)
-        assert box.x0 - 1 <= extent.x0 and extent.x1 <= box.x1 + 1, text.get_text()
-        assert box.y0 - 1 <= extent.y0 and extent.y1 <= box.y1 + 1, text.get_text()
+    for text, extent in _drawn_boxes(figure):
+        assert box.x0 - 1 <= extent.x0 and extent.x1 <= box.x1 + 1, text
+        assert box.y0 - 1 <= extent.y0 and extent.y1 <= box.y1 + 1, text
+    assert _overlaps(figure) == []

@@ -18,7 +18,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from orlcli.report.model import Prose, number
+from orlcli.report.model import MISSING, Prose, number
 
 #: Where the answer files live (package data).
 ANSWERS = Path(__file__).parent
@@ -62,8 +62,10 @@ _INLINE = re.compile(r"([\\`*_\[\]<>|~$&!{}#])")
 
 
 def math(value: Any, digits: int = 4) -> str:
-    """A number for use inside LaTeX math; anything that is not a number is refused."""
+    """A number for use inside LaTeX math (``n/a`` for a missing one); anything else is refused."""
     text = value if isinstance(value, str) else number(value, digits)
+    if text == MISSING:
+        return r"\text{n/a}"
     if text in ("inf", "-inf"):
         return r"\infty" if text == "inf" else r"-\infty"
     if not _NUMBER.match(text):

@@ -10,8 +10,10 @@
 
 #set document(title: data.title, author: "orl report")
 #set page(
-  paper: "a4",
-  margin: (x: 25mm, top: 22mm, bottom: 24mm),
+  // The text width is the width the figures are drawn for (TEXT_WIDTH_IN in pdf.py).
+  width: 210mm,
+  height: 297mm,
+  margin: (x: (210mm - data.text_width_in * 1in) / 2, top: 22mm, bottom: 24mm),
   footer: context {
     set text(size: 8pt, fill: muted)
     grid(columns: (1fr, auto), data.title, counter(page).display("page 1 of 1", both: true))
@@ -68,7 +70,7 @@
 // leaves the rest of a page empty; place.flush() keeps them inside their part.
 #let show-figure(b) = figure(
   placement: auto,
-  image("/" + b.path, width: calc.min(b.width_in, 6.3) * 1in),
+  image("/" + b.path, width: b.width_in * 1in),
   caption: [#b.caption #source-note(b.path)],
 )
 
@@ -96,7 +98,7 @@
     if b.still != none {
       figure(
         placement: auto,
-        image("/" + b.still.path, width: calc.min(b.still.width_in, 6.3) * 1in),
+        image("/" + b.still.path, width: b.still.width_in * 1in),
         caption: [#b.caption. On paper a filmstrip of the animation #raw(b.path), which the HTML report plays.],
       )
     } else if b.mime == "image/gif" {
