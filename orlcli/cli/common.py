@@ -157,7 +157,7 @@ def execute(
     if common.report:  # derived from the files just written, so not listed in summary.json
         from orlcli.report import write_report
 
-        reports = write_report(run_dir.path)
+        reports = write_report(run_dir.path, force=common.force)
     if common.json:
         print(atomic.json_text(summary), end="")
     else:

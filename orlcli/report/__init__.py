@@ -70,15 +70,16 @@ def write_report(
 
 #: What each report file carries that says orl report wrote it, and where to look.
 MARKERS = {
-    "report.html": (b'<meta name="generator" content="orl report">', "head"),
-    "report.md": (b"Written by orl report from the files of the run.", "tail"),
-    "report.pdf": (b"/Author(orl report)", "tail"),
+    "report.html": (rb'<meta name="generator" content="orl report">', "head"),
+    "report.md": (rb"Written by orl report from the files of the run\.", "tail"),
+    "report.pdf": (rb"/Author ?\(orl report\)", "tail"),  # Typst's, and the earlier fpdf2's
 }
 
 
 def written_by_report(path: Path) -> bool:
     """Whether the file at ``path`` is a report that ``orl report`` wrote (by its marker)."""
     import os
+    import re
     import stat
 
     marker, where = MARKERS.get(path.name, (b"", "head"))
@@ -89,7 +90,7 @@ def written_by_report(path: Path) -> bool:
         with open(path, "rb") as handle:
             if where == "tail":
                 handle.seek(max(0, info.st_size - 65536))
-            return marker in handle.read(65536)
+            return re.search(marker, handle.read(65536)) is not None
     except OSError:
         return False
 

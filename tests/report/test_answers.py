@@ -271,3 +271,31 @@ def test_formulas_render_in_chromium(reports: Path, chromium: str, tmp_path: Pat
     assert overflow == 0  # every table fits 1280 px (cells wrap)
     shot = Image.open(tmp_path / "formula.png").convert("L")
     assert shot.width > 50 and ImageStat.Stat(shot).stddev[0] > 20
+
+
+@pytest.mark.slow
+def test_no_page_is_more_than_half_empty_except_before_a_part(
+    reports: Path, pdftoppm: str, tmp_path: Path
+) -> None:
+    """The last ink on each page's text area is below its middle, unless a part starts next."""
+    import subprocess
+
+    import numpy as np
+    from PIL import Image
+    from pypdf import PdfReader
+
+    pdf = reports / "report.pdf"
+    subprocess.run(
+        [pdftoppm, "-r", "30", "-gray", "-png", str(pdf), str(tmp_path / "p")], check=True
+    )
+    texts = [page.extract_text() for page in PdfReader(pdf).pages]
+    pages = sorted(tmp_path.glob("p-*.png"))
+    assert len(pages) == len(texts)
+    for number_, page in enumerate(pages[:-1], start=1):
+        ink = np.asarray(Image.open(page).convert("L")) < 200
+        height = ink.shape[0]
+        body = ink[int(height * 22 / 297) : int(height * (297 - 24) / 297)]  # the margins
+        rows = np.flatnonzero(body.any(axis=1))
+        filled = (rows.max() + 1) / body.shape[0] if rows.size else 0.0
+        starts_a_part = re.match(r"^\d+ \S", texts[number_].lstrip()) is not None
+        assert filled >= 0.5 or starts_a_part, f"page {number_} is {1 - filled:.0%} empty"
