@@ -50,3 +50,13 @@ class Phase:
 
     def note(self, text: str) -> None:
         self.inner.note(text)
+
+
+def note_compiling(progress: Progress, what: str, ready: bool) -> None:
+    """Say that ``what``'s compiled kernels are being prepared, unless they are ``ready``.
+
+    numba compiles a kernel on its first call in a process (seconds to tens of seconds),
+    or loads it from its cache; either way a silent wait at 0% reads as a hang.
+    """
+    if not ready:
+        progress.note(f"preparing the compiled {what} kernels (compiled once, then cached)")

@@ -216,16 +216,20 @@ def median_ci(values: Sequence[float], level: float = 0.95) -> Interval:
 # ----------------------------------------------------------------------------- riverswim
 
 
-def mean_sd_ci(values: Sequence[float], level: float = 0.95) -> dict[str, object]:
+def mean_sd_ci(
+    values: Sequence[float], level: float = 0.95, support: tuple[float, float] | None = None
+) -> dict[str, object]:
     """``{"n", "mean", "sd", "ci95"}`` of a sample as summary.json states it.
 
     The mean, the sample standard deviation and the Student-t interval of the mean
-    (``t_interval``); ``sd`` and ``ci95`` are None with fewer than two values, and the
-    mean is NaN for none.
+    (``t_interval``), intersected with ``support``, the range the quantity can take (a
+    non-negative quantity's interval never reaches below 0); ``sd`` and ``ci95`` are
+    None with fewer than two values, and the mean is NaN for none.
     """
     x = np.asarray(values, dtype=float)
     n = x.size
     mean = float(x.mean()) if n else math.nan
     if n < 2:
         return {"n": n, "mean": mean, "sd": None, "ci95": None}
-    return {"n": n, "mean": mean, "sd": float(x.std(ddof=1)), "ci95": list(t_interval(x, level))}
+    interval = list(t_interval(x, level, support))  # type: ignore[arg-type]
+    return {"n": n, "mean": mean, "sd": float(x.std(ddof=1)), "ci95": interval}

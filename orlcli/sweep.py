@@ -58,8 +58,13 @@ def run_sweep(
     log: TrialSink | None = None,
     dask_address: str | None = None,
     description: str = "trials",
+    unit: str | None = None,
 ) -> list[R]:
-    """``run_trial`` of every spec not finished in ``log``; all results in spec order."""
+    """``run_trial`` of every spec not finished in ``log``; all results in spec order.
+
+    ``description`` labels the progress bar; ``unit`` names one spec in the resume note
+    ("6 of 8 runs already finished"), ``description`` itself by default.
+    """
     from orlcli.parallel import run_tasks
 
     keys = [s.key for s in specs]
@@ -77,7 +82,9 @@ def run_sweep(
     todo = [s for s in specs if s.key not in done]
     progress.start(description, len(specs))
     if done:
-        progress.note(f"resuming: {len(done)} of {len(specs)} {description} already finished")
+        progress.note(
+            f"resuming: {len(done)} of {len(specs)} {unit or description} already finished"
+        )
         progress.advance(len(done))
 
     def on_result(index: int, result: R) -> None:

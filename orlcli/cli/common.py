@@ -108,8 +108,13 @@ def execute(
     render: Callable[[Any, Any], None] | None = None,
     exit_code_of: Callable[[Any], int] | None = None,
     resume_dir: Path | None = None,
+    draws: bool = True,
 ) -> int:
-    """Run one command end to end and return its exit code; summary.json is written last."""
+    """Run one command end to end and return its exit code; summary.json is written last.
+
+    ``draws``: the run draws random numbers, so a seed drawn for it is announced on
+    stderr (with ``--quiet`` too: without it the run cannot be repeated).
+    """
     if resume_dir is not None:
         out, created = resume_dir, False
     elif common.out is not None:
@@ -122,9 +127,11 @@ def execute(
     run_dir.open(command, force=common.force, resume=resume_dir is not None, created=created)
     try:
         quiet = common.quiet or common.json
+        if draws and common.seed is None and resume_dir is None:
+            ConsoleProgress(enabled=True).note(
+                f"seed {config.seed}, drawn; pass --seed {config.seed} to repeat"
+            )
         with ConsoleProgress(enabled=not quiet) as progress:
-            if common.seed is None and resume_dir is None:
-                progress.note(f"seed {config.seed}, drawn; pass --seed {config.seed} to repeat")
             ctx = RunContext(command, run_dir, common, config, progress, resume_dir)
             try:
                 result = run(ctx)
@@ -181,6 +188,7 @@ def execute_sweep(
     figures: Callable[[Any], Iterable[tuple[str, Any]]] | None = None,
     render: Callable[[Any, Any], None] | None = None,
     exit_code_of: Callable[[Any], int] | None = None,
+    draws: bool = True,
     **engine_options: Any,
 ) -> int:
     """``execute`` for a command whose engine runs a sweep (``orlcli.sweep.run_sweep``).
@@ -209,4 +217,5 @@ def execute_sweep(
         render=render,
         exit_code_of=exit_code_of,
         resume_dir=sweep.resume,
+        draws=draws,
     )

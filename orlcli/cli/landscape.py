@@ -65,7 +65,7 @@ def landscape(
     def run(ctx):
         return run_landscape(config, progress=ctx.progress)
 
-    code = execute(COMMAND, common, config, run, figures=figures, render=_render)
+    code = execute(COMMAND, common, config, run, figures=figures, render=_render, draws=False)
     raise typer.Exit(code)
 
 

@@ -72,7 +72,13 @@ def paper(
 
 
 def _render(console: Any, result: Any) -> None:
+    from orlcli.experiments.paper import QUICK_BANNER
     from orlcli.output.console import fmt, table
+
+    if result.config.quick:
+        console.print(
+            f"[bold red]{QUICK_BANNER}[/]: the verdicts below test nothing", soft_wrap=True
+        )
 
     def row(s: Any, label: str) -> list[str]:
         return [
@@ -98,13 +104,13 @@ def _render(console: Any, result: Any) -> None:
     )
     out.columns[0].overflow = "fold"
     console.print(out)
-    console.print(
-        table(
-            "The paper's statements (its section 4), checked on our counts",
-            ["statement", "verdict"],
-            [[str(s.number), s.reading] for s in result.statements],
-        )
+    statements = table(
+        "The paper's statements (its section 4), checked on our counts",
+        ["", "the paper says", "verdict"],
+        [[str(s.number), s.claim, s.reading] for s in result.statements],
     )
+    statements.columns[1].overflow = "fold"
+    console.print(statements)
 
 
 def _with_report(common: CommonOptions) -> CommonOptions:

@@ -189,4 +189,5 @@ def exit_if_replay(
         console.print(f"Policy theta = ({theta})", highlight=False)
         _print_episode(console, result)
 
-    raise typer.Exit(execute("doublepole", common, config, run, render=show))
+    # the replay of a deterministic policy from the paper's start draws nothing
+    raise typer.Exit(execute("doublepole", common, config, run, render=show, draws=False))

@@ -93,6 +93,7 @@ def shape(
         figures=figures,
         render=_render,
         exit_code_of=lambda result: 0 if result.identities_hold else 1,
+        draws=learn,  # without --learn nothing random runs
         problem=problem,
     )
     raise typer.Exit(code)

@@ -238,3 +238,8 @@ def reset_states(seeds: Sequence[int]) -> np.ndarray:
         rng, _ = seeding.np_random(int(seed))
         out[i] = rng.uniform(low=RESET_LOW, high=RESET_HIGH, size=(4,))
     return out
+
+
+def kernels_ready() -> bool:
+    """Whether the batch kernel is compiled (or loaded) in this process already."""
+    return bool(getattr(_rollout_batch, "signatures", True))

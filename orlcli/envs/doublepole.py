@@ -536,3 +536,9 @@ def stochastic_rollouts(
 def normalise(state: np.ndarray) -> np.ndarray:
     """The policy input s_n of a state (or of states, along the last axis)."""
     return np.asarray(state, dtype=np.float64) / _SCALE
+
+
+def kernels_ready() -> bool:
+    """Whether a rollout kernel is compiled (or loaded) in this process already."""
+    kernel = _rollout_lanes if glibc.matches_libm() else _rollout_batch
+    return bool(getattr(kernel, "signatures", True))

@@ -7,6 +7,8 @@ API, so an episode stepped here equals the kernel's ``trajectory`` state for sta
 
 from __future__ import annotations
 
+import math
+import reprlib
 from typing import Any
 
 import gymnasium as gym
@@ -22,6 +24,14 @@ SPEED_LIMIT = 5000.0
 #: Bounds of the raw state ``[x, xdot, th1, th1dot, th2, th2dot]`` in the observation space:
 #: the failure region for the positions, ``SPEED_LIMIT`` for the speeds.
 STATE_LIMIT = (dp.X_LIMIT, SPEED_LIMIT, dp.ANGLE_LIMIT, SPEED_LIMIT, dp.ANGLE_LIMIT, SPEED_LIMIT)
+
+_SHOWN = reprlib.Repr()
+_SHOWN.maxother = _SHOWN.maxlong = _SHOWN.maxstring = 60
+
+
+def shown(action: Any) -> str:
+    """``repr(action)`` cut to a readable length, for an error message."""
+    return _SHOWN.repr(action)
 
 
 class DoublePoleEnv(gym.Env):
@@ -45,6 +55,14 @@ class DoublePoleEnv(gym.Env):
     ``a = s_n . theta`` is unbounded (theta* itself pushes with up to ~294 N). So
     ``env.step(np.array([a]))`` with ``a = orlcli.envs.doublepole.policy_output(theta,
     info["state"])`` is that policy, to the last bit.
+
+    Accepted: one finite real number, as an array of shape (1,) (the space's own shape,
+    any integer or float dtype) or a scalar (a Python or numpy int or float, or a 0-d
+    array). Refused with a ``ValueError`` that names the action and the action space,
+    before anything moves: NaN and +-inf; an output whose force overflows to +-inf
+    (|a| above about 9e306, e.g. 1e308); None, strings, bools, complex numbers and any
+    other shape (``(2,)``, ``(1, 1)``). Unlike Gymnasium's ``Box.contains``, a finite
+    value outside [0, 1] is accepted, as said above.
 
     ## Observation Space
     ``Box(-high, high, (6,), float64)``: the normalised state ``s_n``, the state divided
@@ -73,7 +91,8 @@ class DoublePoleEnv(gym.Env):
     maximising one speed over linear policies and over free force sequences: 227 m/s,
     235 and 521 rad/s) reached.
     The observation of the step that fails is the failed state, which lies outside the
-    box by any amount (it is not finite after an overflowing force).
+    box by any amount (it is not finite after a push so large that the state overflows,
+    say a = 1e20: the force is finite, the accelerations are not).
 
     ## Transitions
     Deterministic: the dynamics of ``orlcli.envs.doublepole`` (the equations and constants
@@ -93,7 +112,8 @@ class DoublePoleEnv(gym.Env):
 
     ## Episode End
     - Termination: after a step, |x| > 2.4 or |th1| > 0.628329 or |th2| > 0.628329
-      (36 degrees), or the state is not finite (an overflowing force); that step counts.
+      (36 degrees), or the state is not finite (a push so large that the state
+      overflows); that step counts.
     - Truncation: at 1000 steps (20 s), the paper's success. The env truncates by itself
       (``truncated`` is True on step 1000, also when that step fails), so even
       ``env.unwrapped`` never runs longer than 1000 steps, exactly like the kernel's
@@ -170,15 +190,44 @@ class DoublePoleEnv(gym.Env):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._done:
             raise RuntimeError("the episode has ended (or never started): call reset() first")
-        a = np.asarray(action, dtype=np.float64)
-        if a.size != 1:
-            raise ValueError(f"action must be one controller output, shape (1,), got {a.shape}")
-        self._force = float(dp.force_of(float(a.reshape(-1)[0])))
+        self._force = self._force_of(action)
         failed = bool(dp.control_step(self._force, self._state))
         self._steps += 1
         truncated = self._steps >= self.max_steps
         self._done = failed or truncated
         return self._obs(), 1.0, failed, truncated, self._info()
+
+    def _force_of(self, action: Any) -> float:
+        """The push of ``action`` in newtons; a malformed or non-finite action is refused.
+
+        Refused (``ValueError``, naming the action and the action space): anything but one
+        real number (None, strings, bools, complex numbers, other shapes), NaN and +-inf,
+        and an output whose force ``(a - 0.5) * 20`` overflows to +-inf.
+        """
+        a = None
+        if not isinstance(action, (str, bytes, bool, np.bool_)) and action is not None:
+            try:
+                a = np.asarray(action)
+            except (TypeError, ValueError, OverflowError):
+                a = None
+        if a is None or a.dtype.kind not in "iuf" or a.shape not in ((), (1,)):
+            raise ValueError(
+                f"{shown(action)} ({type(action).__name__}) is not an action of "
+                f"{self.action_space}: give one real number, a float or an array of shape (1,)"
+            )
+        value = float(a.reshape(-1)[0])
+        if not math.isfinite(value):
+            raise ValueError(
+                f"{shown(action)} is not an action of {self.action_space}: the controller output "
+                "must be finite (outside [0, 1] is applied unclipped, NaN and inf are refused)"
+            )
+        force = float(dp.force_of(value))
+        if not math.isfinite(force):
+            raise ValueError(
+                f"{shown(action)} is not an action of {self.action_space}: its force "
+                f"(a - {dp.FORCE_OFFSET:g}) * {dp.FORCE_SCALE:g} N overflows to {force}"
+            )
+        return force
 
     def _obs(self) -> np.ndarray:
         return dp.normalise(self._state)

@@ -5,6 +5,7 @@ Importing ``orlcli.envs`` registers it.
 
 from __future__ import annotations
 
+import reprlib
 from typing import Any
 
 import gymnasium as gym
@@ -12,6 +13,9 @@ import numpy as np
 from gymnasium import spaces
 
 from orlcli.envs.riverswim import ACTION_NAMES, VARIANTS, noisy_pair, riverswim_model, sample_reward
+
+_SHOWN = reprlib.Repr()
+_SHOWN.maxother = _SHOWN.maxlong = _SHOWN.maxstring = 60
 
 
 class RiverSwimEnv(gym.Env):
@@ -26,6 +30,14 @@ class RiverSwimEnv(gym.Env):
 
     ## Action Space
     ``Discrete(2)``: 0 = left, 1 = right.
+
+    ``step`` accepts exactly what ``action_space.contains`` accepts, like Gymnasium's own
+    ``CartPole``: a Python int or a numpy integer (a scalar or a 0-d integer array, of a
+    type that casts safely to int64, so not uint64) equal to 0 or 1. Anything else
+    raises a ``ValueError`` naming the action and the space, before any randomness is
+    drawn: floats (0.9 and 1.0 alike: no rounding), strings ('1'), arrays of shape (1,),
+    numpy bools and None. Python's ``True`` and ``False`` are ints (``bool`` subclasses
+    ``int``), so, as in every ``Discrete`` space, they are accepted as 1 and 0.
 
     ## Observation Space
     ``Discrete(S)``: the state index.
@@ -102,9 +114,13 @@ class RiverSwimEnv(gym.Env):
         return self.state, {}
 
     def step(self, action):
+        # Discrete.contains, not int(action): int() would turn 0.9 into 0 and '1' into 1.
+        if not self.action_space.contains(action):
+            raise ValueError(
+                f"{_SHOWN.repr(action)} ({type(action).__name__}) is not an action of "
+                f"{self.action_space}: give 0 (left) or 1 (right), a Python int or a numpy integer"
+            )
         a = int(action)
-        if not self.action_space.contains(a):
-            raise ValueError(f"action must be 0 (left) or 1 (right), got {action!r}")
         s = self.state
         u_next, u_reward = self.np_random.random(2)
         nxt = int(np.searchsorted(self._cum[s, a], u_next, side="right"))

@@ -52,6 +52,7 @@ from orlcli.algos.random_search import RandomSearch
 from orlcli.algos.search import Evaluation, run_search
 from orlcli.envs import doublepole
 from orlcli.errors import ConfigError, check_range
+from orlcli.progress import SILENT, Progress, note_compiling
 from orlcli.records import Table, fields_of, to_json
 from orlcli.seeding import generator, int_seed
 from orlcli.stats import two_proportions, wilson_interval
@@ -804,23 +805,32 @@ class DoublePoleResult:
         }
 
 
-def warm_up() -> None:
+def warm_up(progress: Progress = SILENT) -> None:
     """Compile (or load from cache) the kernels once, before workers start."""
+    note_compiling(progress, "double-pole", doublepole.kernels_ready())
     doublepole.rollout_linear(np.zeros((1, doublepole.N_STATE)), 1)
     noise = generator(np.random.SeedSequence(0))
     run_enac_trial(np.zeros(doublepole.N_STATE), 1.0, 0.01, doublepole.N_STATE + 2, 1, noise)
 
 
+def _task_label(tasks: Sequence[Any]) -> str:
+    """The progress label of a sweep with CMA-ES batches: the real batch sizes."""
+    sizes = sorted({len(t.trials) for t in tasks if isinstance(t, TrialBatch)})
+    each = f"{sizes[0]}" if len(sizes) == 1 else f"{sizes[0]} to {sizes[-1]}"
+    return f"tasks (CMA-ES: {each} trials in lockstep per task)"
+
+
 def run_doublepole(config: DoublePoleConfig, **sweep: Unpack[SweepSettings]) -> DoublePoleResult:
     """Every trial (those finished in the log are reused, not rerun), then Table 1 and Fig. 1."""
-    warm_up()
+    warm_up(sweep.get("progress", SILENT))
     tasks = task_specs(config)
     batched = any(isinstance(t, TrialBatch) for t in tasks)
     done = run_sweep(
         run_task,
         tasks,
         TrialResult | BatchResult,  # type: ignore[arg-type]  # from_json tries each
-        description=f"tasks (CMA-ES: {CMA_CHUNK} trials each)" if batched else "trials",
+        description=_task_label(tasks) if batched else "trials",
+        unit="tasks" if batched else "trials",
         **sweep,
     )
     trials = tuple(t for r in done for t in (r.trials if isinstance(r, BatchResult) else (r,)))

@@ -630,6 +630,9 @@ def run_neuroevo(config: NeuroevoConfig, **sweep: Unpack[SweepSettings]) -> Neur
     ``sweep``'s log is a trial log (``orlcli.output.trial_log.TrialLog``) keyed like
     ``bias-3``; results do not depend on its ``workers`` or ``dask_address``.
     """
+    from orlcli.progress import SILENT, note_compiling
+
+    note_compiling(sweep.get("progress", SILENT), "CartPole", cartpole.kernels_ready())
     # Compile (or load from cache) the kernel here, so workers load it instead of compiling it.
     cartpole.rollout_mlp(np.zeros((1, 25)), False, np.zeros((1, 4)), 1)
     cartpole.rollout_policy(np.zeros(25), False, np.zeros((1, 4)), 1)

@@ -307,8 +307,25 @@ def run_trial(spec: RunSpec) -> RunRecord:
 # Statistics for the comparison
 
 
+#: The interval method of every mean's CI in summary.json (the differences' are Welch's).
+INTERVAL_METHOD = (
+    "Student t interval of the mean over runs, intersected with the range the quantity can "
+    "take: [0, S] for PolicyDiff, [0, inf) for the Q error, the return loss and settle times"
+)
+
+
+def support_of(metric: str, states: int) -> tuple[float, float]:
+    """The range a metric can take: every one is non-negative, and PolicyDiff at most S."""
+    return (0.0, float(states)) if metric == "policy_diff" else (0.0, math.inf)
+
+
 def compare(
-    name: str, a: np.ndarray, b: np.ndarray, names: tuple[str, str], primary: str = "welch"
+    name: str,
+    a: np.ndarray,
+    b: np.ndarray,
+    names: tuple[str, str],
+    primary: str = "welch",
+    support: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
     """Compare one quantity between two variants: CIs, Welch and Mann-Whitney, and a sentence.
 
@@ -338,8 +355,8 @@ def compare(
     )
     return {
         "metric": name,
-        names[0]: mean_sd_ci(a),
-        names[1]: mean_sd_ci(b),
+        names[0]: mean_sd_ci(a, support=support),
+        names[1]: mean_sd_ci(b, support=support),
         "difference": diff,
         "difference_ci95": diff_ci,
         "welch_p": p_welch,
@@ -355,7 +372,8 @@ def settle_stats(settle: list[int | None], horizon: int) -> dict[str, Any]:
     done = np.array([s for s in settle if s is not None], dtype=float)
     coded = np.array([horizon + 1 if s is None else s for s in settle], dtype=float)
     out = {"n_settled": int(done.size), "n_runs": len(settle), "per_run": list(settle)}
-    out.update({f"settled_{k}": v for k, v in mean_sd_ci(done).items() if k != "n"})
+    in_range = mean_sd_ci(done, support=(0.0, math.inf))
+    out.update({f"settled_{k}": v for k, v in in_range.items() if k != "n"})
     out["median"] = float(np.median(coded)) if coded.size and np.median(coded) <= horizon else None
     return out
 
@@ -439,7 +457,10 @@ class RiverSwimResult:
         for name, vr in self.variants.items():
             variants[name] = {
                 "final": {m: float(vr.finals(m).mean()) for m in METRICS},
-                "final_ci95": {m: mean_sd_ci(vr.finals(m))["ci95"] for m in METRICS},
+                "final_ci95": {
+                    m: mean_sd_ci(vr.finals(m), support=support_of(m, cfg.states))["ci95"]
+                    for m in METRICS
+                },
                 "runs_with_policy_diff_zero": int((vr.finals("policy_diff") == 0).sum()),
                 "settle_time": settle_stats(vr.settle_times, cfg.horizon),
                 "runs": [
@@ -486,6 +507,7 @@ class RiverSwimResult:
                 },
                 "random_numbers": "PCG64 uniforms pre-drawn in chunks of 65536 steps x 4 "
                 "(explore, random action, next state, reward) per run",
+                "interval_method": INTERVAL_METHOD,
                 "variants": variants,
                 "comparison": self.comparison,
             }
@@ -501,7 +523,12 @@ def compare_variants(
         return None
     a, b = (variants[n] for n in names)
     horizon = config.horizon
-    rows = [compare(f"final {m}", a.finals(m), b.finals(m), names) for m in METRICS]
+    rows = [
+        compare(
+            f"final {m}", a.finals(m), b.finals(m), names, support=support_of(m, config.states)
+        )
+        for m in METRICS
+    ]
 
     def coded(vr: VariantResult) -> np.ndarray:
         return np.array([horizon + 1 if s is None else s for s in vr.settle_times], float)
@@ -533,7 +560,8 @@ def run_riverswim(config: RiverSwimConfig, **sweep: Unpack[SweepSettings]) -> Ri
         run_trial,
         specs,
         RunRecord,
-        description=f"CE-OPO, {len(specs)} runs of {config.horizon} steps",
+        description=f"CE-OPO runs of {config.horizon} steps",
+        unit="runs",
         **sweep,
     )
     model = true_riverswim(config.states, config.gamma, "standard")

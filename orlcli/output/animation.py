@@ -21,10 +21,12 @@ apart so the short one is not hidden behind the long one.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import math
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 from collections.abc import Iterator, Sequence
@@ -36,7 +38,7 @@ import numpy as np
 
 from orlcli.envs import cartpole
 from orlcli.envs import doublepole as dp
-from orlcli.errors import ConfigError
+from orlcli.errors import ConfigError, RunError
 from orlcli.experiments.replay import (
     ANIMATION_SUFFIXES,
     CARTPOLE,
@@ -357,29 +359,136 @@ def ffmpeg_binary() -> str | None:
     return shutil.which("ffmpeg")
 
 
-def mp4_bytes(images: Sequence[np.ndarray], fps: float) -> bytes:
-    """An H.264 MP4 of ``images`` at ``fps``, encoded by the ffmpeg binary on PATH."""
+#: How long ffmpeg may take to encode an MP4, in seconds: ``FFMPEG_SECONDS_PER_FRAME`` per
+#: frame (a hundred times what libx264 needs at 560 x 200), kept within
+#: [``FFMPEG_MIN_SECONDS``, ``FFMPEG_MAX_SECONDS``]. One that takes longer is killed.
+FFMPEG_SECONDS_PER_FRAME = 0.1
+FFMPEG_MIN_SECONDS = 30.0
+FFMPEG_MAX_SECONDS = 600.0
+
+
+def ffmpeg_timeout(frames: int) -> float:
+    """The seconds ffmpeg is given to encode ``frames`` frames."""
+    scaled = FFMPEG_SECONDS_PER_FRAME * frames
+    return min(max(scaled, FFMPEG_MIN_SECONDS), FFMPEG_MAX_SECONDS)
+
+
+def _last_line(stderr: bytes) -> str:
+    """The last non-empty line ffmpeg wrote to stderr, cut short, for a one-line error."""
+    lines = [line.strip() for line in stderr.decode(errors="replace").splitlines()]
+    last = next((line for line in reversed(lines) if line), "")
+    return last if len(last) <= 200 else last[:197] + "..."
+
+
+def _kill_group(process: subprocess.Popen) -> None:
+    """Kill ``process`` and whatever it started (it leads its own session), and reap it."""
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        process.kill()
+    try:
+        process.communicate(timeout=5)
+    except subprocess.TimeoutExpired:  # a descendant that left the group holds the pipes
+        for pipe in (process.stdin, process.stdout, process.stderr):
+            with contextlib.suppress(OSError):
+                pipe.close()
+        process.wait()
+
+
+def is_mp4(data: bytes) -> bool:
+    """Whether ``data`` starts like an MP4 (ISO base media): a box size, then ``ftyp``."""
+    return len(data) > 8 and data[4:8] == b"ftyp"
+
+
+def mp4_bytes(images: Sequence[np.ndarray], fps: float, *, timeout: float | None = None) -> bytes:
+    """An H.264 MP4 of ``images`` at ``fps``, encoded by the ffmpeg binary on PATH.
+
+    ffmpeg gets ``timeout`` seconds (default ``ffmpeg_timeout(len(images))``); one that
+    runs longer is killed, with anything it started. A failure of ffmpeg (killed, an
+    exit code other than 0, or no MP4 written although it exited 0) is a ``RunError``.
+    """
     binary = ffmpeg_binary()
     if binary is None:
         raise ConfigError("render", "a .gif file name (an .mp4 needs ffmpeg on PATH)", "no ffmpeg")
+    seconds = ffmpeg_timeout(len(images)) if timeout is None else timeout
     height, width = images[0].shape[:2]
     with tempfile.TemporaryDirectory() as scratch:
         out = Path(scratch) / "out.mp4"
         command = [binary, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24"]
         command += ["-s", f"{width}x{height}", "-r", f"{fps:g}", "-i", "-", "-an"]
         command += ["-c:v", "libx264", "-pix_fmt", "yuv420p", "-movflags", "+faststart", str(out)]
-        done = subprocess.run(
-            command, input=b"".join(im.tobytes() for im in images), capture_output=True
-        )
-        if done.returncode != 0:
-            from orlcli.errors import RunError
+        raw = b"".join(im.tobytes() for im in images)
+        try:
+            process = subprocess.Popen(
+                command,
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                start_new_session=True,  # its own process group, killed as a whole
+            )
+        except OSError as error:
+            raise RunError(
+                f"could not start ffmpeg ({binary}): {error.strerror or error}"
+            ) from None
+        try:
+            _, stderr = process.communicate(raw, timeout=seconds)
+        except subprocess.TimeoutExpired:
+            _kill_group(process)
+            raise RunError(
+                f"ffmpeg ({binary}) did not finish encoding {len(images)} frames in "
+                f"{seconds:g} s and was stopped; no MP4 written"
+            ) from None
+        except BaseException:  # Ctrl-C: ffmpeg, in its own session, would not see it
+            _kill_group(process)
+            raise
+        if process.returncode != 0:
+            said = _last_line(stderr)
+            raise RunError(
+                f"ffmpeg ({binary}) failed with exit code {process.returncode}"
+                + (f": {said}" if said else "")
+            )
+        data = out.read_bytes() if out.is_file() else b""
+        if not is_mp4(data):
+            what = "no file" if not out.exists() else "an empty file" if not data else "not an MP4"
+            raise RunError(
+                f"ffmpeg ({binary}) exited 0 but wrote {what} (an MP4 starts with an ftyp box); "
+                "no MP4 written"
+            )
+        return data
 
-            raise RunError(f"ffmpeg failed: {done.stderr.decode(errors='replace').strip()}")
-        return out.read_bytes()
+
+def _nearest_existing(directory: Path) -> Path:
+    """``directory`` itself if it exists (as anything), else its nearest existing ancestor."""
+    while not os.path.lexists(directory) and directory != directory.parent:
+        directory = directory.parent
+    return directory
+
+
+def _unwritable(directory: Path) -> str | None:
+    """Why a file cannot be created in the existing directory ``directory``, or None.
+
+    ``os.access`` first; then a probe file, created and removed at once, because
+    ``os.access`` says yes to root everywhere (also in /proc, where nothing is created).
+    """
+    if not os.access(directory, os.W_OK | os.X_OK):
+        return "Permission denied"
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".orl-render-", suffix=".probe", dir=directory)
+    except OSError as error:
+        return error.strerror or str(error)
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+    return None
 
 
 def check_animation_path(path: str | Path, force: bool = False) -> Path:
-    """Refuse, before anything runs, an animation file ``--render`` cannot write (exit 2)."""
+    """Refuse, before anything runs, an animation file ``--render`` cannot write (exit 2).
+
+    The name must end in .gif or .mp4 (.mp4 only with ffmpeg on PATH); the path must not
+    be a directory, nor an existing file without ``force``; its directory must exist or
+    be creatable (the nearest existing ancestor is a directory), and be writable.
+    """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in ANIMATION_SUFFIXES:
@@ -391,9 +500,18 @@ def check_animation_path(path: str | Path, force: bool = False) -> Path:
             "or write a .gif, which needs nothing)",
             str(path),
         )
-    if path.is_dir():
+    # os.path's tests, not Path's: they answer False where stat fails (EACCES too).
+    if os.path.isdir(path):
         raise ConfigError("render", "a file name, not a directory", str(path))
-    if path.exists() and not force:
+    existing = _nearest_existing(path.parent)
+    if not os.path.isdir(existing):
+        accepts = f"a .gif or .mp4 file in a directory ({existing} is not a directory)"
+        raise ConfigError("render", accepts, str(path))
+    why = _unwritable(existing)
+    if why is not None:
+        accepts = f"a .gif or .mp4 file in a directory orl can write ({existing}: {why})"
+        raise ConfigError("render", accepts, str(path))
+    if os.path.lexists(path) and not force:
         raise ConfigError("render", "a new file, or an existing one with --force", str(path))
     return path
 
@@ -448,7 +566,12 @@ def write_animation(
     data, info = animation_bytes(
         episode, suffix, max_frames=max_frames, title=title, progress=progress
     )
-    atomic.write_bytes(path, data)
+    try:
+        atomic.write_bytes(path, data)
+    except OSError as error:  # checked before the run (check_animation_path), changed since
+        raise RunError(
+            f"could not write the --render file {path}: {error.strerror or error}"
+        ) from None
     return replace(info, file=os.fspath(path.resolve()))
 
 

@@ -81,7 +81,7 @@ class ConsoleProgress:
         if not self.enabled:
             return
         console = self._live.console if self._live is not None else stderr_console()
-        console.print(text, highlight=False)
+        console.print(text, highlight=False, soft_wrap=True)
 
     def close(self) -> None:
         if self._live is not None:

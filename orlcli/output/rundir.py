@@ -31,6 +31,8 @@ from orlcli.errors import ConfigError, RunError
 from orlcli.output import atomic
 
 LOCK_NAME = ".orl.lock"
+#: How often a run tries to lock when the lock file keeps being replaced under it.
+LOCK_ATTEMPTS = 20
 STAGING_NAME = ".orl-staging"
 #: Entries of a run directory that do not make it "non-empty".
 PRIVATE_NAMES = frozenset({LOCK_NAME, STAGING_NAME})
@@ -136,21 +138,32 @@ class RunDir:
         self.staging.mkdir()
 
     def _take_lock(self, command: str) -> None:
-        try:
-            handle = open(self.path / LOCK_NAME, "a+", encoding="utf-8")  # noqa: SIM115
-        except OSError as error:  # e.g. a directory of that name
-            raise ConfigError(
-                "out", f"a directory whose {LOCK_NAME} orl can lock", f"{self.path}: {error}"
-            ) from None
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.seek(0)
-            holder = handle.read().strip() or "another orl run"
-            handle.close()
-            raise ConfigError(
-                "out", "a directory no other orl run is writing to", f"{self.path}: {holder}"
-            ) from None
+        # The holder removes the lock file when it is done (``close``), so a run may open
+        # the file just before it goes and then lock a file no longer in the directory.
+        # Holding the lock counts only if the locked file is still the one at the path;
+        # otherwise the run tries again on the new file.
+        path = self.path / LOCK_NAME
+        for _ in range(LOCK_ATTEMPTS):
+            try:
+                handle = open(path, "a+", encoding="utf-8")  # noqa: SIM115
+            except OSError as error:  # e.g. a directory of that name
+                raise ConfigError(
+                    "out", f"a directory whose {LOCK_NAME} orl can lock", f"{self.path}: {error}"
+                ) from None
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.seek(0)
+                holder = handle.read().strip() or "another orl run"
+                handle.close()
+                raise ConfigError(
+                    "out", "a directory no other orl run is writing to", f"{self.path}: {holder}"
+                ) from None
+            if _same_file(handle, path):
+                break
+            handle.close()  # the last holder removed it meanwhile: lock the new one
+        else:
+            raise ConfigError("out", "a directory whose lock file stays put", str(self.path))
         handle.seek(0)
         handle.truncate()
         handle.write(f"in use by orl {command} (pid {os.getpid()})\n")
@@ -189,20 +202,24 @@ class RunDir:
         if self._created and not _visible_entries(self.path):
             self.close()
             try:
-                (self.path / LOCK_NAME).unlink()
+                (self.path / LOCK_NAME).unlink(missing_ok=True)
                 self.path.rmdir()
             except OSError:
                 pass
 
     def close(self) -> None:
-        """Release the lock (the lock file stays; it is ignored when checking emptiness).
+        """Release the lock and remove the lock file, so a finished run leaves none behind.
 
-        The file is emptied first, so it names a holder only while one holds it. Removing
-        it instead would let a run lock a file that a later run no longer sees.
+        The file is removed while the lock is still held; a run that opened it just before
+        sees that the file it locked is gone and locks the new one (``_take_lock``).
         """
         if self._lock is not None:
-            self._lock.truncate(0)
-            self._lock.flush()
+            try:
+                if _same_file(self._lock, self.path / LOCK_NAME):
+                    (self.path / LOCK_NAME).unlink()
+            except OSError:
+                self._lock.truncate(0)  # cannot remove it: at least name no holder
+                self._lock.flush()
             fcntl.flock(self._lock, fcntl.LOCK_UN)
             self._lock.close()
             self._lock = None
@@ -259,3 +276,12 @@ def _remove_empty_parents(directory: Path, root: Path) -> None:
     while directory != root and directory.is_dir() and not any(directory.iterdir()):
         directory.rmdir()
         directory = directory.parent
+
+
+def _same_file(handle: Any, path: Path) -> bool:
+    """Whether the open file ``handle`` is the file at ``path`` now (same device and inode)."""
+    try:
+        mine, there = os.fstat(handle.fileno()), os.stat(path)
+    except OSError:
+        return False
+    return (mine.st_dev, mine.st_ino) == (there.st_dev, there.st_ino)

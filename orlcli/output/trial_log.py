@@ -97,7 +97,14 @@ class TrialLog:
             raise ConfigError(
                 "resume", f"a run directory holding {name} from an earlier run", str(directory)
             )
-        for key in ("command", "seed", "config"):
+        if old.get("command") != header.get("command"):
+            raise ConfigError(
+                "resume",
+                f"a run directory of orl {header.get('command')} (this one is a run of "
+                f"orl {old.get('command')}: resume it with orl {old.get('command')} --resume)",
+                str(directory),
+            )
+        for key in ("seed", "config"):
             if old.get(key) != header.get(key):
                 differing = _differences(old.get(key), header.get(key), key)
                 raise ConfigError(

@@ -142,10 +142,92 @@ def test_force_is_not_clipped_and_overflow_terminates() -> None:
         np.testing.assert_array_equal(info["state"], y)
         seen.append(info["state"][1])
     assert seen[0] < seen[1]  # not clipped: a harder push moves the cart faster
+    # A finite force so large that the state overflows ends the episode, as in the kernel.
     env.reset()
-    _, reward, terminated, truncated, info = env.step(np.array([np.inf]))
+    _, reward, terminated, truncated, info = env.step(np.array([1e20]))
     assert (reward, terminated, truncated) == (1.0, True, False)
     assert not np.all(np.isfinite(info["state"]))
+    assert dp.control_step(dp.force_of(1e20), np.array(dp.START_STATE)) is True
+
+
+ACTIONS_REFUSED = [
+    np.nan,
+    np.array([np.nan]),
+    np.inf,
+    np.array([-np.inf]),
+    1e308,  # finite, but its force (a - 0.5) * 20 is inf
+    np.array([-1e308]),
+    None,
+    [None],
+    "0.5",
+    ["0.5"],
+    True,
+    np.array([True]),
+    1j,
+    np.array([0.5, 0.5]),
+    np.array([[0.5]]),
+    np.zeros(0),
+    10**400,
+    object(),
+]
+
+
+@pytest.mark.parametrize("action", ACTIONS_REFUSED, ids=repr)
+def test_malformed_and_non_finite_actions_are_refused(action) -> None:
+    """Refused before anything moves, naming the action and the space (not an all-NaN step)."""
+    env = DoublePoleEnv()
+    env.reset()
+    with pytest.raises(ValueError, match=r"is not an action of Box\(0\.0, 1\.0, \(1,\)") as caught:
+        env.step(action)
+    assert type(caught.value) is ValueError
+    assert len(str(caught.value)) < 300 and "\n" not in str(caught.value)
+    # The episode goes on from the untouched start state.
+    _, _, terminated, _, info = env.step(np.array([0.5]))
+    assert not terminated and info["steps"] == 1
+    after = np.array(dp.START_STATE)
+    dp.control_step(0.0, after)
+    np.testing.assert_array_equal(info["state"], after)
+
+
+def test_refusals_name_the_cause() -> None:
+    env = DoublePoleEnv()
+    env.reset()
+    for action, needle in ((np.nan, "finite"), (np.inf, "finite"), (1e308, "overflows")):
+        with pytest.raises(ValueError, match=needle):
+            env.step(action)
+    with pytest.raises(ValueError, match="one real number"):
+        env.step(None)
+    with pytest.raises(ValueError, match=r"^'x+\.\.\.x+' \(str\) is not"):  # a long repr is cut
+        env.step("x" * 10_000)
+
+
+def test_accepted_actions_are_one_finite_real_number() -> None:
+    """Any integer or float dtype, shape (1,) or a scalar; all push like np.array([a])."""
+    import torch
+
+    reference = DoublePoleEnv()
+    reference.reset()
+    expected = reference.step(np.array([0.75]))[4]["state"]
+    env = DoublePoleEnv()
+    for action in (
+        0.75,
+        np.float64(0.75),
+        np.float32(0.75),
+        np.array(0.75),
+        np.array([0.75], dtype=np.float32),
+        [0.75],
+        (0.75,),
+        torch.tensor([0.75]),
+    ):
+        env.reset()
+        np.testing.assert_array_equal(env.step(action)[4]["state"], expected, str(action))
+    for integer in (1, np.int64(1), np.array([1]), np.array([1], dtype=np.uint8)):
+        env.reset()
+        _, _, _, _, info = env.step(integer)
+        reference.reset()
+        np.testing.assert_array_equal(info["state"], reference.step(np.array([1.0]))[4]["state"])
+    env.reset()
+    assert env.step(np.array([8e306]))[2] is True  # the largest finite forces are applied
 
 
 def episode_observations(env: DoublePoleEnv, act) -> tuple[list[np.ndarray], bool]:

@@ -133,3 +133,55 @@ def test_render_ansi_and_bad_arguments() -> None:
     assert type(caught.value) is ValueError
     with pytest.raises(ValueError, match="action"):
         env.step(2)
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        0.9,
+        1.5,
+        "1",
+        1.0,
+        0.0,
+        np.float64(1.0),
+        np.array([1]),
+        np.array([[0]]),
+        np.True_,
+        None,
+        2,
+        -1,
+        np.int64(2),
+        2**70,
+        np.uint64(1),
+        np.array(1.0),
+        [1],
+        "x" * 1000,
+    ],
+    ids=repr,
+)
+def test_invalid_actions_are_refused_like_discrete_contains(action) -> None:
+    """No silent int(): 0.9 is not left, 1.5 and '1' are not right; nothing is drawn."""
+    env = RiverSwimEnv(4)
+    env.reset(seed=3)
+    assert not env.action_space.contains(action)
+    before = env.np_random.bit_generator.state
+    with pytest.raises(ValueError, match=r"is not an action of Discrete\(2\)") as caught:
+        env.step(action)
+    assert type(caught.value) is ValueError
+    assert "0 (left) or 1 (right)" in str(caught.value) and len(str(caught.value)) < 300
+    assert env.np_random.bit_generator.state == before and env.state == 0
+    assert env.last_action is None
+
+
+def test_valid_actions_are_what_discrete_contains_accepts() -> None:
+    """Python ints, numpy integers and 0-d integer arrays; bools are ints, as in gymnasium."""
+    accepted = [0, 1, np.int64(1), np.int8(0), np.int32(1), np.array(1), np.array(0, np.int16)]
+    accepted += [True, False]
+    for action in accepted:
+        assert RiverSwimEnv().action_space.contains(action)
+        plain, given = RiverSwimEnv(4), RiverSwimEnv(4)
+        plain.reset(seed=9)
+        given.reset(seed=9)
+        for _ in range(20):
+            assert given.step(action) == plain.step(int(action))
+        assert given.last_action == int(action) and type(given.last_action) is int

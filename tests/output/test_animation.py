@@ -216,6 +216,70 @@ def test_check_animation_path_refuses_what_it_cannot_write(tmp_path: Path, monke
         an.check_animation_path(tmp_path / "dir.gif")
 
 
+def test_check_animation_path_refuses_a_directory_it_cannot_write_in(tmp_path: Path) -> None:
+    regular = tmp_path / "file"
+    regular.write_text("x")
+    cases = [
+        (regular / "x.gif", "file is not a directory"),  # the parent is a regular file
+        (regular / "a" / "b" / "x.gif", "file is not a directory"),  # and would be made
+    ]
+    if os.path.isdir("/proc/self"):  # root passes os.access there, but nothing is created
+        cases.append((Path("/proc/x.gif"), "/proc: "))
+    for bad, needle in cases:
+        with pytest.raises(ConfigError, match=needle) as caught:
+            an.check_animation_path(bad)
+        message = caught.value.message()
+        assert message.startswith("--render accepts a .gif or .mp4 file in a directory")
+        assert str(bad) in message and "\n" not in message
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_check_animation_path_refuses_a_read_only_directory(tmp_path: Path, monkeypatch) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    real_access = os.access
+
+    def access(path, mode, **kwargs):  # what a user who is not root is told
+        if Path(path) == locked and mode & os.W_OK:
+            return False
+        return real_access(path, mode, **kwargs)
+
+    monkeypatch.setattr(an.os, "access", access)
+    for bad in (locked / "x.gif", locked / "new" / "x.mp4"):
+        if bad.suffix == ".mp4":
+            fake_ffmpeg(tmp_path)
+            monkeypatch.setenv("PATH", f"{tmp_path}{os.pathsep}{os.environ['PATH']}")
+        with pytest.raises(ConfigError, match="directory orl can write") as caught:
+            an.check_animation_path(bad)
+        assert f"({locked}: Permission denied)" in caught.value.message()
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root writes read-only directories"
+)
+def test_check_animation_path_refuses_a_chmod_read_only_directory(tmp_path: Path) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        with pytest.raises(ConfigError, match="directory orl can write"):
+            an.check_animation_path(locked / "x.gif")
+    finally:
+        locked.chmod(0o755)
+
+
+def test_check_animation_path_accepts_a_directory_to_be_made(tmp_path: Path) -> None:
+    """A missing parent is fine if it can be created; the check creates nothing."""
+    target = tmp_path / "new" / "deeper" / "x.gif"
+    assert an.check_animation_path(target) == target
+    assert an.check_animation_path(Path("relative-x.gif")) == Path("relative-x.gif")
+    assert list(tmp_path.iterdir()) == []  # neither the directories nor a probe file remain
+
+
+#: The first box of an MP4 file: its size, then ``ftyp`` and the brand.
+MP4_HEAD = b"\x00\x00\x00\x18ftypisom"
+
+
 def fake_ffmpeg(directory: Path) -> Path:
     """An ``ffmpeg`` that checks the raw frames it is piped and writes its arguments as output."""
     script = directory / "ffmpeg"
@@ -227,7 +291,8 @@ def fake_ffmpeg(directory: Path) -> Path:
         "data = sys.stdin.buffer.read()\n"
         "assert len(data) % (w * h * 3) == 0, len(data)\n"
         "frames = len(data) // (w * h * 3)\n"
-        "open(args[-1], 'w').write(json.dumps({'args': args, 'frames': frames}))\n"
+        "body = json.dumps({'args': args, 'frames': frames}).encode()\n"
+        f"open(args[-1], 'wb').write({MP4_HEAD!r} + body)\n"
     )
     script.chmod(script.stat().st_mode | stat.S_IEXEC)
     return script
@@ -240,7 +305,9 @@ def test_mp4_goes_through_ffmpeg_at_the_episode_frame_rate(tmp_path: Path, monke
     monkeypatch.setenv("PATH", f"{tmp_path}{os.pathsep}{os.environ['PATH']}")
     episode = doublepole_episode(np.zeros(6))
     info = an.write_animation(tmp_path / "fall.mp4", episode)
-    written = json.loads((tmp_path / "fall.mp4").read_text())
+    data = (tmp_path / "fall.mp4").read_bytes()
+    assert data.startswith(MP4_HEAD) and an.is_mp4(data)
+    written = json.loads(data[len(MP4_HEAD) :])
     assert written["frames"] == info.frames == episode.length
     args = written["args"]
     assert args[args.index("-r") + 1] == "50" and args[args.index("-s") + 1] == "560x200"
@@ -297,3 +364,106 @@ def test_the_docs_python_snippets_run(tmp_path: Path, monkeypatch, capsys) -> No
     exec(from_python, {})
     assert capsys.readouterr().out == "1000 100\n"
     assert Image.open(tmp_path / "dp.gif").n_frames == 100
+
+
+# ----------------------------------------------------------------------------- ffmpeg failures
+
+
+def bad_ffmpeg(directory: Path, body: str, monkeypatch) -> Path:
+    """An ``ffmpeg`` on PATH that runs the shell ``body`` (its output file is ``$out``)."""
+    script = directory / "ffmpeg"
+    script.write_text(f"#!/bin/sh\nfor out; do :; done\n{body}\n")
+    script.chmod(script.stat().st_mode | stat.S_IEXEC)
+    monkeypatch.setenv("PATH", f"{directory}{os.pathsep}{os.environ['PATH']}")
+    return script
+
+
+@pytest.fixture(scope="module")
+def short_episode():
+    episode = doublepole_episode(np.zeros(6))  # falls after 5 steps: 5 frames
+    assert episode.length == 5
+    return episode
+
+
+def test_ffmpeg_timeout_scales_with_the_frames_within_a_floor_and_a_ceiling() -> None:
+    assert an.ffmpeg_timeout(1) == an.FFMPEG_MIN_SECONDS == 30
+    assert an.ffmpeg_timeout(1000) == pytest.approx(1000 * an.FFMPEG_SECONDS_PER_FRAME) == 100
+    assert an.ffmpeg_timeout(10**6) == an.FFMPEG_MAX_SECONDS == 600
+    assert an.ffmpeg_timeout(2000) > an.ffmpeg_timeout(1000)
+
+
+def process_gone(pid: int) -> bool:
+    """Whether process ``pid`` has ended (a zombie, waiting for a reaper, has ended too)."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="reads /proc")
+def test_an_ffmpeg_that_never_exits_is_killed_with_what_it_started(
+    tmp_path: Path, monkeypatch, short_episode
+) -> None:
+    import time
+
+    from orlcli.errors import RunError
+
+    pids = tmp_path / "pids"
+    # A child that would hold the pipes open after the shell itself is killed.
+    bad_ffmpeg(tmp_path, f"sleep 1000 &\necho $! > {pids}\nwait", monkeypatch)
+    monkeypatch.setattr(an, "FFMPEG_MIN_SECONDS", 0.5)
+    monkeypatch.setattr(an, "FFMPEG_MAX_SECONDS", 0.5)
+    started = time.monotonic()
+    with pytest.raises(RunError, match=r"did not finish encoding 5 frames in 0\.5 s") as caught:
+        an.write_animation(tmp_path / "x.mp4", short_episode)
+    assert time.monotonic() - started < 10
+    assert "\n" not in str(caught.value) and "no MP4 written" in str(caught.value)
+    assert not (tmp_path / "x.mp4").exists()
+    sleeper = int(pids.read_text())
+    deadline = time.monotonic() + 5
+    while not process_gone(sleeper) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert process_gone(sleeper)
+
+
+def test_mp4_bytes_takes_an_explicit_timeout(tmp_path: Path, monkeypatch, short_episode) -> None:
+    from orlcli.errors import RunError
+
+    bad_ffmpeg(tmp_path, "exec sleep 1000", monkeypatch)
+    images = [an.Stage("doublepole").frame(short_episode, 1)]
+    with pytest.raises(RunError, match=r"in 0\.2 s"):
+        an.mp4_bytes(images, 50.0, timeout=0.2)
+
+
+@pytest.mark.parametrize(
+    ("body", "needle"),
+    [
+        ("cat > /dev/null; exit 0", "exited 0 but wrote no file"),
+        (': > "$out"', "exited 0 but wrote an empty file"),
+        ('cat > /dev/null; echo "junk, not a video" > "$out"', "exited 0 but wrote not an MP4"),
+        ('printf "line one\\nUnknown encoder libx264\\n" >&2; exit 3', "exit code 3: Unknown"),
+    ],
+    ids=["nothing", "empty", "junk", "fails"],
+)
+def test_an_ffmpeg_that_writes_no_mp4_is_a_run_error(
+    tmp_path: Path, monkeypatch, short_episode, body: str, needle: str
+) -> None:
+    from orlcli.errors import RunError
+
+    bad_ffmpeg(tmp_path, body, monkeypatch)
+    with pytest.raises(RunError, match=needle) as caught:
+        an.write_animation(tmp_path / "x.mp4", short_episode)
+    assert "\n" not in str(caught.value)
+    assert not (tmp_path / "x.mp4").exists()
+
+
+def test_an_unwritable_render_file_at_write_time_is_a_run_error(
+    tmp_path: Path, short_episode
+) -> None:
+    from orlcli.errors import RunError
+
+    blocker = tmp_path / "blocker"
+    blocker.write_text("a file where the directory was to be")
+    with pytest.raises(RunError, match="could not write the --render file"):
+        an.write_animation(blocker / "x.gif", short_episode)

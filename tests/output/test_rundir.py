@@ -98,16 +98,45 @@ def test_a_second_run_dir_on_a_locked_directory_names_the_holder(tmp_path: Path)
     assert not (tmp_path / "run").exists()  # created by the run, left empty: gone
 
 
-def test_the_lock_names_no_holder_once_released(tmp_path: Path) -> None:
+def test_the_lock_file_goes_once_released(tmp_path: Path) -> None:
     run = RunDir(tmp_path)
     run.open("gauss")
     run.abandon()
     run.close()
-    assert (tmp_path / LOCK_NAME).read_text() == ""
+    assert not (tmp_path / LOCK_NAME).exists()
     again = RunDir(tmp_path)
     again.open("gauss")  # free again
     again.abandon()
     again.close()
+
+
+def test_a_lock_file_removed_under_a_run_is_taken_again(tmp_path: Path, monkeypatch) -> None:
+    """A run that opened the lock file just before its holder removed it locks the new one."""
+    import orlcli.output.rundir as rundir
+
+    first = RunDir(tmp_path)
+    first.open("gauss")
+    stale = open(tmp_path / LOCK_NAME, "a+")  # opened while the first run holds it
+    first.abandon()
+    first.close()  # removes the file the stale handle still points to
+    opened = []
+    real_open = open
+
+    def open_once_stale(path, *args, **kwargs):
+        if Path(path).name == LOCK_NAME and not opened:
+            opened.append(path)
+            return stale
+        return real_open(path, *args, **kwargs)
+
+    monkeypatch.setattr(rundir, "open", open_once_stale, raising=False)
+    second = RunDir(tmp_path)
+    second.open("shape")
+    try:
+        assert (tmp_path / LOCK_NAME).exists() and opened  # retried on a fresh file
+        assert "orl shape" in (tmp_path / LOCK_NAME).read_text()
+    finally:
+        second.abandon()
+        second.close()
 
 
 @pytest.mark.slow

@@ -203,8 +203,8 @@ def riverswim(run: RunFiles) -> list[Section]:
     header += ["median settle step"]
     final_table = make_table(
         f"At T = {number(config.get('horizon'))}: means over {number(config.get('runs'))} runs "
-        "with 95% t-intervals; the settle step is the first t after which the greedy policy "
-        "stays optimal (median over the runs)",
+        "with 95% t-intervals (kept inside the range each quantity can take); the settle step "
+        "is the first t after which the greedy policy stays optimal (median over the runs)",
         header,
         final_rows,
         source_of(run, "variants"),
