@@ -167,3 +167,13 @@ def test_a_file_the_user_wrote_is_replaced_only_with_force(run: Path) -> None:
     assert (run / "report.md").read_text() == "my own notes\n"
     assert report(str(run), "--force").exit_code == 0
     assert report(str(run)).exit_code == 0  # now an earlier report wrote it
+
+
+def test_a_long_table_shows_its_head_and_a_count(tmp_path: Path) -> None:
+    from orlcli.report.sections.common import MAX_TABLE_ROWS, make_table
+
+    rows = [[str(i), str(i * i)] for i in range(300_000)]
+    table = make_table("Squares", ["n", "n²"], rows, "trials.csv")
+    assert len(table.rows) == MAX_TABLE_ROWS
+    assert f"The first {MAX_TABLE_ROWS} of 300000 rows" in table.caption
+    assert "trials.csv" in table.caption

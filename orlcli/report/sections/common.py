@@ -39,15 +39,27 @@ def make_section(title: str, *blocks: Block | None) -> Section:
     return Section(anchor(title), title, tuple(b for b in blocks if b is not None))
 
 
+#: The most rows a table of the report shows (the file it comes from holds them all).
+MAX_TABLE_ROWS = 60
+
+
 def make_table(
     caption: str, header: list[str], rows: list[list[str]], source: str, kinds: str = ""
 ) -> Table:
     """A table; ``kinds`` has a letter per column, ``t`` for text (left) and ``n`` for numbers.
 
-    By default the first column is text and the others numbers.
+    By default the first column is text and the others numbers. A table of more than
+    ``MAX_TABLE_ROWS`` rows shows its head, and its caption says how many rows the file
+    holds: a report stays readable (and fast) whatever the size of the run.
     """
     kinds = kinds or "t" + "n" * (len(header) - 1)
     numeric = tuple(kind == "n" for kind in kinds)
+    if len(rows) > MAX_TABLE_ROWS:
+        caption = (
+            f"{caption}. The first {MAX_TABLE_ROWS} of {len(rows)} rows; all of them are in "
+            f"{source.split(':')[0]}"
+        )
+        rows = rows[:MAX_TABLE_ROWS]
     return Table(caption, tuple(header), tuple(tuple(r) for r in rows), numeric, source)
 
 
