@@ -132,11 +132,11 @@ class RunFiles:
             self.skip(name, "not UTF-8 text")
             return None
 
-    def csv(self, name: str) -> list[dict[str, str]]:
+    def csv(self, name: str, columns: tuple[str, ...] = ()) -> list[dict[str, str]]:
         """The rows of a CSV file of the run (an empty list when the run did not write it).
 
-        A CSV larger than ``MAX_CSV_BYTES`` is skipped; one that is not UTF-8 CSV is an
-        error naming the file.
+        A CSV larger than ``MAX_CSV_BYTES`` is skipped; one that is not UTF-8 CSV, or
+        lacks one of the ``columns`` its writer writes, is an error naming the file.
         """
         path = self.file(name)
         if path is None:
@@ -146,11 +146,18 @@ class RunFiles:
             self.skip(name, f"larger than {MAX_CSV_BYTES // 2**20} MiB")
             return []
         try:
-            return list(csv.DictReader(io.StringIO(data.decode("utf-8"), newline="")))
+            reader = csv.DictReader(io.StringIO(data.decode("utf-8"), newline=""))
+            rows = list(reader)
         except (UnicodeDecodeError, csv.Error) as error:
             raise ConfigError(
                 "dir", "a run directory whose CSV files are UTF-8 CSV", f"{path}: {error}"
             ) from error
+        missing = [c for c in columns if c not in (reader.fieldnames or [])]
+        if missing:
+            raise ConfigError(
+                "dir", f"a {name} with the columns orl writes", f"{path}: no column {missing[0]}"
+            )
+        return rows
 
     def figure(self, name: str, caption: str) -> Figure | None:
         """The PNG ``name`` as a figure, or None when the run wrote no such file.

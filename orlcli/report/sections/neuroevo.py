@@ -108,12 +108,28 @@ def _architecture_values(a: dict[str, Any], trials: list[dict[str, str]]) -> dic
     }
 
 
+#: The columns of trials.csv that the report reads (``orlcli.experiments.neuroevo.TrialRow``).
+TRIAL_COLUMNS = (
+    "architecture",
+    "trial",
+    "solved",
+    "evaluations",
+    "generations",
+    "popsize",
+    "stop_reason",
+    "test_mean_steps",
+    "test_median_steps",
+    "test_min_steps",
+    "test_max_steps",
+)
+
+
 def _percent(value: Any) -> str:
     return f"{100 * value:.0f}%" if isinstance(value, (int, float)) else "n/a"
 
 
 def _answer_values(run: RunFiles, architectures: list[dict[str, Any]]) -> dict[str, Any]:
-    trials = run.csv("trials.csv")
+    trials = run.csv("trials.csv", TRIAL_COLUMNS)
     archs = [_architecture_values(a, trials) for a in architectures]
     by_bias = {bool(a.get("bias")): v for a, v in zip(architectures, archs, strict=True)}
     comparison = run.results.get("comparison") or {}
@@ -237,7 +253,7 @@ def neuroevo(run: RunFiles) -> list[Section]:
     media = policy_media(run)
     evidence.append(media)
     sections.append(item_section("1.2.2", _answer_values(run, architectures), evidence))
-    trials = run.csv("trials.csv")
+    trials = run.csv("trials.csv", TRIAL_COLUMNS)
     if trials:
         columns = ["architecture", "trial", "solved", "evaluations", "generations", "stop_reason"]
         columns += ["test_mean_steps", "test_median_steps", "test_min_steps", "test_max_steps"]

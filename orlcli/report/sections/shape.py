@@ -21,6 +21,17 @@ from orlcli.report.sections.common import (
     source_of,
 )
 
+#: The columns of values.csv that the report reads.
+VALUE_COLUMNS = (
+    "state",
+    "phi",
+    "v_star",
+    "shaped_v_star",
+    "v_star_minus_phi",
+    "optimal_actions",
+    "shaped_optimal_actions",
+)
+
 
 def riverswim_shaped_reward(states: int, gamma: float) -> list[tuple[float, float]]:
     """R'(s, left), R'(s, right) of RiverSwim with Φ(s) = s/2, states 1..S: the closed form.
@@ -247,7 +258,7 @@ def _verification(run: RunFiles, results: dict[str, Any]) -> tuple[Table, Table 
             str(v.get("optimal_actions", MISSING)),
             str(v.get("shaped_optimal_actions", MISSING)),
         ]
-        for v in run.csv("values.csv")
+        for v in run.csv("values.csv", VALUE_COLUMNS)
     ]
     values_table = make_table(
         "Optimal values and optimal actions of M and M' by state",
