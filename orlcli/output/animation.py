@@ -8,10 +8,12 @@ reads the canvas's RGBA buffer. Frame ``k`` (1..T) shows the state after step ``
 an episode of T steps has T frames and the last one shows the state that ended it.
 
 The GIF is written by Pillow (which matplotlib depends on) with one shared palette;
-an MP4 needs an ``ffmpeg`` binary on PATH. Playback is real time: one frame per
-``time_step`` (0.02 s, 50 fps, for both systems). A file that would exceed
-``MAX_BYTES`` is re-encoded drawing every 2nd (3rd, ...) step, at a frame rate that
-keeps real time; at the default size no CartPole or double-pole episode needs that.
+an MP4 needs an ``ffmpeg`` binary on PATH, run with a timeout (``ffmpeg_timeout``) and
+trusted only once its output starts like an MP4 (``RunError`` otherwise). Playback is
+real time: one frame per ``time_step`` (0.02 s, 50 fps, for both systems). A file that
+would exceed ``MAX_BYTES`` is re-encoded drawing every 2nd (3rd, ...) step, at a frame
+rate that keeps real time; at the default size no CartPole or double-pole episode needs
+that.
 
 Geometry is to scale: 100 pixels per metre at the default 560 x 200 pixels. The
 CartPole pole is 1 m long (twice gymnasium's half-length 0.5); the double pole's poles
