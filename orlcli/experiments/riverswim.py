@@ -524,9 +524,7 @@ def compare_variants(
     a, b = (variants[n] for n in names)
     horizon = config.horizon
     rows = [
-        compare(
-            f"final {m}", a.finals(m), b.finals(m), names, support=support_of(m, config.states)
-        )
+        compare(f"final {m}", a.finals(m), b.finals(m), names, support=support_of(m, config.states))
         for m in METRICS
     ]
 
