@@ -16,7 +16,8 @@
   margin: (x: (210mm - data.text_width_in * 1in) / 2, top: 22mm, bottom: 24mm),
   footer: context {
     set text(size: 8pt, fill: muted)
-    grid(columns: (1fr, auto), data.title, counter(page).display("page 1 of 1", both: true))
+    let (here, last) = (counter(page).get().first(), counter(page).final().first())
+    grid(columns: (1fr, auto), data.title, [page #here of #last])
   },
 )
 #set text(font: "Libertinus Serif", size: 10.5pt, lang: "en")
@@ -39,6 +40,9 @@
   width: 100%, inset: 8pt, stroke: (left: 3pt + warn), fill: rgb("#fff4ef"),
   text(fill: warn, weight: "bold", body),
 )
+
+// A command line breaks only between its words, never inside an argument.
+#let command-text(line) = line.split(" ").map(word => box(raw(word))).join(" ")
 
 #let source-note(source) = text(size: 8pt, fill: muted, "(" + source + ")")
 
@@ -123,7 +127,7 @@
   heading(level: calc.min(depth, 4), s.title)
   if s.command != none {
     block(width: 100%, inset: 6pt, fill: rgb("#1d232b"), radius: 2pt,
-      text(fill: tint, raw("$ " + s.command, lang: none)))
+      text(fill: tint, command-text("$ " + s.command)))
   }
   if s.notice != none { notice(s.notice) }
   if s.item != none {
@@ -151,7 +155,10 @@
     columns: (auto, 1fr),
     stroke: none,
     inset: (x: 4pt, y: 4pt),
-    ..data.facts.map(((label, value)) => (text(weight: "bold", fill: muted, label), value)).flatten(),
+    ..data.facts.map(((label, value)) => (
+      text(weight: "bold", fill: muted, label),
+      if label == "Command line" { command-text(value) } else { value },
+    )).flatten(),
   )
   #v(1fr)
   #text(size: 8pt, fill: muted)[Written by orl report from the files of the run; typeset by Typst.]
