@@ -47,6 +47,50 @@ def test_over_long_paths_are_refused(runner, tmp_path, path: str) -> None:
     assert "--out" in result.output
 
 
+@pytest.mark.parametrize(
+    ("argv", "line"),
+    [
+        (
+            ["doublepole", "--optimizer", "randm"],
+            "--optimizer accepts cma, random, nac (got 'randm'; did you mean 'random'?)",
+        ),
+        (
+            ["doublepole", "--optimizer", "cma,nca"],
+            "--optimizer accepts cma, random, nac (got 'nca'; did you mean 'nac'?)",
+        ),
+        (
+            ["doublepole", "--cma-engine", "bach"],
+            "--cma-engine accepts batch, pycma (got 'bach'; did you mean 'batch'?)",
+        ),
+        (
+            ["neuroevo", "--start", "randm"],
+            "--start accepts random, fixed (got 'randm'; did you mean 'random'?)",
+        ),
+        (
+            ["riverswim", "--variant", "standard", "--variant", "uniform"],
+            "--variant accepts standard, uniform-reward (got 'uniform'; did you mean "
+            "'uniform-reward'?)",
+        ),
+        (
+            ["riverswim", "--variant", "zzz"],
+            "--variant accepts standard, uniform-reward (got 'zzz')",
+        ),
+    ],
+)
+def test_a_mistyped_choice_is_one_line_with_a_did_you_mean(runner, tmp_path, argv, line) -> None:
+    result = runner.invoke(app, [*argv, "--seed", "1", "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2, result.output
+    assert result.stderr.strip().splitlines() == [f"orl {argv[0]}: error: {line}"]
+    assert "Value error" not in result.stderr and "is not one of" not in result.stderr
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_command_takes_config(runner, command: str) -> None:
+    text = runner.invoke(app, [command, "--help"]).output
+    assert "--config <file>" in text, command
+
+
 def test_help_keeps_its_brackets_and_shows_no_bool_metavar(runner) -> None:
     result = runner.invoke(app, ["doublepole", "--help"])
     assert result.exit_code == 0

@@ -154,6 +154,8 @@ def execute(
             started=started_at,
             argv=["orl", command, *invocation()],
         )
+        if common.config is not None:  # --config: the file and the options it set
+            summary["config_file"] = common.config.record()
         run_dir.commit(force=common.force)
         atomic.write_json(run_dir.path / "summary.json", summary)
     except BaseException:

@@ -7,12 +7,16 @@ lists here, one CartPole architecture there). The engine is ``orlcli.experiments
 
 from __future__ import annotations
 
+from typing import Literal
+
 import typer
 
 from orlcli.cli.common import check_dask, execute_sweep, run_seed
 from orlcli.cli.options import (
     CommonOptions,
     SweepOptions,
+    choice,
+    choice_list,
     common_options,
     count_option,
     option,
@@ -24,6 +28,11 @@ from orlcli.cli.replay import MaxFramesOption, RenderOption, ReplayOption, exit_
 from orlcli.errors import ConfigError
 
 COMMAND = "doublepole"
+#: ``--optimizer``'s choices (``orlcli.experiments.doublepole.OptimizerName``; here, so that
+#: ``--help`` loads no engine).
+OPTIMIZERS = ("cma", "random", "nac")
+#: ``--cma-engine``'s choices (``orlcli.experiments.doublepole.CMA_ENGINES``).
+CmaEngine = Literal["batch", "pycma"]
 
 
 def _numbers(text: str, field: str) -> tuple[float, ...]:
@@ -37,17 +46,17 @@ def _numbers(text: str, field: str) -> tuple[float, ...]:
 
 
 def _names(text: str) -> tuple[str, ...]:
-    parts = tuple(p.strip().lower() for p in text.split(","))
-    if all(p == "" for p in parts):
-        raise ConfigError("optimizer", "cma, random or nac (comma-separated)", "an empty list")
-    return parts
+    """``--optimizer``'s names (its parser checked each is one of ``OPTIMIZERS``)."""
+    return tuple(p.strip().lower() for p in text.split(","))
 
 
 @common_options
 def doublepole(
     ctx: typer.Context,
     optimizer: option(
-        str, "Optimizers to sweep, comma-separated: cma, random, nac (cma,random is Table 1)."
+        str,
+        "Optimizers to sweep, comma-separated: cma, random, nac (cma,random is Table 1).",
+        parser=choice_list(OPTIMIZERS),
     ) = "cma,random",
     # the lists' defaults are the paper's grids, which the help states
     sigma0: unset_option(
@@ -84,9 +93,10 @@ def doublepole(
         "--flat-escape/--no-flat-escape",
     ) = False,
     cma_engine: unset_option(
-        str,
+        CmaEngine,
         "CMA-ES engine: batch (a setting's trials in lockstep) or pycma (one trial at "
         "a time). Default: batch, or pycma with --cma-active or --cma-stop.",
+        parser=choice(CmaEngine),
     ) = None,
     cma_active: option(
         bool,

@@ -18,6 +18,7 @@ from orlcli.cli.common import check_dask, execute, execute_sweep, run_seed
 from orlcli.cli.options import (
     CommonOptions,
     SweepOptions,
+    choice,
     common_options,
     count_option,
     option,
@@ -29,6 +30,8 @@ from orlcli.cli.replay import MaxFramesOption, RenderOption, StartSeedOption
 from orlcli.errors import ConfigError
 
 COMMAND = "neuroevo"
+#: ``--start``'s choices.
+Start = Literal["random", "fixed"]
 #: ``--evaluate`` goes with these and every shared option; the others train.
 EVALUATE_OPTIONS = ("test_episodes", "evaluate", "render", "start_seed", "max_frames")
 
@@ -43,8 +46,9 @@ def neuroevo(
     ) = True,
     compare: option(bool, "Run both architectures and compare them.", "--compare") = False,
     start: option(
-        Literal["random", "fixed"],
+        Start,
         "Training starts: a fresh random start per evaluation, or one fixed start.",
+        parser=choice(Start),
     ) = "random",
     sigma0: option(float, "CMA-ES initial step size.") = 0.01,
     popsize: unset_option(

@@ -70,6 +70,16 @@ def reference_markdown(app: typer.Typer) -> str:
         "Shell completion: `orl --install-completion` (bash, zsh, fish), or",
         "`orl --show-completion` to print the script.",
         "",
+        "## Config files",
+        "",
+        "Every command takes `--config FILE.toml`, whose top-level keys set the defaults of",
+        "that command's options: a key is the option's long name without its dashes, with `-`",
+        "or `_` (`test-episodes = 100`), a flag takes `true` or `false`, and an option that",
+        "takes a comma-separated list takes a TOML array (`sigma0 = [0.1, 1]`). The command",
+        "line overrides the file; an unknown key or a value of the wrong type is exit 2, and",
+        "`summary.json` records the file under `config_file` (path, SHA-256, the options it",
+        "set). See [config.md](config.md) and `examples/neuroevo.toml`.",
+        "",
     ]
     for name in sorted(group.commands):
         command = group.commands[name]

@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from orlcli.cli.options import parse_path
+from orlcli.cli.options import ConfigOption, parse_path
 
 COMMAND = "report"
 #: The formats ``--format`` accepts (``orlcli.report.FORMATS``, kept here so --help loads nothing).
@@ -65,6 +65,7 @@ def report(
             help="Replace report files at the destination that orl report did not write.",
         ),
     ] = False,
+    config: ConfigOption = None,  # read by its callback: the defaults of the options above
 ) -> None:
     """Write the report of a run: one self-contained HTML page, Markdown and an A4 PDF.
 

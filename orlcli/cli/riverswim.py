@@ -10,6 +10,7 @@ from orlcli.cli.common import check_dask, execute_sweep, run_seed
 from orlcli.cli.options import (
     CommonOptions,
     SweepOptions,
+    choice,
     common_options,
     count_option,
     option,
@@ -36,6 +37,7 @@ def riverswim(
         list[Variant],
         "standard, or uniform-reward (r(L, right) ~ Unif[0, 2]); repeat the option "
         "to run both, which adds the part (iii) comparison (default: standard).",
+        parser=choice(Variant),
     ) = None,
     runs: count_option("Independent runs per variant (1 to 10000).") = 10,
     record: option(

@@ -123,7 +123,7 @@ def test_real_subprocess_json_is_pipeable(tmp_path: Path) -> None:
         (["--alpha", "-1"], "--alpha"),
         (["--horizon", "0"], "--horizon"),
         (["--horizon", "1.5e0"], "'--horizon'"),
-        (["--variant", "muddy"], "'--variant'"),
+        (["--variant", "muddy"], "--variant accepts standard, uniform-reward (got 'muddy')"),
         (["--runs", "0"], "--runs"),
         (["--record", "log:1"], "--record"),
         (["--record", "every:"], "--record"),
