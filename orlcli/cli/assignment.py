@@ -52,7 +52,10 @@ def assignment(
 
 def _render(console: Any, result: Any) -> None:
     from orlcli.output.console import table
+    from orlcli.output.writers import QUICK_BANNER
 
+    if result.config.quick:
+        console.print(f"[bold red]{QUICK_BANNER}[/]", soft_wrap=True)
     rows = [
         [p.part.name, p.part.command, p.exit_code, "ok" if p.exit_code == 0 else "FAILED"]
         for p in result.parts

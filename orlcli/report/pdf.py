@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import re
 from dataclasses import fields
 from functools import cache
 from pathlib import Path
@@ -36,11 +37,39 @@ def _template() -> str:
     return (Path(__file__).parent / "templates" / "report.typ").read_text(encoding="utf-8")
 
 
+#: A word longer than this gets break opportunities (zero-width spaces) every ``_PIECE``
+#: characters, so that a run's long identifier or path wraps instead of leaving the page.
+_LONG_WORD, _PIECE = 40, 30
+_WORD = re.compile(rf"\S{{{_LONG_WORD + 1},}}")
+
+
+def breakable(value: Any) -> Any:
+    """``value`` (text, or lists of text) with break opportunities inside over-long words."""
+    if isinstance(value, str):
+        return _WORD.sub(
+            lambda m: "\u200b".join(
+                m.group(0)[i : i + _PIECE] for i in range(0, len(m.group(0)), _PIECE)
+            ),
+            value,
+        )
+    if isinstance(value, (list, tuple)):
+        return [breakable(v) for v in value]
+    return value
+
+
+#: The text fields of a block, shown as text (paths and prose are left as they are).
+_TEXT_FIELDS = frozenset({"text", "caption", "header", "rows", "source"})
+
+
 def _block(block: Block, markup: dict[str, str]) -> dict[str, Any]:
     data: dict[str, Any] = {"kind": block.kind}
     for field in fields(block):
         value = getattr(block, field.name)
-        data[field.name] = _figure(value) if isinstance(value, Figure) else value
+        if isinstance(value, Figure):
+            value = _figure(value)
+        elif field.name in _TEXT_FIELDS and block.kind != "code":
+            value = breakable(value)
+        data[field.name] = value
     if isinstance(block, Figure):
         data = _figure(block)
     if block.kind == "prose":
