@@ -12,13 +12,16 @@ order and identical to a local run, because every task carries its own seed.
 ``check_dask_address`` refuses a malformed or unreachable scheduler address, a peer that
 is not a scheduler, and a scheduler no worker joins, with a ``ConfigError`` within a
 timeout, so a command can check ``--dask`` before it starts. A scheduler lost while
-the tasks run is a ``RunError``.
+the tasks run, or no worker connected to it for longer than the worker timeout (the
+command's ``--dask-timeout``), is a ``ClusterLost``: a ``RunError`` that unwinds like an
+interruption, so the finished tasks stay delivered and the run can be resumed.
 """
 
 from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import multiprocessing
 import os
 import re
@@ -86,12 +89,16 @@ def _watch_parent(parent_pid: int) -> None:
 
 
 def _worker_start(parent_pid: int) -> None:
-    """First code of every worker: leave Ctrl-C to the parent, and never outlive it.
+    """First code of every worker: leave Ctrl-C and SIGTERM to the parent, never outlive it.
 
-    The parent stops its workers on Ctrl-C or SIGTERM; if the parent is killed outright
-    (SIGKILL), the kernel's parent-death signal, or else a watcher thread, ends the worker.
+    Ctrl-C reaches the whole process group, and so does SIGTERM from Slurm or a container
+    runtime; the parent alone handles them, and kills its workers (``_stop_pool``), so a
+    worker never dies under the parent, which would then see a broken pool instead of the
+    signal. If the parent is killed outright (SIGKILL), the kernel's parent-death signal,
+    or else a watcher thread, ends the worker.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     try:
         import ctypes
 
@@ -105,11 +112,12 @@ def _worker_start(parent_pid: int) -> None:
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
     # On Ctrl-C or an error, do not wait for running tasks: their results would be dropped.
+    # The workers ignore SIGTERM (``_worker_start``), so they are killed.
     processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
-            process.terminate()
+            process.kill()
 
 
 #: Seconds to wait for a Dask scheduler to answer before the address is refused.
@@ -124,8 +132,8 @@ def run_tasks(
     workers: int = 1,
     on_result: Callable[[int, R], Any] | None = None,
     dask_address: str | None = None,
-    dask_timeout_s: float = DASK_TIMEOUT_S,
-    dask_worker_timeout_s: float = DASK_WORKER_TIMEOUT_S,
+    dask_timeout_s: float | None = None,
+    dask_worker_timeout_s: float | None = None,
 ) -> list[R]:
     """Apply ``fn`` to every payload; return the results in payload order.
 
@@ -385,6 +393,61 @@ def check_dask_address(
         )
     if reason is not None:
         raise ConfigError("dask", DASK_ACCEPTS, f"{address}: {reason}")
+    _CHECKED[address.strip()] = (float(timeout_s), float(worker_timeout_s))
+
+
+#: The timeouts each accepted address was last checked with: a command checks ``--dask``
+#: with its ``--dask-timeout`` before it starts, and its tasks then run with the same.
+_CHECKED: dict[str, tuple[float, float]] = {}
+
+
+class ClusterLost(RunError, KeyboardInterrupt):
+    """The Dask cluster went away mid-run: its scheduler, or every worker for too long.
+
+    A ``RunError`` (exit 1) that unwinds like an interruption, past any ``except
+    Exception``, to where a command keeps its finished trials and names ``--resume``.
+    """
+
+
+#: Seconds between two questions to the scheduler about its workers while tasks run.
+_WORKER_POLL_S = 0.5
+#: Seconds to wait for the scheduler's answer to one such question.
+_WORKER_QUERY_S = 5.0
+#: Seconds to sleep while no task has finished (a finished one wakes nothing: polled).
+_IDLE_S = 0.05
+
+
+class _WorkerWatch:
+    """Counts the scheduler's workers while tasks run; says when none was seen for too long."""
+
+    def __init__(self, client: Any, timeout_s: float) -> None:
+        self.client = client
+        self.timeout_s = timeout_s
+        self.asked = -math.inf
+        self.none_since: float | None = None
+
+    def workers(self) -> int | None:
+        """The number of workers the scheduler knows, or None when it does not answer."""
+        try:
+            identity = self.client.sync(
+                self.client.scheduler.identity, n_workers=0, callback_timeout=_WORKER_QUERY_S
+            )
+        except Exception:  # no answer, or the connection is gone (then the futures say so)
+            return None
+        return _worker_count(identity) if isinstance(identity, dict) else None
+
+    def expired(self) -> bool:
+        """Whether no worker has been connected for longer than the timeout (asks at most
+        every ``_WORKER_POLL_S`` seconds)."""
+        now = time.monotonic()
+        if now - self.asked >= _WORKER_POLL_S:
+            count = self.workers()
+            self.asked = now = time.monotonic()
+            if count is not None and count > 0:
+                self.none_since = None
+            elif count == 0 and self.none_since is None:
+                self.none_since = now
+        return self.none_since is not None and now - self.none_since > self.timeout_s
 
 
 def _task_key(fn: Callable[..., Any], i: int, payload: Any) -> str:
@@ -399,8 +462,8 @@ def run_on_dask(
     payloads: Sequence[T],
     address: str,
     on_result: Callable[[int, R], Any] | None = None,
-    timeout_s: float = DASK_TIMEOUT_S,
-    worker_timeout_s: float = DASK_WORKER_TIMEOUT_S,
+    timeout_s: float | None = None,
+    worker_timeout_s: float | None = None,
 ) -> list[R]:
     """``run_tasks`` on the Dask scheduler at ``address``: one task per payload.
 
@@ -410,10 +473,16 @@ def run_on_dask(
     in payload order; ``on_result`` sees each as it arrives. A task that raises
     re-raises here, after the other tasks are cancelled; on Ctrl-C (or any error) the
     outstanding tasks are cancelled too, and results already handed to ``on_result``
-    stay delivered. A scheduler lost while running is a ``RunError``, in one line.
+    stay delivered. A scheduler lost while running, or no worker connected to it for
+    longer than ``worker_timeout_s`` (a worker that joins within it lets the tasks go
+    on), is a ``ClusterLost``, in one line. A timeout left at None is the one the
+    address was last checked with (a command's ``--dask-timeout``), else the default.
     """
     if not payloads:
         return []
+    checked = _CHECKED.get(address.strip(), (DASK_TIMEOUT_S, DASK_WORKER_TIMEOUT_S))
+    timeout_s = checked[0] if timeout_s is None else timeout_s
+    worker_timeout_s = checked[1] if worker_timeout_s is None else worker_timeout_s
     check_dask_address(address, timeout_s, worker_timeout_s)
     distributed = _import_distributed(address)
     results: list[Any] = [None] * len(payloads)
@@ -424,11 +493,11 @@ def run_on_dask(
             raise RunError(f"cannot connect to the Dask scheduler at {address}: {exc}") from exc
         pending: dict[Any, int] = {}
 
-        def lost() -> RunError:
-            return RunError(
-                f"lost the Dask scheduler at {address} with {len(pending)} of "
-                f"{len(payloads)} tasks unfinished"
-            )
+        def unfinished() -> str:
+            return f"{len(pending)} of {len(payloads)} tasks unfinished"
+
+        def lost() -> ClusterLost:
+            return ClusterLost(f"lost the Dask scheduler at {address} with {unfinished()}")
 
         try:
             try:
@@ -437,20 +506,31 @@ def run_on_dask(
                     pending[future] = i
             except (OSError, distributed.comm.CommClosedError) as exc:
                 raise lost() from exc
-            for future in distributed.as_completed(list(pending), loop=client.loop):
-                # The client cancels every future when the scheduler goes away; a task
-                # that raised is in state "error" and re-raises its own exception below.
-                if future.cancelled():
-                    raise lost()
-                i = pending.pop(future)
-                try:
-                    results[i] = future.result()
-                except CancelledError as exc:  # cancelled between the check and here
-                    pending[future] = i
-                    raise lost() from exc
-                future.release()  # the cluster may drop the result now
-                if on_result is not None:
-                    on_result(i, results[i])
+            finished = distributed.as_completed(list(pending), loop=client.loop)
+            watch = _WorkerWatch(client, worker_timeout_s)
+            while not finished.is_empty():
+                batch = finished.next_batch(block=False)
+                if not batch:
+                    if watch.expired():
+                        raise ClusterLost(
+                            f"no worker connected to the Dask scheduler at {address} for "
+                            f"{worker_timeout_s:g} s, with {unfinished()}"
+                        )
+                    time.sleep(_IDLE_S)
+                for future in batch:
+                    # The client cancels every future when the scheduler goes away; a task
+                    # that raised is in state "error" and re-raises its own exception below.
+                    if future.cancelled():
+                        raise lost()
+                    i = pending.pop(future)
+                    try:
+                        results[i] = future.result()
+                    except CancelledError as exc:  # cancelled between the check and here
+                        pending[future] = i
+                        raise lost() from exc
+                    future.release()  # the cluster may drop the result now
+                    if on_result is not None:
+                        on_result(i, results[i])
         except BaseException:
             if pending:
                 try:

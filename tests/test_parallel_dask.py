@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -510,3 +511,206 @@ def test_a_dask_worker_is_not_a_scheduler(dask_scheduler: str) -> None:
     with pytest.raises(ConfigError) as info:
         check_dask_address(worker, timeout_s=5)
     assert "not a Dask scheduler" in info.value.message()
+
+
+# ----------------------------------------------------------------------------- lost workers
+
+
+@pytest.mark.slow
+@_BUSY_PORT
+def test_no_worker_for_longer_than_the_timeout_is_cluster_lost() -> None:
+    from orlcli.parallel import ClusterLost
+
+    delivered: list[int] = []
+    with _idle_cluster() as local:
+        local.scale(1)
+        local.wait_for_workers(1, timeout=30)
+
+        def retire_after_the_first(i: int, _r: object) -> None:
+            delivered.append(i)
+            if len(delivered) == 1:
+                local.scale(0)
+
+        started = time.monotonic()
+        with pytest.raises(ClusterLost) as info:
+            run_tasks(
+                time.sleep,
+                [0.2] * 20,
+                on_result=retire_after_the_first,
+                dask_address=local.scheduler_address,
+                dask_worker_timeout_s=1,
+            )
+        assert time.monotonic() - started < 1 + 10
+    assert isinstance(info.value, RunError) and isinstance(info.value, KeyboardInterrupt)
+    message = str(info.value)
+    assert message.startswith(
+        f"no worker connected to the Dask scheduler at {local.scheduler_address} for 1 s"
+    )
+    assert message.endswith(" of 20 tasks unfinished")
+    assert 1 <= len(delivered) < 20
+
+
+def _dask(*argv: str, log: Any) -> subprocess.Popen:
+    """``dask scheduler`` or ``dask worker`` in a process group of its own."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "dask", *argv],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+
+
+class _RealCluster:
+    """A ``dask scheduler`` process on loopback and the ``dask worker`` processes started."""
+
+    def __init__(self, directory) -> None:
+        self.directory = directory
+        self.log = open(directory / "cluster.log", "ab")  # noqa: SIM115 - closed in close()
+        file = directory / "scheduler.json"
+        self.processes = [
+            _dask(
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(file),
+                log=self.log,
+            )
+        ]
+        deadline = time.monotonic() + 60
+        while not (file.exists() and file.read_text().strip().endswith("}")):
+            assert self.processes[0].poll() is None, "dask scheduler ended"
+            assert time.monotonic() < deadline, "no dask scheduler within 60 s"
+            time.sleep(0.1)
+        import json
+
+        self.address = json.loads(file.read_text())["address"]
+
+    def start_worker(self) -> subprocess.Popen:
+        worker = _dask(
+            "worker",
+            self.address,
+            "--nthreads",
+            "1",
+            "--no-nanny",
+            "--no-dashboard",
+            "--host",
+            "127.0.0.1",
+            log=self.log,
+        )
+        self.processes.append(worker)
+        return worker
+
+    def kill(self, process: subprocess.Popen) -> None:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait(timeout=30)
+
+    def close(self) -> None:
+        for process in reversed(self.processes):
+            if process.poll() is None:
+                self.kill(process)
+        self.log.close()
+
+
+@pytest.fixture
+def real_cluster(tmp_path) -> Iterator[_RealCluster]:
+    cluster = _RealCluster(tmp_path)
+    try:
+        yield cluster
+    finally:
+        cluster.close()
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory) -> Any:
+    """The slow sweep, uninterrupted, on local processes: what every Dask run must equal."""
+    from orltest import run_orl
+
+    out = tmp_path_factory.mktemp("local") / "run"
+    result = run_orl(*_sweep("--workers", "2", "--out", str(out), slow=True))
+    assert result.returncode == 0, result.stderr
+    return out
+
+
+def _same_outputs(out, reference) -> None:
+    from orltest import load_summary
+
+    summary = load_summary(reference)
+    csvs = [name for name in summary["files"] if name.endswith(".csv")]
+    assert "trials.csv" in csvs
+    for name in csvs:
+        assert (out / name).read_bytes() == (reference / name).read_bytes(), name
+    assert load_summary(out)["results"] == summary["results"]
+
+
+def _start_and_lose_the_worker(cluster: _RealCluster, out, timeout: str) -> subprocess.Popen:
+    """orl on the cluster's one worker; once a trial is logged, that worker is killed."""
+    from orltest import orl_command
+
+    worker = cluster.start_worker()
+    check_dask_address(cluster.address, timeout_s=10, worker_timeout_s=60)  # it joined
+    argv = _sweep(
+        "--dask", cluster.address, "--dask-timeout", timeout, "--out", str(out), slow=True
+    )
+    run = subprocess.Popen(
+        [*orl_command(), *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    log = out / "trials.jsonl"
+    deadline = time.monotonic() + 120
+    while not (log.exists() and '"kind":"trial"' in log.read_text()):
+        assert run.poll() is None, run.communicate()
+        assert time.monotonic() < deadline, "no finished trial within 120 s"
+        time.sleep(0.05)
+    cluster.kill(worker)
+    return run
+
+
+@pytest.mark.slow
+def test_the_only_worker_lost_stops_after_the_timeout_and_resume_finishes_locally(
+    real_cluster: _RealCluster, local_run, tmp_path
+) -> None:
+    from orltest import run_orl
+
+    out = tmp_path / "lost"
+    run = _start_and_lose_the_worker(real_cluster, out, "4")
+    try:
+        lost_at = time.monotonic()
+        _, stderr = run.communicate(timeout=120)
+        waited = time.monotonic() - lost_at
+    finally:
+        run.kill()
+    assert run.returncode == 1, stderr
+    assert 4 <= waited < 4 + 6, waited
+    (line,) = stderr.strip().splitlines()
+    address = real_cluster.address
+    assert re.fullmatch(
+        f"orl doublepole: error: no worker connected to the Dask scheduler at {re.escape(address)} "
+        f"for 4 s, with [0-9]+ of 12 tasks unfinished; finished work was kept; "
+        f"resume with: orl doublepole --resume {re.escape(str(out))}",
+        line,
+    ), line
+    kept = (out / "trials.jsonl").read_text().count('"kind":"trial"')
+    assert 1 <= kept < 12
+
+    resumed = run_orl("doublepole", "--no-plots", "-q", "--workers", "2", "--resume", str(out))
+    assert resumed.returncode == 0, resumed.stderr
+    _same_outputs(out, local_run)
+
+
+@pytest.mark.slow
+def test_a_worker_that_joins_within_the_timeout_lets_the_run_finish(
+    real_cluster: _RealCluster, local_run, tmp_path
+) -> None:
+    out = tmp_path / "rejoined"
+    run = _start_and_lose_the_worker(real_cluster, out, "60")
+    try:
+        real_cluster.start_worker()
+        _, stderr = run.communicate(timeout=180)
+    finally:
+        run.kill()
+    assert run.returncode == 0, stderr
+    assert stderr == ""
+    _same_outputs(out, local_run)

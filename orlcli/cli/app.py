@@ -52,8 +52,72 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread so it unwinds like Ctrl-C (finished work is kept)."""
 
 
-def _on_sigterm(_signum: int, _frame: Any) -> None:
-    raise Terminated()
+#: The module whose Python code a numba-compiled function's wrapper calls back into.
+_NUMBA_CALLBACKS = "numba.core.serialize"
+
+
+def _in_compiled_call(frame: Any) -> bool:
+    """Does ``frame`` run on behalf of a numba-compiled function, as it returns its result?
+
+    To box a result (a NamedTuple, say), numba's wrapper unpickles its class through
+    ``numba.core.serialize`` and calls what comes back without checking it: an exception
+    raised there makes it call NULL, a segfault. C frames do not show, so the callback is
+    found among the Python frames below the handler.
+    """
+    while frame is not None:
+        if frame.f_globals.get("__name__") == _NUMBA_CALLBACKS:
+            return True
+        frame = frame.f_back
+    return False
+
+
+#: The signal whose exception waits for a compiled function's callback to return, if any.
+_pending: dict[str, Any] = {}
+
+
+def _signal_error(signum: int) -> KeyboardInterrupt:
+    return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def _raise_once_outside(frame: Any, _event: str, _arg: Any) -> None:
+    """A profile function, called at every call and return: raise once out of the callback."""
+    if _pending and not _in_compiled_call(frame):
+        sys.setprofile(_pending.pop("profile", None))
+        raise _signal_error(_pending.pop("signum"))
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    """SIGTERM raises ``Terminated``, SIGINT ``KeyboardInterrupt``, where raising is safe.
+
+    Inside a compiled function's callback the exception waits: a profile function raises
+    it at the first call or return outside the callback (microseconds later). Raising it
+    from here would crash the process; marking the signal as pending again would run this
+    handler again at once, still inside.
+    """
+    if not _in_compiled_call(frame):
+        if _pending:
+            sys.setprofile(_pending.pop("profile", None))
+            _pending.clear()
+        raise _signal_error(signum)
+    if not _pending:
+        _pending["profile"] = sys.getprofile()
+        sys.setprofile(_raise_once_outside)
+    _pending["signum"] = signum
+
+
+def _terminated_while_exiting(_signum: int, _frame: Any) -> None:
+    """SIGTERM once the command has returned, as Python shuts down: exit at once, with 143.
+
+    The command's handler is gone by then, and the interpreter takes a few tenths of a
+    second more to exit, which a SIGTERM would otherwise end silently, as killed by it.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):  # closed, or gone at shutdown
+            pass
+    os.write(2, f"{OrlGroup.prefix}: terminated (SIGTERM); finished work was kept\n".encode())
+    os._exit(EXIT_SIGTERM)
 
 
 def _interruption(error: BaseException | None) -> BaseException | None:
@@ -64,14 +128,24 @@ def _interruption(error: BaseException | None) -> BaseException | None:
 
 
 def _interrupted(prefix: str, error: BaseException | None) -> int:
+    """Say how the run was cut short, in one line, and return its exit code.
+
+    An ``OrlError`` that unwinds like an interruption (``orlcli.parallel.ClusterLost``: the
+    cluster went away) is a failed run, exit 1, whose finished trials were kept too.
+    """
     cause = _interruption(error)
-    how = "terminated (SIGTERM)" if isinstance(cause, Terminated) else "interrupted"
+    if isinstance(cause, OrlError):
+        how, code = f"error: {' '.join(str(cause).split())}", 1
+    elif isinstance(cause, Terminated):
+        how, code = "terminated (SIGTERM)", EXIT_SIGTERM
+    else:
+        how, code = "interrupted", EXIT_SIGINT
     line = f"{prefix}: {how}; finished work was kept"
     resume = getattr(cause, "resume_command", None)
     if resume:
         line += f"; resume with: {resume}"
     print(line, file=sys.stderr)
-    return EXIT_SIGTERM if isinstance(cause, Terminated) else EXIT_SIGINT
+    return code
 
 
 class OrlGroup(TyperGroup):
@@ -79,6 +153,8 @@ class OrlGroup(TyperGroup):
 
     #: The interrupt of the running command: Typer turns it into a bare exit code 130.
     _interruption: KeyboardInterrupt | None = None
+    #: How the last command's error lines begin ("orl riverswim").
+    prefix = "orl"
 
     def invoke(self, ctx: Any) -> Any:
         try:
@@ -93,10 +169,16 @@ class OrlGroup(TyperGroup):
         subcommand = next((a for a in argv if not a.startswith("-")), None)
         program = prog_name or "orl"
         prefix = f"{program} {subcommand}" if subcommand in self.commands else program
+        OrlGroup.prefix = prefix
         if subcommand in self.commands:
             record_invocation(argv[argv.index(subcommand) + 1 :])
         in_main_thread = threading.current_thread() is threading.main_thread()
-        previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
+        previous = {}
+        if in_main_thread:
+            for signum in (signal.SIGTERM, signal.SIGINT):
+                # an ignored SIGINT (a background job of a script) stays ignored
+                if signal.getsignal(signum) is not signal.SIG_IGN:
+                    previous[signum] = signal.signal(signum, _on_signal)
         self._interruption = None
         try:
             code = super().main(args=args, prog_name=program, standalone_mode=False, **extra)
@@ -128,8 +210,8 @@ class OrlGroup(TyperGroup):
             _error_line(prefix, f"internal error: {type(error).__name__}: {error}{hint}")
             code = EXIT_INTERNAL
         finally:
-            if in_main_thread:
-                signal.signal(signal.SIGTERM, previous)
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
         sys.exit(code if isinstance(code, int) else 0)
 
 
@@ -183,4 +265,5 @@ _register()
 
 def main() -> None:
     """Console-script entry point."""
+    signal.signal(signal.SIGTERM, _terminated_while_exiting)  # in force after the command
     app(prog_name="orl")
