@@ -143,7 +143,8 @@ def run_tasks(
     finished, also those that finished just before an interruption.
 
     With ``dask_address`` (``tcp://HOST:PORT``) the tasks run on that Dask scheduler's
-    workers and ``workers`` is ignored; see ``run_on_dask``.
+    workers and ``workers`` is ignored; see ``run_on_dask`` (and its timeouts, which left
+    at None are those the address was last checked with).
     """
     if dask_address is not None:
         return run_on_dask(
@@ -363,6 +364,11 @@ def _probe_within(
     return outcome["reason"]
 
 
+#: The timeouts each accepted address was last checked with: a command checks ``--dask``
+#: with its ``--dask-timeout`` before it starts, and its tasks then run with the same.
+_CHECKED: dict[str, tuple[float, float]] = {}
+
+
 def check_dask_address(
     address: str,
     timeout_s: float = DASK_TIMEOUT_S,
@@ -394,11 +400,6 @@ def check_dask_address(
     if reason is not None:
         raise ConfigError("dask", DASK_ACCEPTS, f"{address}: {reason}")
     _CHECKED[address.strip()] = (float(timeout_s), float(worker_timeout_s))
-
-
-#: The timeouts each accepted address was last checked with: a command checks ``--dask``
-#: with its ``--dask-timeout`` before it starts, and its tasks then run with the same.
-_CHECKED: dict[str, tuple[float, float]] = {}
 
 
 class ClusterLost(RunError, KeyboardInterrupt):
@@ -506,7 +507,10 @@ def run_on_dask(
                     pending[future] = i
             except (OSError, distributed.comm.CommClosedError) as exc:
                 raise lost() from exc
-            finished = distributed.as_completed(list(pending), loop=client.loop)
+            # The results are fetched in the background: a result lost with its worker
+            # before it reached us is computed again by the next worker, and meanwhile this
+            # loop goes on watching for one.
+            finished = distributed.as_completed(list(pending), loop=client.loop, with_results=True)
             watch = _WorkerWatch(client, worker_timeout_s)
             while not finished.is_empty():
                 batch = finished.next_batch(block=False)
@@ -517,17 +521,15 @@ def run_on_dask(
                             f"{worker_timeout_s:g} s, with {unfinished()}"
                         )
                     time.sleep(_IDLE_S)
-                for future in batch:
+                for future, result in batch:
                     # The client cancels every future when the scheduler goes away; a task
-                    # that raised is in state "error" and re-raises its own exception below.
-                    if future.cancelled():
+                    # that raised is in state "error" and re-raises its own exception.
+                    if future.cancelled() or isinstance(result, CancelledError):
                         raise lost()
+                    if future.status == "error":
+                        future.result()
                     i = pending.pop(future)
-                    try:
-                        results[i] = future.result()
-                    except CancelledError as exc:  # cancelled between the check and here
-                        pending[future] = i
-                        raise lost() from exc
+                    results[i] = result
                     future.release()  # the cluster may drop the result now
                     if on_result is not None:
                         on_result(i, results[i])

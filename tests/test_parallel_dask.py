@@ -1,4 +1,5 @@
-"""The Dask path of the trial executor, on the session's real ``LocalCluster`` on loopback.
+"""The Dask path of the trial executor, on the session's real ``LocalCluster`` on loopback,
+and on real ``dask scheduler`` and ``dask worker`` processes that a test can kill.
 
 Task functions come from importable modules (``orlcli`` or the standard library):
 functions of this test module cannot be pickled under ``--import-mode=importlib``.
@@ -8,6 +9,7 @@ Every test here that talks to a cluster or a subprocess is ``slow``.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 import re
@@ -418,6 +420,7 @@ def test_a_scheduler_lost_mid_run_gives_one_line_and_exit_1(doomed_scheduler, tm
     assert run.returncode == 1, stderr
     (line,) = stderr.strip().splitlines()
     assert line.startswith(f"orl doublepole: error: lost the Dask scheduler at {address} with ")
+    assert line.endswith(f"; finished work was kept; resume with: orl doublepole --resume {out}")
     assert '"kind":"trial"' in log.read_text()  # the finished trials stay for --resume
 
 
@@ -550,6 +553,19 @@ def test_no_worker_for_longer_than_the_timeout_is_cluster_lost() -> None:
     assert 1 <= len(delivered) < 20
 
 
+def test_a_lost_cluster_is_one_line_exit_1_and_the_resume_hint(capsys) -> None:
+    from orlcli.cli.app import _interrupted
+    from orlcli.parallel import ClusterLost
+
+    lost = ClusterLost("no worker connected to the Dask scheduler at tcp://127.0.0.1:1 for 4 s")
+    lost.resume_command = "orl doublepole --resume runs/x"  # as the command sets it
+    assert _interrupted("orl doublepole", lost) == 1
+    assert capsys.readouterr().err == (
+        "orl doublepole: error: no worker connected to the Dask scheduler at tcp://127.0.0.1:1 "
+        "for 4 s; finished work was kept; resume with: orl doublepole --resume runs/x\n"
+    )
+
+
 def _dask(*argv: str, log: Any) -> subprocess.Popen:
     """``dask scheduler`` or ``dask worker`` in a process group of its own."""
     return subprocess.Popen(
@@ -585,8 +601,6 @@ class _RealCluster:
             assert self.processes[0].poll() is None, "dask scheduler ended"
             assert time.monotonic() < deadline, "no dask scheduler within 60 s"
             time.sleep(0.1)
-        import json
-
         self.address = json.loads(file.read_text())["address"]
 
     def start_worker(self) -> subprocess.Popen:
@@ -705,7 +719,7 @@ def test_a_worker_that_joins_within_the_timeout_lets_the_run_finish(
     real_cluster: _RealCluster, local_run, tmp_path
 ) -> None:
     out = tmp_path / "rejoined"
-    run = _start_and_lose_the_worker(real_cluster, out, "60")
+    run = _start_and_lose_the_worker(real_cluster, out, "20")
     try:
         real_cluster.start_worker()
         _, stderr = run.communicate(timeout=180)

@@ -108,15 +108,16 @@ def _on_signal(signum: int, frame: Any) -> None:
 def _terminated_while_exiting(_signum: int, _frame: Any) -> None:
     """SIGTERM once the command has returned, as Python shuts down: exit at once, with 143.
 
-    The command's handler is gone by then, and the interpreter takes a few tenths of a
-    second more to exit, which a SIGTERM would otherwise end silently, as killed by it.
+    The command's handler is gone by then. This one covers the part of the shutdown that
+    runs Python (joining threads, atexit functions), so that a shutdown waiting on a thread
+    still ends at once; in the last part, which runs none, SIGTERM kills as usual.
     """
-    for stream in (sys.stdout, sys.stderr):
-        try:
+    try:
+        for stream in (sys.stdout, sys.stderr):
             stream.flush()
-        except (AttributeError, OSError, ValueError):  # closed, or gone at shutdown
-            pass
-    os.write(2, f"{OrlGroup.prefix}: terminated (SIGTERM); finished work was kept\n".encode())
+        os.write(2, f"{OrlGroup.prefix}: terminated (SIGTERM); finished work was kept\n".encode())
+    except (AttributeError, OSError, ValueError):  # closed, or gone at shutdown
+        pass
     os._exit(EXIT_SIGTERM)
 
 

@@ -131,29 +131,29 @@ def execute(
             ConsoleProgress(enabled=True).note(
                 f"seed {config.seed}, drawn; pass --seed {config.seed} to repeat"
             )
-        with ConsoleProgress(enabled=not quiet) as progress:
-            ctx = RunContext(command, run_dir, common, config, progress, resume_dir)
-            try:
+        try:
+            with ConsoleProgress(enabled=not quiet) as progress:
+                ctx = RunContext(command, run_dir, common, config, progress, resume_dir)
                 result = run(ctx)
-            except KeyboardInterrupt as interruption:
-                if LOG_NAME in run_dir.files:  # a sweep: its finished trials are in the log
-                    interruption.resume_command = (  # type: ignore[attr-defined]
-                        f"orl {command} --resume {run_dir.path}"
-                    )
-                raise
-        write_result(run_dir, result, figures if common.plots else None)
-        files = [*run_dir.files, "summary.json"]
-        wall = time.perf_counter() - started
-        summary = build_summary(
-            command,
-            config,
-            config.seed,
-            result.results(),
-            files,
-            wall,
-            started=started_at,
-            argv=["orl", command, *invocation()],
-        )
+            write_result(run_dir, result, figures if common.plots else None)
+            files = [*run_dir.files, "summary.json"]
+            wall = time.perf_counter() - started
+            summary = build_summary(
+                command,
+                config,
+                config.seed,
+                result.results(),
+                files,
+                wall,
+                started=started_at,
+                argv=["orl", command, *invocation()],
+            )
+        except KeyboardInterrupt as interruption:  # Ctrl-C, SIGTERM, a lost Dask cluster
+            if LOG_NAME in run_dir.files:  # a sweep: its finished trials are in the log
+                interruption.resume_command = (  # type: ignore[attr-defined]
+                    f"orl {command} --resume {run_dir.path}"
+                )
+            raise
         if common.config is not None:  # --config: the file and the options it set
             summary["config_file"] = common.config.record()
         run_dir.commit(force=common.force)

@@ -261,7 +261,8 @@ DASK_TIMEOUT_DEFAULT = 30.0
 DaskTimeoutOption = option(
     float,
     "With --dask: seconds to wait for the scheduler to answer and for a worker to "
-    "join it before giving up (exit 2).",
+    "join it before giving up (exit 2), and, while the trials run, how long the cluster "
+    "may have no worker before the run stops (exit 1; --resume continues it).",
     "--dask-timeout",
     parser=parse_seconds,
 )
