@@ -21,9 +21,14 @@ FORMATS = ("html", "md", "pdf")
 def parse_formats(text: str) -> list[str]:
     """``html,md,pdf`` or any non-empty subset of it, in any order."""
     chosen = [part.strip().lower() for part in text.split(",")]
-    if any(part not in FORMATS for part in chosen):
+    unknown = [part for part in chosen if part not in FORMATS]
+    if unknown:
+        import difflib
+
+        close = difflib.get_close_matches(unknown[0], FORMATS, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
         raise typer.BadParameter(
-            f"{text!r} is not a comma-separated list of {', '.join(FORMATS)}",
+            f"accepts a comma-separated list of {', '.join(FORMATS)} (got {unknown[0]!r}{hint})",
             param_hint="--format",
         )
     return chosen

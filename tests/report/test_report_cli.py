@@ -62,7 +62,7 @@ def test_regenerating_in_place_gives_the_same_files(gauss_run: Path, copy_of) ->
     ("arguments", "message"),
     [
         (["report", "{missing}"], "DIR: expected a run directory holding summary.json"),
-        (["report", "{run}", "--format", "html,docx"], "--format: 'html,docx' is not"),
+        (["report", "{run}", "--format", "html,docx"], "--format: accepts a comma-separated list"),
         (["report", "{run}", "--format", ""], "--format"),
     ],
 )
