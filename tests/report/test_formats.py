@@ -164,7 +164,9 @@ def test_markdown_links_resolve(assignment_run: Path) -> None:
     markdown = (assignment_run / "report.md").read_text()
     targets = re.findall(r"\]\(([^)\s]+)\)", markdown)
     anchors = set(re.findall(r'<a id="([^"]+)"></a>', markdown))
-    files = [t for t in targets if not t.startswith("#")]
+    files = [t for t in targets if not t.startswith("#") and not t.endswith(".csv")]
+    tables = [t for t in targets if t.endswith(".csv")]  # a table links the CSV it shows
+    assert {"part1_2-neuroevo/trials.csv", "part3-shape/values.csv"} <= set(tables)
     pngs = [
         f for p in PARTS for f in summary_of(assignment_run, p.name)["files"] if f.endswith(".png")
     ]
