@@ -32,7 +32,8 @@ def episodes():
     cart = cartpole_episode(balancer, False, 7)
     double = doublepole_episode(np.array(dp.THETA_STAR))
     print(f"episodes (kernels): {time.perf_counter() - started:.3f} s", file=sys.stderr)
-    assert cart.length == 500 and double.length == 1000
+    assert cart.length == 500
+    assert double.length == 1000
     return {"cartpole": cart, "doublepole": double}
 
 

@@ -31,7 +31,8 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import CancelledError, Future, ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
+from multiprocessing.process import BaseProcess
 from typing import Any, TypeVar
 
 from orlcli.errors import ConfigError, RunError, check_range
@@ -110,10 +111,9 @@ def _worker_start(parent_pid: int) -> None:
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
 
 
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
+def _stop_pool(pool: ProcessPoolExecutor, processes: Sequence[BaseProcess]) -> None:
     # On Ctrl-C or an error, do not wait for running tasks: their results would be dropped.
     # The workers ignore SIGTERM (``_worker_start``), so they are killed.
-    processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
@@ -160,10 +160,14 @@ def run_tasks(
     context = multiprocessing.get_context("spawn")
     n_proc = min(workers, len(payloads))
     with _single_threaded_children():
+        others = set(multiprocessing.active_children())
         pool = ProcessPoolExecutor(
             n_proc, mp_context=context, initializer=_worker_start, initargs=(os.getpid(),)
         )
         pending: dict[Future, int] = {pool.submit(fn, p): i for i, p in enumerate(payloads)}
+        # The pool keeps its processes to itself; it starts them as tasks are submitted,
+        # never after the last one, so the children new since then are all of them.
+        processes = [p for p in multiprocessing.active_children() if p not in others]
 
     def collect(future: Future) -> None:
         i = pending.pop(future)
@@ -180,7 +184,7 @@ def run_tasks(
         for future in [f for f in pending if f.done() and not f.cancelled()]:
             if future.exception() is None:
                 collect(future)
-        _stop_pool(pool)
+        _stop_pool(pool, processes)
         raise
     pool.shutdown(wait=True)
     return results
@@ -307,10 +311,8 @@ async def _probe(
         why = f"{NOT_A_SCHEDULER} (it closed the connection)"
     finally:
         writer.close()
-        try:
+        with suppress(OSError):
             await writer.wait_closed()
-        except OSError:
-            pass
     if why is not None:
         return why
     # Then ask for its identity (a worker speaks the same protocol), and wait for a
@@ -535,10 +537,8 @@ def run_on_dask(
                         on_result(i, results[i])
         except BaseException:
             if pending:
-                try:
+                with suppress(Exception):  # the connection may be gone; closing below still runs
                     client.cancel(list(pending))
-                except Exception:  # the connection may be gone; closing below still runs
-                    pass
             raise
         finally:
             pending.clear()

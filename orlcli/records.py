@@ -65,17 +65,27 @@ class Table:
 
 # ----------------------------------------------------------------------------- JSON
 
+#: ``field(metadata=UNRECORDED)`` keeps a field out of ``to_json`` (and so out of
+#: summary.json and the trial log): for a value another field already names, such as the
+#: model read from the file whose path is recorded.
+UNRECORDED = types.MappingProxyType({"recorded": False})
+
+
+def _recorded(record: Any) -> list[dataclasses.Field]:
+    return [f for f in dataclasses.fields(record) if f.metadata.get("recorded", True)]
+
 
 def to_json(value: Any, *, resolved: bool = False) -> Any:
     """Plain JSON values of a record (fields by name), enum, path, tuple, dict or numpy value.
 
     Non-finite floats become None, which ``from_json`` turns back into NaN only when
     the field is a plain float (so use ``float | None`` where None means "undefined").
+    A field marked ``UNRECORDED`` is left out (and ``from_json`` leaves it at its default).
     With ``resolved`` (summary.json's ``config``), a record also gives the derived values
     its class lists in ``RESOLVED`` (defaults resolved from other fields), after its fields.
     """
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        names = [f.name for f in dataclasses.fields(value)]
+        names = [f.name for f in _recorded(value)]
         if resolved:
             names += getattr(value, "RESOLVED", ())
         return {name: to_json(getattr(value, name), resolved=resolved) for name in names}
@@ -146,11 +156,7 @@ def from_json(hint: Any, data: Any) -> Any:
         if not isinstance(data, dict):
             raise TypeError(f"expected an object for {hint.__name__}")
         hints = _hints(hint)
-        values = {
-            f.name: from_json(hints[f.name], data[f.name])
-            for f in dataclasses.fields(hint)
-            if f.init
-        }
+        values = {f.name: from_json(hints[f.name], data[f.name]) for f in _recorded(hint) if f.init}
         return hint(**values)
     if isinstance(hint, type) and issubclass(hint, enum.Enum):
         return hint(data)

@@ -9,34 +9,35 @@ deterministic functions of the data (the bootstrap uses a fixed internal seed).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: The bootstrap's resampling stream is fixed, so an interval depends on the data alone.
 BOOTSTRAP_SEED = 20080913
 BOOTSTRAP_RESAMPLES = 9999
 
 
-def t_band(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def t_band(values: ArrayLike, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean over axis 0 and the ends of its Student-t interval, per column.
 
     With fewer than two rows the band collapses onto the mean.
     """
     from scipy import stats
 
-    values = np.asarray(values, dtype=float)
-    mean = values.mean(axis=0)
-    n = values.shape[0]
+    rows = np.asarray(values, dtype=float)
+    mean = rows.mean(axis=0)
+    n = rows.shape[0]
     if n < 2:
         return mean, np.array(mean, copy=True), np.array(mean, copy=True)
-    half = stats.t.ppf(0.5 + level / 2, n - 1) * values.std(axis=0, ddof=1) / math.sqrt(n)
+    half = stats.t.ppf(0.5 + level / 2, n - 1) * rows.std(axis=0, ddof=1) / math.sqrt(n)
     return mean, mean - half, mean + half
 
 
 def t_interval(
-    values: Sequence[float],
+    values: ArrayLike,
     level: float = 0.95,
     support: tuple[float, float] | None = None,
 ) -> tuple[float, float] | None:
@@ -45,17 +46,17 @@ def t_interval(
     ``support`` is the range the mean can take (say, 0..500 steps): the interval is
     intersected with it, which keeps its coverage and drops impossible values.
     """
-    values = np.asarray(values, dtype=float)
-    if values.size < 2:
+    sample = np.asarray(values, dtype=float)
+    if sample.size < 2:
         return None
-    _, low, high = t_band(values, level)
-    low, high = float(low), float(high)
+    _, lows, highs = t_band(sample, level)
+    low, high = float(lows), float(highs)
     if support is not None:
         low, high = max(low, support[0]), min(high, support[1])
     return low, high
 
 
-def median_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float] | None:
+def median_interval(values: ArrayLike, level: float = 0.95) -> tuple[float, float] | None:
     """Distribution-free interval [x_(j), x_(n+1-j)] for the median.
 
     ``j`` is the largest rank with P(Binomial(n, 1/2) < j) <= (1 - level)/2, so
@@ -73,9 +74,7 @@ def median_interval(values: Sequence[float], level: float = 0.95) -> tuple[float
     return float(ordered[j - 1]), float(ordered[n - j])
 
 
-def bootstrap_mean_interval(
-    values: Sequence[float], level: float = 0.95
-) -> tuple[float, float] | None:
+def bootstrap_mean_interval(values: ArrayLike, level: float = 0.95) -> tuple[float, float] | None:
     """BCa bootstrap interval of the mean: stays inside the data's range for skewed samples.
 
     A t-interval of evaluations-to-solve can reach below zero when one trial is
@@ -84,11 +83,11 @@ def bootstrap_mean_interval(
     """
     from scipy import stats
 
-    values = np.asarray(values, dtype=float)
-    if np.unique(values).size < 3:
+    sample = np.asarray(values, dtype=float)
+    if np.unique(sample).size < 3:
         return None
     result = stats.bootstrap(
-        (values,),
+        (sample,),
         np.mean,
         n_resamples=BOOTSTRAP_RESAMPLES,
         confidence_level=level,
@@ -101,11 +100,14 @@ def bootstrap_mean_interval(
     return float(low), float(high)
 
 
-def welch(a: Sequence[float], b: Sequence[float], level: float = 0.95):
-    """Welch's t-test: (two-sided p, interval of mean(b) - mean(a)); (None, None) if undefined."""
+def welch(
+    first: ArrayLike, second: ArrayLike, level: float = 0.95
+) -> tuple[float, list[float]] | tuple[None, None]:
+    """Welch's t-test: (two-sided p, interval of mean(second) - mean(first)); (None, None)
+    if undefined."""
     from scipy import stats
 
-    a, b = np.asarray(a, float), np.asarray(b, float)
+    a, b = np.asarray(first, float), np.asarray(second, float)
     if a.size < 2 or b.size < 2:
         return None, None
     va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
@@ -119,11 +121,11 @@ def welch(a: Sequence[float], b: Sequence[float], level: float = 0.95):
     return p, [diff - half, diff + half]
 
 
-def mann_whitney(a: Sequence[float], b: Sequence[float]) -> tuple[float, float] | None:
-    """Two-sided Mann-Whitney U test: (U of a, p); p = 1 when every value is the same."""
+def mann_whitney(first: ArrayLike, second: ArrayLike) -> tuple[float, float] | None:
+    """Two-sided Mann-Whitney U test: (U of first, p); p = 1 when every value is the same."""
     from scipy import stats
 
-    a, b = np.asarray(a, float), np.asarray(b, float)
+    a, b = np.asarray(first, float), np.asarray(second, float)
     if a.size < 1 or b.size < 1:
         return None
     if np.all(a == a[0]) and np.all(b == a[0]):
@@ -183,7 +185,7 @@ class Interval:
 
 
 def _interval(
-    values: Sequence[float],
+    values: ArrayLike,
     method: str,
     estimate: Callable[[np.ndarray], float],
     bounds_of: Callable[[np.ndarray], tuple[float, float] | None],
@@ -192,23 +194,23 @@ def _interval(
     a = np.asarray(values, dtype=np.float64)
     if a.size == 0:
         return Interval(None, None, None, method, 0)
-    bounds = bounds_of(a)
-    return Interval(float(estimate(a)), *(bounds or (None, None)), method, int(a.size))
+    low, high = bounds_of(a) or (None, None)
+    return Interval(float(estimate(a)), low, high, method, int(a.size))
 
 
 def mean_ci(
-    values: Sequence[float], level: float = 0.95, support: tuple[float, float] | None = None
+    values: ArrayLike, level: float = 0.95, support: tuple[float, float] | None = None
 ) -> Interval:
     """Mean with a Student-t interval over independent trials, kept inside ``support``."""
     return _interval(values, "t", np.mean, lambda a: t_interval(a, level, support))
 
 
-def skewed_mean_ci(values: Sequence[float], level: float = 0.95) -> Interval:
+def skewed_mean_ci(values: ArrayLike, level: float = 0.95) -> Interval:
     """Mean with a BCa bootstrap interval (for skewed positive values, e.g. evaluations)."""
     return _interval(values, "BCa bootstrap", np.mean, lambda a: bootstrap_mean_interval(a, level))
 
 
-def median_ci(values: Sequence[float], level: float = 0.95) -> Interval:
+def median_ci(values: ArrayLike, level: float = 0.95) -> Interval:
     """Median with the distribution-free order-statistic interval (``median_interval``)."""
     return _interval(values, "order statistics", np.median, lambda a: median_interval(a, level))
 
@@ -217,7 +219,7 @@ def median_ci(values: Sequence[float], level: float = 0.95) -> Interval:
 
 
 def mean_sd_ci(
-    values: Sequence[float], level: float = 0.95, support: tuple[float, float] | None = None
+    values: ArrayLike, level: float = 0.95, support: tuple[float, float] | None = None
 ) -> dict[str, object]:
     """``{"n", "mean", "sd", "ci95"}`` of a sample as summary.json states it.
 
@@ -231,5 +233,6 @@ def mean_sd_ci(
     mean = float(x.mean()) if n else math.nan
     if n < 2:
         return {"n": n, "mean": mean, "sd": None, "ci95": None}
-    interval = list(t_interval(x, level, support))  # type: ignore[arg-type]
+    bounds = t_interval(x, level, support)  # two values or more: never None
+    interval = None if bounds is None else list(bounds)
     return {"n": n, "mean": mean, "sd": float(x.std(ddof=1)), "ci95": interval}

@@ -4,7 +4,9 @@
 - the executor: serial, local processes or a Dask scheduler (``orlcli.parallel``);
 - the trial log: each finished result is appended to it at once (``TrialLog``);
 - resume: results already in the log are decoded with ``orlcli.records.from_json``
-  and not run again, so an interrupted sweep finishes with the same results.
+  and not run again, so an interrupted sweep finishes with the same results;
+- timing: each trial's wall-clock seconds, measured where it runs, go to the log beside
+  its result, never into it, so results are the same in every run.
 
 A spec is any picklable object with a ``key`` (unique within the sweep); the trial
 function is a module-level function of one spec. Results come back in spec order
@@ -16,6 +18,8 @@ and hands them on to ``run_sweep``, whose defaults are theirs.
 
 from __future__ import annotations
 
+import functools
+import time
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, TypedDict, TypeVar
 
@@ -36,7 +40,7 @@ class TrialSink(Protocol):
 
     def finished(self) -> dict[str, Any]: ...
 
-    def append(self, key: str, result: Any) -> None: ...
+    def append(self, key: str, result: Any, seconds: float | None = None) -> None: ...
 
 
 class SweepSettings(TypedDict, total=False):
@@ -48,10 +52,17 @@ class SweepSettings(TypedDict, total=False):
     dask_address: str | None  # a Dask scheduler to run the trials on instead
 
 
+def _timed(run_trial: Callable[[S], R], spec: S) -> tuple[R, float]:
+    """``run_trial(spec)`` and its wall-clock seconds (module-level, so workers can run it)."""
+    started = time.perf_counter()
+    result = run_trial(spec)
+    return result, time.perf_counter() - started
+
+
 def run_sweep(
     run_trial: Callable[[S], R],
     specs: Sequence[S],
-    result_type: type[R],
+    result_type: object,
     *,
     workers: int = 1,
     progress: Progress = SILENT,
@@ -63,7 +74,9 @@ def run_sweep(
     """``run_trial`` of every spec not finished in ``log``; all results in spec order.
 
     ``description`` labels the progress bar; ``unit`` names one spec in the resume note
-    ("6 of 8 runs already finished"), ``description`` itself by default.
+    ("6 of 8 runs already finished"), ``description`` itself by default. ``result_type`` is
+    what ``run_trial`` returns, a record type or a union of them (``TrialResult | BatchResult``),
+    for ``from_json`` to decode the results found in ``log``.
     """
     from orlcli.parallel import run_tasks
 
@@ -87,11 +100,14 @@ def run_sweep(
         )
         progress.advance(len(done))
 
-    def on_result(index: int, result: R) -> None:
+    def on_result(index: int, timed_result: tuple[R, float]) -> None:
+        result, seconds = timed_result
         if log is not None:
-            log.append(todo[index].key, to_json(result))
+            log.append(todo[index].key, to_json(result), seconds)
         progress.advance(1)
 
-    fresh = run_tasks(run_trial, todo, workers, on_result=on_result, dask_address=dask_address)
-    done.update({s.key: r for s, r in zip(todo, fresh, strict=True)})
+    # named after run_trial, which names the tasks on a Dask scheduler
+    timed = functools.update_wrapper(functools.partial(_timed, run_trial), run_trial)
+    fresh = run_tasks(timed, todo, workers, on_result=on_result, dask_address=dask_address)
+    done.update({s.key: r for s, (r, _) in zip(todo, fresh, strict=True)})
     return [done[k] for k in keys]

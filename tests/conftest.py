@@ -14,6 +14,26 @@ def runner() -> CliRunner:
     return CliRunner()
 
 
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> object:
+    """In the quick loop a command without ``--workers`` runs its trials in this process.
+
+    A process pool costs seconds per run (every worker imports torch and loads the compiled
+    kernels), and results never depend on the worker count: ``tests/test_sweep.py`` checks
+    that in the quick loop, and the tests marked ``slow`` check it for every engine and
+    command, with the real default (all cores). A test that passes ``--workers`` or
+    ``workers=`` still gets what it asks for. Patched around the whole test, so the module
+    fixtures it sets up run the same way.
+    """
+    if item.get_closest_marker("slow") is not None:
+        return (yield)
+    import orlcli.parallel
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(orlcli.parallel, "default_workers", lambda: 1)
+        return (yield)
+
+
 @pytest.fixture(scope="session")
 def dask_scheduler() -> Iterator[str]:
     """The address of a real ``distributed.LocalCluster`` on loopback: 2 worker processes.

@@ -158,17 +158,19 @@ def whole_numbers(labels: list[str]) -> bool:
 
 class MemoryLog:
     """A trial log in memory (``orlcli.sweep.TrialSink``): ``finished`` as opened, ``appended``
-    since (key to result, in order)."""
+    since (key to result, in order) and the ``seconds`` each appended trial took."""
 
     def __init__(self, finished: dict | None = None) -> None:
         self._finished = dict(finished or {})
         self.appended: dict[str, object] = {}
+        self.seconds: dict[str, float | None] = {}
 
     def finished(self) -> dict:
         return dict(self._finished)
 
-    def append(self, key: str, result: object) -> None:
+    def append(self, key: str, result: object, seconds: float | None = None) -> None:
         self.appended[key] = result
+        self.seconds[key] = seconds
 
 
 #: Flags for Chromium as root in a closed network; Playwright adds a fresh --user-data-dir.

@@ -81,7 +81,8 @@ def test_a_mistyped_choice_is_one_line_with_a_did_you_mean(runner, tmp_path, arg
     result = runner.invoke(app, [*argv, "--seed", "1", "--out", str(tmp_path / "x")])
     assert result.exit_code == 2, result.output
     assert result.stderr.strip().splitlines() == [f"orl {argv[0]}: error: {line}"]
-    assert "Value error" not in result.stderr and "is not one of" not in result.stderr
+    assert "Value error" not in result.stderr
+    assert "is not one of" not in result.stderr
     assert not (tmp_path / "x").exists()
 
 
@@ -103,7 +104,8 @@ def test_help_keeps_its_brackets_and_shows_no_bool_metavar(runner) -> None:
 @pytest.mark.slow
 def test_shell_completion_is_offered_and_completes(tmp_path) -> None:
     help_text = run_orl("--help").stdout
-    assert "--install-completion" in help_text and "--show-completion" in help_text
+    assert "--install-completion" in help_text
+    assert "--show-completion" in help_text
     env = dict(os.environ, _ORL_COMPLETE="complete_bash", COMP_WORDS="orl gau", COMP_CWORD="1")
     import subprocess
 
@@ -164,7 +166,8 @@ def test_gauss_reports_progress_over_its_samples() -> None:
 
     progress = Recorder()
     run_gauss(GaussConfig(dim=3, samples=50_000, seed=1), progress=progress)
-    assert progress.total == 50_000 * 3 and progress.done == progress.total
+    assert progress.total == 50_000 * 3
+    assert progress.done == progress.total
 
 
 @pytest.mark.slow

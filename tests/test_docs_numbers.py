@@ -1060,4 +1060,5 @@ def test_the_formats_write_numbers_as_the_pages_do() -> None:
     assert sig(2)(7.479637725100639e-05) == "7.5e-5"
     assert sig(2)(1.4210854715202004e-14) == "1.4e-14"
     assert percent(3)(4.950372515531794e-05) == "0.005%"
-    assert step(None) == "never" and step(80.5) == "80.5"
+    assert step(None) == "never"
+    assert step(80.5) == "80.5"

@@ -58,7 +58,8 @@ def test_check_range_refuses_outside_and_nan() -> None:
     for bad in (0, 11, math.nan):
         with pytest.raises(ConfigError) as caught:
             check_range("runs", bad, 1, 10, "an integer from 1 to 10")
-        assert caught.value.field == "runs" and caught.value.accepts == "an integer from 1 to 10"
+        assert caught.value.field == "runs"
+        assert caught.value.accepts == "an integer from 1 to 10"
 
 
 def test_a_phase_names_its_part_of_the_run() -> None:

@@ -8,7 +8,6 @@ Every test here that talks to a cluster or a subprocess is ``slow``.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import os
@@ -20,7 +19,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from typing import Any
 
 import pytest
@@ -38,11 +37,6 @@ def _scheduler_tasks(address: str) -> dict:
 
     (scheduler,) = [s for s in Scheduler._instances if s.address == address]
     return scheduler.tasks
-
-
-def _timeless(results: list) -> list:
-    # wall_s is timing only; every other field must match exactly.
-    return [dataclasses.replace(r, wall_s=0.0) for r in results]
 
 
 @pytest.mark.slow
@@ -63,12 +57,12 @@ def test_real_trials_through_dask_equal_a_serial_run(dask_scheduler: str) -> Non
     remote = run_tasks(
         run_trial, specs, on_result=lambda i, r: seen.append(i), dask_address=dask_scheduler
     )
-    assert _timeless(remote) == _timeless(serial)
+    assert remote == serial
     assert [r.key for r in remote] == [s.key for s in specs]
     assert sorted(seen) == list(range(len(specs)))
     # and again: the deterministic task keys do not hand back stale or mixed-up results
     again = run_tasks(run_trial, specs, dask_address=dask_scheduler)
-    assert _timeless(again) == _timeless(serial)
+    assert again == serial
 
 
 @pytest.mark.slow
@@ -116,12 +110,10 @@ def test_a_running_scheduler_is_accepted(dask_scheduler: str) -> None:
     check_dask_address(dask_scheduler, timeout_s=5)
 
 
-def test_an_unreachable_address_is_refused_quickly(closed_port: int) -> None:
+def test_an_unreachable_address_is_refused(closed_port: int) -> None:
     address = f"tcp://127.0.0.1:{closed_port}"
-    started = time.monotonic()
     with pytest.raises(ConfigError) as info:
         check_dask_address(address, timeout_s=3)
-    assert time.monotonic() - started < 3 + 2
     assert info.value.field == "dask"
     assert info.value.option == "--dask"
     assert address in info.value.message()
@@ -130,6 +122,15 @@ def test_an_unreachable_address_is_refused_quickly(closed_port: int) -> None:
     with pytest.raises(ConfigError) as info:
         run_tasks(math.sqrt, [1.0], dask_address=address, dask_timeout_s=3)
     assert info.value.field == "dask"
+
+
+@pytest.mark.slow  # a wall-clock bound: a loaded machine may miss it
+def test_an_unreachable_address_is_refused_quickly(closed_port: int) -> None:
+    address = f"tcp://127.0.0.1:{closed_port}"
+    started = time.monotonic()
+    with pytest.raises(ConfigError):
+        check_dask_address(address, timeout_s=3)
+    assert time.monotonic() - started < 3 + 2
 
 
 @pytest.mark.slow
@@ -147,30 +148,37 @@ def test_a_silent_listener_is_refused_within_the_timeout() -> None:
     assert "no answer within 1.5 s" in info.value.message()
 
 
-@pytest.mark.parametrize(
-    "address",
-    [
-        "",
-        "127.0.0.1:8786",
-        "localhost",
-        "tcp://",
-        "tcp://127.0.0.1",
-        "tcp://127.0.0.1:0",
-        "tcp://127.0.0.1:65536",
-        "tcp://127.0.0.1:port",
-        "http://127.0.0.1:8786",
-        "inproc://127.0.0.1/1/2",
-        "tcp://127.0.0.1:8786/path",
-        "tcp://bad host:8786",
-    ],
-)
-def test_a_malformed_address_is_refused_at_once(address: str) -> None:
-    started = time.monotonic()
+MALFORMED = [
+    "",
+    "127.0.0.1:8786",
+    "localhost",
+    "tcp://",
+    "tcp://127.0.0.1",
+    "tcp://127.0.0.1:0",
+    "tcp://127.0.0.1:65536",
+    "tcp://127.0.0.1:port",
+    "http://127.0.0.1:8786",
+    "inproc://127.0.0.1/1/2",
+    "tcp://127.0.0.1:8786/path",
+    "tcp://bad host:8786",
+]
+
+
+@pytest.mark.parametrize("address", MALFORMED)
+def test_a_malformed_address_is_refused(address: str) -> None:
     with pytest.raises(ConfigError) as info:
         check_dask_address(address, timeout_s=3)
-    assert time.monotonic() - started < 0.5
     assert info.value.field == "dask"
     assert "tcp://" in info.value.accepts
+
+
+@pytest.mark.slow  # a wall-clock bound: a loaded machine may miss it
+def test_a_malformed_address_is_refused_at_once() -> None:
+    for address in MALFORMED:
+        started = time.monotonic()
+        with pytest.raises(ConfigError):
+            check_dask_address(address, timeout_s=3)
+        assert time.monotonic() - started < 0.5, address
 
 
 def test_missing_distributed_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -284,7 +292,8 @@ def test_dask_timeout_bounds_the_wait_for_workers_on_the_cli(
     assert time.monotonic() - started < 1.5 + 5
     assert result.exit_code == 2, result.output
     (line,) = result.stderr.strip().splitlines()
-    assert "--dask" in line and idle_scheduler in line
+    assert "--dask" in line
+    assert idle_scheduler in line
     assert "no workers joined it within 1.5 s" in line
     assert not out.exists()
 
@@ -296,7 +305,8 @@ def test_a_bad_dask_timeout_exits_2(runner, tmp_path, seconds: str) -> None:
     out = tmp_path / "never"
     result = runner.invoke(app, _sweep("--dask-timeout", seconds, "--out", str(out)))
     assert result.exit_code == 2, result.output
-    assert "--dask-timeout" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert "--dask-timeout" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
 
 
@@ -439,10 +449,8 @@ def _junk_listener(payload: bytes) -> Iterator[str]:
             except OSError:  # closed: the test is over
                 return
             connections.append(connection)
-            try:
+            with suppress(OSError):
                 connection.sendall(payload)
-            except OSError:
-                pass
 
     threading.Thread(target=serve, daemon=True).start()
     try:
@@ -474,22 +482,31 @@ JUNK = {
 
 
 @pytest.mark.parametrize("payload", list(JUNK.values()), ids=list(JUNK))
-def test_a_listener_speaking_another_protocol_is_refused_at_once(payload: bytes) -> None:
-    with _junk_listener(payload) as address:
-        started = time.monotonic()
-        with pytest.raises(ConfigError) as info:
-            check_dask_address(address, timeout_s=10)
-        assert time.monotonic() - started < 3  # refused on its first bytes, not at the timeout
+def test_a_listener_speaking_another_protocol_is_refused(payload: bytes) -> None:
+    with _junk_listener(payload) as address, pytest.raises(ConfigError) as info:
+        check_dask_address(address, timeout_s=10)
     message = info.value.message()
-    assert info.value.field == "dask" and "not a Dask scheduler" in message
-    assert "MemoryError" not in message and "allocate" not in message
+    assert info.value.field == "dask"
+    assert "not a Dask scheduler" in message
+    assert "MemoryError" not in message
+    assert "allocate" not in message
+
+
+@pytest.mark.slow  # a wall-clock bound: a loaded machine may miss it
+def test_a_listener_speaking_another_protocol_is_refused_at_once() -> None:
+    for name, payload in JUNK.items():
+        with _junk_listener(payload) as address:
+            started = time.monotonic()
+            with pytest.raises(ConfigError):
+                check_dask_address(address, timeout_s=10)
+            # refused on its first bytes, not at the timeout
+            assert time.monotonic() - started < 3, name
 
 
 @pytest.mark.slow
 def test_a_listener_that_stops_mid_length_is_refused_within_the_timeout() -> None:
-    with _junk_listener(b"\x00" * 4) as address:
-        with pytest.raises(ConfigError) as info:
-            check_dask_address(address, timeout_s=1.5)
+    with _junk_listener(b"\x00" * 4) as address, pytest.raises(ConfigError) as info:
+        check_dask_address(address, timeout_s=1.5)
     assert "no answer within 1.5 s" in info.value.message()
 
 
@@ -501,7 +518,9 @@ def test_a_junk_listener_exits_2_on_the_cli(runner, tmp_path) -> None:
         result = runner.invoke(app, _sweep("--dask", address, "--out", str(out)))
     assert result.exit_code == 2, result.output
     (line,) = result.stderr.strip().splitlines()
-    assert "--dask" in line and address in line and "not a Dask scheduler" in line
+    assert "--dask" in line
+    assert address in line
+    assert "not a Dask scheduler" in line
     assert not out.exists()
 
 
@@ -544,7 +563,8 @@ def test_no_worker_for_longer_than_the_timeout_is_cluster_lost() -> None:
                 dask_worker_timeout_s=1,
             )
         assert time.monotonic() - started < 1 + 10
-    assert isinstance(info.value, RunError) and isinstance(info.value, KeyboardInterrupt)
+    assert isinstance(info.value, RunError)
+    assert isinstance(info.value, KeyboardInterrupt)
     message = str(info.value)
     assert message.startswith(
         f"no worker connected to the Dask scheduler at {local.scheduler_address} for 1 s"

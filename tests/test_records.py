@@ -5,13 +5,21 @@ from __future__ import annotations
 import enum
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
 
 from orlcli.output.writers import csv_text
-from orlcli.records import Table, columns_of, fields_of, from_json, row_of, to_json
+from orlcli.records import (
+    UNRECORDED,
+    Table,
+    columns_of,
+    fields_of,
+    from_json,
+    row_of,
+    to_json,
+)
 
 
 class Colour(enum.StrEnum):
@@ -76,11 +84,15 @@ def test_an_empty_table_still_has_its_header() -> None:
 def test_json_round_trip_through_text_is_exact() -> None:
     value = _outer()
     back = from_json(Outer, json.loads(json.dumps(to_json(value))))
-    assert back.pairs == value.pairs and back.fixed == value.fixed
-    assert back.inner == value.inner and back.colour is Colour.RED
-    assert back.counts == {"k": 5} and back.maybe is None
+    assert back.pairs == value.pairs
+    assert back.fixed == value.fixed
+    assert back.inner == value.inner
+    assert back.colour is Colour.RED
+    assert back.counts == {"k": 5}
+    assert back.maybe is None
     assert np.array_equal(back.values, value.values)
-    assert isinstance(back.pairs[0][0], int) and isinstance(back.pairs[0][1], float)
+    assert isinstance(back.pairs[0][0], int)
+    assert isinstance(back.pairs[0][1], float)
 
 
 def test_non_finite_floats_become_null_and_nan() -> None:
@@ -100,3 +112,14 @@ def test_a_value_that_does_not_fit_is_refused(hint, data) -> None:
 def test_a_record_missing_a_field_is_refused() -> None:
     with pytest.raises(KeyError):
         from_json(Inner, {"a": 1})
+
+
+def test_an_unrecorded_field_stays_out_of_the_json() -> None:
+    @dataclass(frozen=True)
+    class Named:
+        name: str
+        content: np.ndarray | None = field(default=None, compare=False, metadata=UNRECORDED)
+
+    record = Named("m.json", np.zeros(3))
+    assert to_json(record) == {"name": "m.json"}
+    assert from_json(Named, {"name": "m.json"}) == Named("m.json")

@@ -140,7 +140,8 @@ def test_a_signal_keeps_the_finished_trials_and_resume_finishes_the_run(
     assert stderr.strip().splitlines() == [
         f"orl doublepole: {how}; finished work was kept; resume with: orl doublepole --resume {out}"
     ]
-    assert "Process SpawnProcess" not in stderr and "Traceback" not in stderr
+    assert "Process SpawnProcess" not in stderr
+    assert "Traceback" not in stderr
     assert wait_until_gone(workers) == []
     kept = trial_lines(log)
     assert len(kept) >= 2

@@ -20,11 +20,12 @@ def test_t_interval_matches_scipy() -> None:
 def test_t_band_is_per_column() -> None:
     rng = np.random.default_rng(0)
     values = rng.standard_normal((10, 3))
-    mean, low, high = stats.t_band(values)
+    _mean, low, high = stats.t_band(values)
     for column in range(3):
         assert (low[column], high[column]) == pytest.approx(stats.t_interval(values[:, column]))
     single_mean, single_low, single_high = stats.t_band(values[:1])
-    assert np.array_equal(single_low, single_mean) and np.array_equal(single_high, single_mean)
+    assert np.array_equal(single_low, single_mean)
+    assert np.array_equal(single_high, single_mean)
 
 
 @pytest.mark.slow
@@ -65,5 +66,6 @@ def test_welch_and_mann_whitney_match_scipy() -> None:
 def test_t_interval_is_kept_inside_the_support() -> None:
     lengths = [500.0, 500.0, 500.0, 420.0, 500.0]
     low, high = stats.t_interval(lengths, support=(0.0, 500.0))
-    assert high == 500.0 and low == stats.t_interval(lengths)[0]
+    assert high == 500.0
+    assert low == stats.t_interval(lengths)[0]
     assert stats.t_interval(lengths)[1] > 500.0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from orltest import Square as Outcome
 from orltest import SquareSpec as Spec
@@ -56,3 +58,16 @@ def test_a_damaged_log_entry_is_run_again(tmp_path) -> None:
 def test_duplicate_keys_are_refused() -> None:
     with pytest.raises(ValueError):
         run_sweep(square, [Spec(1), Spec(1)], Outcome)
+
+
+def test_each_trial_is_timed_beside_its_result_not_in_it(tmp_path) -> None:
+    header = TrialLog.header_of("demo", 1, {})
+    log = TrialLog.start(tmp_path, header)
+    run_sweep(square, [Spec(0), Spec(1)], Outcome, log=log)
+    lines = [json.loads(x) for x in log.path.read_text().splitlines()[1:]]
+    assert [set(x) for x in lines] == [{"kind", "key", "result", "wall_s"}] * 2
+    assert [x["result"] for x in lines] == [to_json(Outcome(i, i * i)) for i in range(2)]
+    times = {x["key"]: x["wall_s"] for x in lines}
+    assert log.seconds() == times
+    assert all(s >= 0 for s in times.values())
+    assert TrialLog.resume(tmp_path, header).seconds() == times  # a resumed run keeps them

@@ -29,6 +29,14 @@ its seed alone, not on which trials share its batch. Ties in fitness are ranked 
 candidate order. pycma's termination criteria and its active update are not
 implemented; ``orlcli.algos.cmaes.BoxedCMAES`` (pycma itself) has them.
 
+Nor does a trial depend on the CPU: the eigendecompositions, every product and sum
+over a vector, the powers and ``exp`` are ``orlcli.algos.linalg``'s loops, in a fixed
+order (numpy's would call OpenBLAS or SIMD code chosen per processor), and everything
+else is elementwise IEEE arithmetic. The eigendecomposition is Jacobi's, not LAPACK's
+``dsyevd`` as in pycma, so an eigenvector may have the other sign than pycma's (B D z
+then is another sample of the same distribution), and rounding differs: the trials
+follow pycma's equations but not its bits.
+
 ``run_lockstep`` is ``orlcli.algos.search.run_search``'s trial protocol for the whole
 batch: each trial stops at its first solving candidate (in candidate order) or at
 its budget (the last generation cut to fit), every candidate of every running trial
@@ -45,6 +53,21 @@ from functools import cache
 
 import numpy as np
 
+from orlcli.algos.linalg import (
+    eigh,
+    eigh_batch,
+    exp,
+    exp_array,
+    matvec,
+    matvec_batch,
+    matvec_t,
+    matvec_t_batch,
+    powi_array,
+    scaled_gram,
+    squared_norms,
+    weighted_outer_sum_batch,
+    weighted_sum_batch,
+)
 from orlcli.errors import RunError
 
 #: Normal vectors drawn per trial and generator call (about 40 generations of 6).
@@ -77,12 +100,12 @@ class Parameters:
     @property
     def repair_length(self) -> float:
         """Mahalanobis length at which pycma clips a solution it did not sample."""
-        return self.n**0.5 + 2 * self.n / (self.n + 2)  # pycma's repair_genotype
+        return math.sqrt(self.n) + 2 * self.n / (self.n + 2)  # pycma's repair_genotype
 
     @property
     def flat_factor(self) -> float:
         """purecmaes.m's sigma increase after a flat generation, exp(0.2 + c_sigma / d_sigma)."""
-        return math.exp(0.2 + self.cs / self.damps)
+        return exp(0.2 + self.cs / self.damps)
 
 
 @cache
@@ -91,7 +114,9 @@ def pycma_parameters(n: int, popsize: int) -> Parameters:
 
     Also checks that the instance runs the variant transcribed here (full covariance,
     no mirrors, CSA, eigendecomposition every generation), so a pycma release that
-    changes a default fails loudly instead of silently running something else.
+    changes a default fails loudly instead of silently running something else. The
+    initial C's diagonal, exp(1e-4 i / n), is computed with ``linalg.exp`` (pycma's
+    comes from numpy's ``exp``, which depends on the CPU) and checked against pycma's.
     """
     import cma
     from cma.sigma_adaptation import CMAAdaptSigmaCSA
@@ -103,6 +128,7 @@ def pycma_parameters(n: int, popsize: int) -> Parameters:
     sp, opts, csa = es.sp, es.opts, es.adapt_sigma
     weights = np.asarray(sp.weights, dtype=np.float64)
     sampler = es.sm.parameters(mueff=sp.weights.mueff, lam=sp.weights.lambda_)
+    c0_diagonal = exp_array((1e-4 / n) * np.arange(n, dtype=np.float64))
     checks = {
         "popsize": sp.popsize == popsize,
         "no negative weights": bool(np.all(weights[sp.weights.mu :] == 0)),
@@ -118,6 +144,7 @@ def pycma_parameters(n: int, popsize: int) -> Parameters:
         "unit learning-rate factors": opts["CMA_on"] == opts["CMA_rankone"] == 1,
         "unit rank-mu factor": opts["CMA_rankmu"] == 1 and sp.cmean == 1,
         "no coordinate scaling": bool(np.all(np.asarray(es.sigma_vec.scaling) == 1)),
+        "initial C": bool(np.allclose(es.sm.C, np.diag(c0_diagonal), rtol=4e-16, atol=0)),
     }
     failed = [name for name, ok in checks.items() if not ok]
     if failed:
@@ -134,7 +161,7 @@ def pycma_parameters(n: int, popsize: int) -> Parameters:
         cs=float(csa.cs),
         damps=float(csa.damps),
         chi_n=float(Mh.chiN(n)),
-        c0_diagonal=np.diag(es.sm.C).copy(),
+        c0_diagonal=c0_diagonal,
         max_log_step=float(csa.max_delta_log_sigma),
     )
 
@@ -184,15 +211,6 @@ class NormalStreams:
         self.generators = [self.generators[r] for r in rows]
         self.buffer = self.buffer[rows]
         self.position = self.position[rows]
-
-
-def _matvec(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """``matrices[t] @ vectors[t, k]`` for (T, n, n) and (T, k, n), by elementwise products.
-
-    A sum over the last axis of a product, not BLAS, so each trial's arithmetic is the
-    same whatever the batch it is in.
-    """
-    return (matrices[:, None, :, :] * vectors[:, :, None, :]).sum(axis=-1)
 
 
 class BatchCMAES:
@@ -262,34 +280,27 @@ class BatchCMAES:
         return self.p.popsize
 
     def _decompose(self, rows: np.ndarray) -> None:
-        """B, D of the rows' symmetrised C, as pycma's GaussFullSampler._decompose_C."""
+        """B, D of the rows' symmetrised C, as pycma's GaussFullSampler._decompose_C.
+
+        ``linalg.eigh_batch``: Jacobi's method, eigenvalues ascending, each eigenvector
+        signed so that its entry of largest magnitude is positive.
+        """
         if not rows.size:
             return
         c = (self.C[rows] + np.swapaxes(self.C[rows], 1, 2)) / 2
         if not np.all(np.isfinite(c)):
             raise RunError("a CMA-ES covariance matrix is not finite")
         old_d = self.D[rows]
-        try:
-            values, vectors = np.linalg.eigh(c)
-        except np.linalg.LinAlgError:  # one matrix failed: the others one by one
-            values, vectors = np.zeros(old_d.shape), np.zeros(c.shape)
-            for k in range(len(rows)):
-                try:
-                    values[k], vectors[k] = np.linalg.eigh(c[k])
-                except np.linalg.LinAlgError:
-                    values[k] = -1.0  # repaired below
+        values, vectors = eigh_batch(c)
         for k in np.flatnonzero(values.min(axis=1) <= 0):
             # pycma: add the smallest old eigenvalue to the diagonal and retry, with the
             # old eigenvalues raised by as much, so the shift doubles each time
-            squared = old_d[k] ** 2
+            squared = old_d[k] * old_d[k]
             while True:
                 shift = squared.min()
                 c[k] += shift * np.eye(self.p.n)
                 squared = squared + shift
-                try:
-                    values[k], vectors[k] = np.linalg.eigh(c[k])
-                except np.linalg.LinAlgError:
-                    continue
+                values[k], vectors[k] = eigh(c[k])
                 if values[k].min() > 0:
                     break
         self.C[rows], self.B[rows], self.D[rows] = c, vectors, np.sqrt(values)
@@ -317,15 +328,15 @@ class BatchCMAES:
             self._decompose(rows)
             self.scaling[rows] *= factors
             self.pc[rows] /= factors
-        condition = (self.D.max(axis=1) / self.D.min(axis=1)) ** 2
-        rows = np.flatnonzero(~self.transformed & (condition >= 1e12))
+        ratio = self.D.max(axis=1) / self.D.min(axis=1)
+        rows = np.flatnonzero(~self.transformed & (ratio * ratio >= 1e12))
         for r in rows:
-            root = (self.B[r] * self.D[r]) @ self.B[r].T
-            root_inverse = (self.B[r] / self.D[r]) @ self.B[r].T
-            self.pc[r] = root_inverse @ self.pc[r]
+            root = scaled_gram(self.B[r], self.D[r])
+            root_inverse = scaled_gram(self.B[r], 1 / self.D[r])
+            self.pc[r] = matvec(root_inverse, self.pc[r])
             self.transform[r] = self.scaling[r][:, None] * root
             self.transform_inverse[r] = root_inverse / self.scaling[r][None, :]
-            self.mean[r] = self.transform_inverse[r] @ self.mean[r]
+            self.mean[r] = matvec(self.transform_inverse[r], self.mean[r])
             self.scaling[r] = 1.0
             self.C[r] = np.diag(self.p.c0_diagonal)
             self.B[r] = np.eye(self.p.n)
@@ -335,7 +346,9 @@ class BatchCMAES:
 
     def _genotypes(self, z: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
         """m + sigma * s * (B (D z)) for the rows' normals z (R, k, n)."""
-        y = self.scaling[rows][:, None, :] * _matvec(self.B[rows], self.D[rows][:, None, :] * z)
+        y = self.scaling[rows][:, None, :] * matvec_batch(
+            self.B[rows], self.D[rows][:, None, :] * z
+        )
         return self.mean[rows][:, None, :] + self.sigma[rows][:, None, None] * y
 
     def _phenotypes(self, g: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
@@ -343,7 +356,7 @@ class BatchCMAES:
         moved = self.transformed[rows]
         if not moved.any():
             return g
-        return np.where(moved[:, None, None], _matvec(self.transform[rows], g), g)
+        return np.where(moved[:, None, None], matvec_batch(self.transform[rows], g), g)
 
     def _inside(self, x: np.ndarray) -> np.ndarray:
         return np.all(np.abs(x) <= self.bound, axis=-1)
@@ -399,30 +412,30 @@ class BatchCMAES:
             g = self._repair(x, g, clipped)
         order = np.argsort(fitness, axis=1, kind="stable")
         parents = np.take_along_axis(g, order[:, : p.mu, None], axis=1)  # (T, mu, n)
-        self.mean = (p.weights[None, :, None] * parents).sum(axis=1)
+        self.mean = weighted_sum_batch(p.weights, parents)
         shift = self.mean - old_mean
         # p_sigma with C^(-1/2) of the distribution just sampled (B, D not yet renewed)
-        rotated = (self.B * (shift / s)[:, :, None]).sum(axis=1) / self.D  # B^T shift / D
-        z_mean = _matvec(self.B, rotated[:, None, :])[:, 0] * (p.mueff**0.5 / sigma[:, None])
-        self.ps = (1 - p.cs) * self.ps + (p.cs * (2 - p.cs)) ** 0.5 * z_mean
-        length2 = (self.ps**2).sum(axis=1) / (1 - (1 - p.cs) ** (2 * self.iterations))
+        rotated = matvec_t_batch(self.B, (shift / s)[:, None, :])[:, 0] / self.D  # B^T shift / D
+        z_mean = matvec_batch(self.B, rotated[:, None, :])[:, 0] * (
+            math.sqrt(p.mueff) / sigma[:, None]
+        )
+        self.ps = (1 - p.cs) * self.ps + math.sqrt(p.cs * (2 - p.cs)) * z_mean
+        length2 = squared_norms(self.ps) / (1 - powi_array(1 - p.cs, 2 * self.iterations))
         hsig = (length2 / p.n - 1 < p.hsig_threshold).astype(np.float64)
-        path_rate = hsig * (p.cc * (2 - p.cc) * p.mueff) ** 0.5 / sigma
+        path_rate = hsig * math.sqrt(p.cc * (2 - p.cc) * p.mueff) / sigma
         self.pc = (1 - p.cc) * self.pc + path_rate[:, None] * shift / s
-        c1a = p.c1 * (1 - (1 - hsig**2) * p.cc * (2 - p.cc))
+        c1a = p.c1 * (1 - (1 - hsig * hsig) * p.cc * (2 - p.cc))
         steps = (parents - old_mean[:, None, :]) / (sigma[:, None, None] * s[:, None, :])
-        rank_mu = (
-            (p.cmu * p.weights)[None, :, None, None] * steps[:, :, :, None] * steps[:, :, None, :]
-        ).sum(axis=1)
-        decay = 1 - c1a - p.cmu * p.weights.sum()
+        rank_mu = weighted_outer_sum_batch(p.cmu * p.weights, steps)
+        decay = 1 - c1a - p.cmu * math.fsum(p.weights)
         self.C = (
             decay[:, None, None] * self.C
             + p.c1 * self.pc[:, :, None] * self.pc[:, None, :]
             + rank_mu
         )
         self.stale[:] = True
-        log_step = (np.sqrt((self.ps**2).sum(axis=1)) / p.chi_n - 1) * (p.cs / p.damps)
-        self.sigma = sigma * np.exp(np.clip(log_step, -p.max_log_step, p.max_log_step))
+        log_step = (np.sqrt(squared_norms(self.ps)) / p.chi_n - 1) * (p.cs / p.damps)
+        self.sigma = sigma * exp_array(np.clip(log_step, -p.max_log_step, p.max_log_step))
         sorted_fitness = np.sort(fitness, axis=1)
         flat = sorted_fitness[:, 0] == sorted_fitness[:, math.ceil(0.7 * p.popsize) - 1]
         self.flat_generations += flat
@@ -438,10 +451,12 @@ class BatchCMAES:
         """
         g = g.copy()
         for r, i in zip(*np.nonzero(clipped), strict=True):
-            back = self.transform_inverse[r] @ x[r, i] if self.transformed[r] else x[r, i]
+            back = matvec(self.transform_inverse[r], x[r, i]) if self.transformed[r] else x[r, i]
             dx = back - self.mean[r]
-            rotated = self.B[r].T @ (dx / self.scaling[r]) / self.D[r]
-            fac = np.sqrt((rotated**2).sum()) / self.sigma[r] / self.p.repair_length
+            rotated = matvec_t(self.B[r], dx / self.scaling[r]) / self.D[r]
+            fac = (
+                math.sqrt(squared_norms(rotated[None, :])[0]) / self.sigma[r] / self.p.repair_length
+            )
             g[r, i] = dx / fac + self.mean[r] if fac > 1 else back
         return g
 

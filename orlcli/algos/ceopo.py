@@ -375,10 +375,7 @@ def _run_chunk(
         if a != greedy_action(Q, s):
             nongreedy += 1
         nxt = sample_next(cdf, s, a, U[i, U_NEXT])
-        if s == noisy_s and a == noisy_a:
-            r = 2.0 * U[i, U_REWARD]
-        else:
-            r = R_true[s, a]
+        r = 2.0 * U[i, U_REWARD] if s == noisy_s and a == noisy_a else R_true[s, a]
         N[s, a, nxt] += 1.0
         Nsa[s, a] += 1.0
         Rsum[s, a] += r

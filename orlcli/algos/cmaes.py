@@ -17,7 +17,7 @@ import numpy as np
 
 def default_popsize(n: int) -> int:
     """pycma's default population size, 4 + floor(3 ln n)."""
-    return 4 + int(math.floor(3 * math.log(n)))
+    return 4 + math.floor(3 * math.log(n))
 
 
 class CMAES:

@@ -10,7 +10,9 @@ return of an episode is linear in its summed log-likelihood gradient,
 where v is the natural gradient. ``natural_gradient`` solves this regression
 over E >= len(w) + 1 episodes (least squares, which is the paper's
 (Phi^T Phi)^-1 Phi^T R when Phi has full column rank, and the minimum-norm
-solution when it has not); the update is w <- w + alpha * v.
+solution when it has not); the update is w <- w + alpha * v. The least squares are
+``orlcli.algos.linalg.lstsq`` (``np.linalg.lstsq``'s solution, computed the same way
+on every CPU), as in the compiled trial of ``orlcli.algos.enac_kernel``.
 
 As an ``Optimizer`` (``orlcli.algos.search``) one ``ask`` is one update's
 episodes: row 0 is the current deterministic policy (theta, sigma = 0), which is
@@ -27,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from orlcli.algos.linalg import default_rcond, lstsq
+
 
 def natural_gradient(grad_sums: np.ndarray, returns: np.ndarray) -> tuple[np.ndarray, float]:
     """Least squares of ``returns`` (E,) on ``[grad_sums, 1]`` (E, P+1): (v, baseline V(s_0))."""
@@ -37,7 +41,7 @@ def natural_gradient(grad_sums: np.ndarray, returns: np.ndarray) -> tuple[np.nda
     if g.shape[0] < g.shape[1] + 1:
         raise ValueError(f"the regression needs at least {g.shape[1] + 1} episodes")
     design = np.hstack([g, np.ones((g.shape[0], 1))])
-    w, *_ = np.linalg.lstsq(design, r, rcond=None)
+    w = lstsq(design, r, default_rcond(*design.shape))
     return w[:-1], float(w[-1])
 
 

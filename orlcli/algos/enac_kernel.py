@@ -11,16 +11,18 @@ The noise. The evaluator draws ``MAX_STEPS`` standard normals for every stochast
 episode, although most episodes fail within a few steps, so drawing them is most of
 the work. Here the generator's PCG64 state is read, advanced in compiled code and
 written back: a normal is numpy's ziggurat (``random_standard_normal`` of
-numpy/random/src/distributions, with the tables numba ports from numpy) fed by PCG64
-XSL-RR 128/64 (numpy's ``PCG64``), and a normal the episode never reads is drawn
+numpy/random/src/distributions, with numpy's tables, ``orlcli.algos.ziggurat``) fed by
+PCG64 XSL-RR 128/64 (numpy's ``PCG64``), and a normal the episode never reads is drawn
 only as far as needed to know how many raw draws it takes (one, unless the
 ziggurat's fast path rejects). The raw draws themselves cannot be skipped, because
 how many a normal takes depends on their values, so each stochastic episode still
 costs its 1000 PCG64 steps.
 
-The regression is ``np.linalg.lstsq`` in numba, with numpy's default ``rcond``
-(eps * max(E, P + 1)): both call LAPACK's ``dgelsd``, numba through scipy's build of
-OpenBLAS and numpy through its own, which the tests check agree.
+The regression is ``orlcli.algos.linalg.lstsq`` with numpy's default ``rcond``
+(eps * max(E, P + 1)), the function ``orlcli.algos.enac.natural_gradient`` calls: loops
+in a fixed order instead of LAPACK's ``dgelsd``, whose OpenBLAS kernels depend on the
+CPU, so that a trial is the same on every processor. Nothing in the trial calls BLAS
+or LAPACK (tests/algos/test_linalg.py inspects the compiled code).
 """
 
 from __future__ import annotations
@@ -33,31 +35,29 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-# numpy's ziggurat tables, as numba copies them for its own np.random.Generator
-from numba.np.random._constants import (
+from orlcli.algos.linalg import default_rcond, lstsq
+from orlcli.algos.ziggurat import (
     fi_double,
     ki_double,
     wi_double,
     ziggurat_nor_inv_r,
     ziggurat_nor_r,
 )
-
 from orlcli.envs.doublepole import (
-    _SCALE,
-    _START,
     LANE_WIDTH,
     MAX_STEPS,
     N_STATE,
     SCALAR_TAIL,
-    _episode,
-    _output,
-    _step,
+    START_ARRAY,
+    STATE_SCALE_ARRAY,
+    episode_steps,
     force_of,
     lane_failed,
     padded_lanes,
+    policy_output_scalars,
     step_lanes,
+    step_scalars,
 )
-from orlcli.envs.sincos import matches_libm
 
 # ----------------------------------------------------------------------------- PCG64
 
@@ -78,7 +78,7 @@ _U63 = np.uint64(63)
 _U64 = np.uint64(64)
 _BYTE = np.uint64(0xFF)
 _MANTISSA = np.uint64(0x000FFFFFFFFFFFFF)
-_KI = ki_double.astype(np.uint64)
+_KI = np.asarray(ki_double, dtype=np.uint64)
 _WI = np.asarray(wi_double, dtype=np.float64)
 _FI = np.asarray(fi_double, dtype=np.float64)
 _NOR_R = float(ziggurat_nor_r)
@@ -280,15 +280,15 @@ def _noisy_steps(theta, sigma, y, g, done, hi, lo, inc_hi, inc_lo):
     length = MAX_STEPS
     for t in range(done, MAX_STEPS):
         hi, lo, eps = _normal(hi, lo, inc_hi, inc_lo)
-        g0 += eps / sigma * (y0 / _SCALE[0])
-        g1 += eps / sigma * (y1 / _SCALE[1])
-        g2 += eps / sigma * (y2 / _SCALE[2])
-        g3 += eps / sigma * (y3 / _SCALE[3])
-        g4 += eps / sigma * (y4 / _SCALE[4])
-        g5 += eps / sigma * (y5 / _SCALE[5])
+        g0 += eps / sigma * (y0 / STATE_SCALE_ARRAY[0])
+        g1 += eps / sigma * (y1 / STATE_SCALE_ARRAY[1])
+        g2 += eps / sigma * (y2 / STATE_SCALE_ARRAY[2])
+        g3 += eps / sigma * (y3 / STATE_SCALE_ARRAY[3])
+        g4 += eps / sigma * (y4 / STATE_SCALE_ARRAY[4])
+        g5 += eps / sigma * (y5 / STATE_SCALE_ARRAY[5])
         g6 += (eps * eps - 1.0) / sigma
-        a = _output(theta, y0, y1, y2, y3, y4, y5) + sigma * eps
-        y0, y1, y2, y3, y4, y5, failed = _step(force_of(a), y0, y1, y2, y3, y4, y5)
+        a = policy_output_scalars(theta, y0, y1, y2, y3, y4, y5) + sigma * eps
+        y0, y1, y2, y3, y4, y5, failed = step_scalars(force_of(a), y0, y1, y2, y3, y4, y5)
         if failed:
             length = t + 1
             break
@@ -331,14 +331,14 @@ def _noisy_episodes_lanes(theta, sigma, start, count, grads, lengths, hi, lo, in
         for j in range(padded_lanes(n, width)):
             y0, y1, y2, y3, y4, y5 = y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j]
             x = eps[j]
-            g[0, j] += x / sigma * (y0 / _SCALE[0])
-            g[1, j] += x / sigma * (y1 / _SCALE[1])
-            g[2, j] += x / sigma * (y2 / _SCALE[2])
-            g[3, j] += x / sigma * (y3 / _SCALE[3])
-            g[4, j] += x / sigma * (y4 / _SCALE[4])
-            g[5, j] += x / sigma * (y5 / _SCALE[5])
+            g[0, j] += x / sigma * (y0 / STATE_SCALE_ARRAY[0])
+            g[1, j] += x / sigma * (y1 / STATE_SCALE_ARRAY[1])
+            g[2, j] += x / sigma * (y2 / STATE_SCALE_ARRAY[2])
+            g[3, j] += x / sigma * (y3 / STATE_SCALE_ARRAY[3])
+            g[4, j] += x / sigma * (y4 / STATE_SCALE_ARRAY[4])
+            g[5, j] += x / sigma * (y5 / STATE_SCALE_ARRAY[5])
             g[6, j] += (x * x - 1.0) / sigma
-            force[j] = force_of(_output(theta, y0, y1, y2, y3, y4, y5) + sigma * x)
+            force[j] = force_of(policy_output_scalars(theta, y0, y1, y2, y3, y4, y5) + sigma * x)
         step_lanes(n, force, y, w, z, exact)
         t += 1
         kept = 0
@@ -401,7 +401,7 @@ def _trial(
     lengths = np.empty(episodes, dtype=np.int64)
     returns = np.empty(episodes)
     design = np.ones((episodes, n_param + 1))
-    rcond = np.finfo(np.float64).eps * max(episodes, n_param + 1)
+    rcond = default_rcond(episodes, n_param + 1)
     theta_best = theta.copy()
     best = 0
     curve = np.empty((MAX_STEPS + 1, 2), dtype=np.int64)
@@ -415,7 +415,7 @@ def _trial(
         full = 1 + episodes <= remaining
         stochastic = episodes if full else remaining - 1
         # Row 0 of the population: the deterministic policy (sigma = 0), the fitness.
-        steps = _episode(theta, start, MAX_STEPS)
+        steps = episode_steps(theta, start, MAX_STEPS)
         evaluations += 1
         best, points = _keep_best(steps, evaluations, best, theta, theta_best, curve, points)
         if steps >= MAX_STEPS:
@@ -448,7 +448,7 @@ def _trial(
             skipped += 1
             continue
         design[:, :n_param] = grads
-        v = np.linalg.lstsq(design, returns, rcond)[0]
+        v = lstsq(design, returns, rcond)
         new_theta = theta + alpha * v[:N_STATE]
         new_sigma = sigma + alpha * v[N_STATE]
         if not (_all_finite(new_theta) and math.isfinite(new_sigma)):
@@ -493,7 +493,7 @@ def run_enac_trial(
     (each counts against ``budget``); the trial stops at the first 1000-step episode or
     when the budget is spent. ``noise_rng`` (PCG64) is advanced as the evaluator would.
     ``vectorised`` runs each update's stochastic episodes together: the same trial,
-    faster, wherever the vectorised kernel equals libm (elsewhere it is ignored).
+    faster.
     """
     theta = np.array(theta0, dtype=np.float64)
     if theta.shape != (N_STATE,):
@@ -514,12 +514,12 @@ def run_enac_trial(
         int(episodes),
         int(budget),
         float(sigma_floor),
-        _START,
+        START_ARRAY,
         hi,
         lo,
         inc_hi,
         inc_lo,
-        vectorised and matches_libm(),
+        bool(vectorised),
     )
     _set_state(noise_rng, hi, lo)
     return EnacTrial(

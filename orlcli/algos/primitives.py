@@ -20,7 +20,7 @@ try:
     from numba import njit
 except ImportError:  # numba is a dependency, but Q-learning also runs without it
 
-    def njit(*args, **kwargs):
+    def njit(*args, **kwargs):  # type: ignore[no-redef]  # a stand-in for numba's, same name
         if args and callable(args[0]):
             return args[0]
         return lambda function: function

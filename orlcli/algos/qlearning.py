@@ -88,7 +88,7 @@ class LearnerState(NamedTuple):
     last_wrong: int  # last t whose greedy policy was not optimal (-1: never)
 
 
-def _run_chunk(
+def run_chunk(
     uniforms: np.ndarray,
     epsilon: float,
     omega: float,
@@ -97,7 +97,10 @@ def _run_chunk(
     checkpoints: Checkpoints,
     state: LearnerState,
 ) -> LearnerState:
-    """Advance one learner by ``len(uniforms)`` steps, in place; return its new scalars."""
+    """Advance one learner by ``len(uniforms)`` steps, in place; return its new scalars.
+
+    The pure-Python loop: ``kernel()`` is this function compiled by numba.
+    """
     # Arrays are taken out of their groups once, not read as fields at every step (compiled,
     # each such read counts a reference to the array); the scalars come out of ``state`` in
     # the order the return puts them back.
@@ -147,12 +150,13 @@ def _run_chunk(
     return LearnerState(t, s, ck, n_wrong, first_ok, last_wrong)
 
 
-def _compiled() -> Callable[..., LearnerState]:
+def compile_kernel() -> Callable[..., LearnerState]:
+    """``run_chunk`` compiled by numba, or ``run_chunk`` itself when numba is not installed."""
     try:
         import numba
     except ImportError:  # numba is optional: same numbers, pure Python speed
-        return _run_chunk
-    return numba.njit(cache=True, nogil=True)(_run_chunk)
+        return run_chunk
+    return numba.njit(cache=True, nogil=True)(run_chunk)
 
 
 _KERNEL: Callable[..., LearnerState] | None = None
@@ -162,9 +166,9 @@ def kernel(use_numba: bool = True) -> Callable[..., LearnerState]:
     """The chunk loop: numba-compiled (once per process) when available and asked for."""
     global _KERNEL
     if not use_numba:
-        return _run_chunk
+        return run_chunk
     if _KERNEL is None:
-        _KERNEL = _compiled()
+        _KERNEL = compile_kernel()
     return _KERNEL
 
 
@@ -219,7 +223,8 @@ def q_learning(
     model = Model(sampling_cdf(P), R, float(gamma), qstar, qstar.max(axis=1), optimal)
     run = kernel(use_numba)
     n_ck = len(checkpoints)
-    runs = []
+    runs: list[tuple[Learner, Checkpoints]] = []
+    states: list[LearnerState] = []
     for spec in learners:
         Q = np.zeros((S, A)) if spec.q0 is None else np.array(spec.q0, dtype=float)
         wrong = ~optimal[np.arange(S), np.argmax(Q, axis=1)]
@@ -231,17 +236,19 @@ def q_learning(
         state = LearnerState(
             0, int(start_state), 0, n_wrong, -1 if n_wrong else 0, 0 if n_wrong else -1
         )
-        runs.append([learner, trace, state])
+        runs.append((learner, trace))
+        states.append(state)
     done = 0
     while done < steps:
         size = min(CHUNK_STEPS, steps - done)
         uniforms = rng.random((size, 3))
-        for entry in runs:
-            learner, trace, state = entry
-            entry[2] = run(uniforms, float(epsilon), float(omega), model, learner, trace, state)
+        for i, (learner, trace) in enumerate(runs):
+            states[i] = run(
+                uniforms, float(epsilon), float(omega), model, learner, trace, states[i]
+            )
         done += size
     out = []
-    for learner, trace, state in runs:
+    for (learner, trace), state in zip(runs, states, strict=True):
         out.append(
             QLearningRun(
                 v_error=trace.v_error,

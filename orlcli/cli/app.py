@@ -19,7 +19,8 @@ import signal
 import sys
 import threading
 import traceback
-from typing import Any
+from collections.abc import Sequence
+from typing import Annotated, Any, NoReturn
 
 import typer
 from typer.core import TyperGroup
@@ -29,8 +30,9 @@ from orlcli.cli.options import record_invocation
 from orlcli.errors import ConfigError, OrlError
 
 
-def _click_class(name: str) -> type[BaseException]:
-    # Typer >= 0.20 vendors click; find its exception classes through a public one.
+def _click_class(name: str) -> Any:
+    # Typer >= 0.20 vendors click and exports neither class; find them through a public one.
+    # Any: no public name types them (both have format_message() and exit_code).
     return next(c for c in typer.BadParameter.__mro__ if c.__name__ == name)
 
 
@@ -164,14 +166,22 @@ class OrlGroup(TyperGroup):
             self._interruption = interruption
             raise
 
-    def main(self, args: Any = None, prog_name: str | None = None, **extra: Any) -> Any:  # type: ignore[override]
-        extra.pop("standalone_mode", None)
+    def main(
+        self,
+        args: Sequence[str] | None = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,  # ignored: every error ends here, as one line
+        windows_expand_args: bool = True,
+        **extra: Any,
+    ) -> NoReturn:
+        extra.update(complete_var=complete_var, windows_expand_args=windows_expand_args)
         argv = list(sys.argv[1:] if args is None else args)
         subcommand = next((a for a in argv if not a.startswith("-")), None)
         program = prog_name or "orl"
         prefix = f"{program} {subcommand}" if subcommand in self.commands else program
         OrlGroup.prefix = prefix
-        if subcommand in self.commands:
+        if subcommand is not None and subcommand in self.commands:
             record_invocation(argv[argv.index(subcommand) + 1 :])
         in_main_thread = threading.current_thread() is threading.main_thread()
         previous = {}
@@ -236,9 +246,12 @@ app = typer.Typer(
 
 @app.callback()
 def root(
-    version: bool = typer.Option(
-        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
-    ),
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
 ) -> None:
     """Reproducible RL experiments: the course assignment and the CMA-ES double-pole paper."""
 

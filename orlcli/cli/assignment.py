@@ -8,12 +8,17 @@ top-level ``summary.json`` lists every part's command line, exit code and headli
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from orlcli.cli.common import execute, run_seed
+from orlcli.cli.common import RunContext, execute, run_seed
 from orlcli.cli.options import CommonOptions, common_options, resolve_workers
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from orlcli.experiments.assignment import AssignmentResult
 
 COMMAND = "assignment"
 
@@ -38,19 +43,20 @@ def assignment(
     n_workers = resolve_workers(None)
     config = AssignmentConfig(seed=run_seed(common), quick=quick, plots=common.plots)
 
-    def run(ctx: Any) -> Any:
+    def run(ctx: RunContext) -> AssignmentResult:
         from orlcli.output.writers import write_assignment_parts
 
+        seconds: dict[str, float] = {}
         result = run_assignment(
-            config, workers=n_workers, progress=ctx.progress, log_for=ctx.part_log
+            config, workers=n_workers, progress=ctx.progress, log_for=ctx.part_log, seconds=seconds
         )
-        return write_assignment_parts(ctx.run_dir, result, plots=common.plots)
+        return write_assignment_parts(ctx.run_dir, result, common.plots, seconds, ctx.part_logs)
 
-    code = execute(COMMAND, common, config, run, render=_render, exit_code_of=lambda r: r.exit_code)
+    code = execute(COMMAND, common, config, run, show=_show, exit_code_of=lambda r: r.exit_code)
     raise typer.Exit(code)
 
 
-def _render(console: Any, result: Any) -> None:
+def _show(console: Console, result: AssignmentResult) -> None:
     from orlcli.output.console import table
     from orlcli.output.writers import QUICK_BANNER
 

@@ -4,9 +4,9 @@ A command builds its frozen engine config (which validates itself, so bad input
 leaves nothing behind) and calls ``execute`` with ``run``, a function of the
 ``RunContext`` that calls ``run_<cmd>``. The result hands its tables, documents
 and ``results()`` to the writers; ``figures`` (optional) turns it into PNGs, and
-``render`` prints the human-readable tables. This module owns the run directory,
-the trial log of sweep commands, ``--resume``, summary.json, ``--json`` and the
-exit code. A sweep command calls ``execute_sweep``, which hands its engine the run's
+``show`` prints the human-readable tables to the console. This module owns the run
+directory, the trial log of sweep commands, ``--resume``, summary.json, ``--json`` and
+the exit code. A sweep command calls ``execute_sweep``, which hands its engine the run's
 trial log, ``--workers`` and ``--dask`` the same way for every such command.
 """
 
@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 from orlcli.cli.options import DASK_TIMEOUT_DEFAULT, CommonOptions, SweepOptions, invocation
 from orlcli.errors import ConfigError
@@ -26,6 +26,19 @@ from orlcli.output.rundir import RunDir, check_run_dir, default_run_dir
 from orlcli.output.summary import build_summary, jsonable, utc_now
 from orlcli.output.trial_log import LOG_NAME
 from orlcli.output.writers import write_result
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+
+class Outcome(Protocol):
+    """What ``execute`` needs of an engine's result: the ``results`` of summary.json."""
+
+    def results(self) -> dict[str, Any]: ...
+
+
+#: The result of the command being run: what ``run`` returns and ``show`` prints.
+R = TypeVar("R", bound=Outcome)
 
 
 @dataclass
@@ -38,6 +51,8 @@ class RunContext:
     config: Any
     progress: ConsoleProgress
     resume_dir: Path | None = None
+    log: Any = None  # the run's trial log, once opened: its trials' times go to summary.json
+    part_logs: dict[str, Any] = field(default_factory=dict)  # each part's, by part name
 
     def trial_log(self) -> Any:
         """The run's trial log: the interrupted run's (``--resume``), or a new one."""
@@ -51,6 +66,7 @@ class RunContext:
             log = TrialLog.start(self.run_dir.path, header)
         if LOG_NAME not in self.run_dir.files:
             self.run_dir.files.append(LOG_NAME)
+        self.log = log
         return log
 
     def part_log(self, part: Any, config: Any) -> Any:
@@ -59,7 +75,8 @@ class RunContext:
 
         header = TrialLog.header_of(part.command, config.seed, jsonable(config))
         path = self.run_dir.sub(part.name).reserve(LOG_NAME)
-        return TrialLog.start(path.parent, header)
+        self.part_logs[part.name] = TrialLog.start(path.parent, header)
+        return self.part_logs[part.name]
 
 
 def run_seed(common: CommonOptions, resume: Path | None = None) -> int:
@@ -102,18 +119,22 @@ def execute(
     command: str,
     common: CommonOptions,
     config: Any,
-    run: Callable[[RunContext], Any],
+    run: Callable[[RunContext], R],
     *,
-    figures: Callable[[Any], Iterable[tuple[str, Any]]] | None = None,
-    render: Callable[[Any, Any], None] | None = None,
-    exit_code_of: Callable[[Any], int] | None = None,
+    figures: Callable[[R], Iterable[tuple[str, Any]]] | None = None,
+    show: Callable[[Console, R], None] | None = None,
+    exit_code_of: Callable[[R], int] | None = None,
     resume_dir: Path | None = None,
     draws: bool = True,
+    kernel: dict[str, Any] | None = None,
 ) -> int:
     """Run one command end to end and return its exit code; summary.json is written last.
 
     ``draws``: the run draws random numbers, so a seed drawn for it is announced on
-    stderr (with ``--quiet`` too: without it the run cannot be repeated).
+    stderr (with ``--quiet`` too: without it the run cannot be repeated). ``kernel``:
+    the identity of the simulators the command runs (e.g. ``{"doublepole":
+    orlcli.envs.doublepole.kernel_identity(...)}``), recorded as summary.json's
+    ``environment.kernel``, beside the library versions and outside ``results``.
     """
     if resume_dir is not None:
         out, created = resume_dir, False
@@ -147,13 +168,17 @@ def execute(
                 wall,
                 started=started_at,
                 argv=["orl", command, *invocation()],
+                tasks=None if ctx.log is None else ctx.log.seconds(),
             )
         except KeyboardInterrupt as interruption:  # Ctrl-C, SIGTERM, a lost Dask cluster
             if LOG_NAME in run_dir.files:  # a sweep: its finished trials are in the log
+                # read back with getattr by orlcli.cli.app, which prints it: an ad hoc attribute
                 interruption.resume_command = (  # type: ignore[attr-defined]
                     f"orl {command} --resume {run_dir.path}"
                 )
             raise
+        if kernel is not None:
+            summary["environment"]["kernel"] = kernel
         if common.config is not None:  # --config: the file and the options it set
             summary["config_file"] = common.config.record()
         run_dir.commit(force=common.force)
@@ -170,8 +195,8 @@ def execute(
     if common.json:
         print(atomic.json_text(summary), end="")
     else:
-        if render is not None:
-            render(stdout_console(), result)
+        if show is not None:
+            show(stdout_console(), result)
         progress.note(f"wrote {len(files)} files to {run_dir.path}")
         if common.report:
             progress.note(f"wrote the report: {', '.join(p.name for p in reports)}")
@@ -182,15 +207,16 @@ def execute_sweep(
     command: str,
     common: CommonOptions,
     config: Any,
-    engine: Callable[..., Any],
+    engine: Callable[..., R],
     sweep: SweepOptions,
     *,
     workers: int,
     logged: bool = True,
-    figures: Callable[[Any], Iterable[tuple[str, Any]]] | None = None,
-    render: Callable[[Any, Any], None] | None = None,
-    exit_code_of: Callable[[Any], int] | None = None,
+    figures: Callable[[R], Iterable[tuple[str, Any]]] | None = None,
+    show: Callable[[Console, R], None] | None = None,
+    exit_code_of: Callable[[R], int] | None = None,
     draws: bool = True,
+    kernel: dict[str, Any] | None = None,
     **engine_options: Any,
 ) -> int:
     """``execute`` for a command whose engine runs a sweep (``orlcli.sweep.run_sweep``).
@@ -200,7 +226,7 @@ def execute_sweep(
     ``--resume`` names the run directory.
     """
 
-    def run(ctx: RunContext) -> Any:
+    def run(ctx: RunContext) -> R:
         return engine(
             config,
             workers=workers,
@@ -216,8 +242,9 @@ def execute_sweep(
         config,
         run,
         figures=figures,
-        render=render,
+        show=show,
         exit_code_of=exit_code_of,
         resume_dir=sweep.resume,
         draws=draws,
+        kernel=kernel,
     )

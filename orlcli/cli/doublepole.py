@@ -7,7 +7,7 @@ lists here, one CartPole architecture there). The engine is ``orlcli.experiments
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 import typer
 
@@ -18,11 +18,11 @@ from orlcli.cli.options import (
     choice,
     choice_list,
     common_options,
-    count_option,
-    option,
+    count_opt,
+    opt,
     parse_float_list,
     resolve_workers,
-    unset_option,
+    unset_opt,
 )
 from orlcli.cli.replay import MaxFramesOption, RenderOption, ReplayOption, exit_if_replay
 from orlcli.errors import ConfigError
@@ -53,57 +53,73 @@ def _names(text: str) -> tuple[str, ...]:
 @common_options
 def doublepole(
     ctx: typer.Context,
-    optimizer: option(
+    optimizer: Annotated[
         str,
-        "Optimizers to sweep, comma-separated: cma, random, nac (cma,random is Table 1).",
-        parser=choice_list(OPTIMIZERS),
-    ) = "cma,random",
+        opt(
+            "Optimizers to sweep, comma-separated: cma, random, nac (cma,random is Table 1).",
+            parser=choice_list(OPTIMIZERS),
+        ),
+    ] = "cma,random",
     # the lists' defaults are the paper's grids, which the help states
-    sigma0: unset_option(
-        str, "CMA-ES initial step sizes (default: 0.001,0.01,0.1,1,5,10,15,20,25,50)."
-    ) = None,
-    theta_max: unset_option(
-        str, "Random-search box half-widths (default: 0.001,0.01,0.1,1,5,...,35,50)."
-    ) = None,
-    alpha: unset_option(str, "eNAC step sizes (default: 0.0001,0.001,0.01,0.1,0.3).") = None,
-    nac_sigma: unset_option(
-        str, "eNAC initial exploration sigmas (default: 0.1,1,5,10,15,25,50,100)."
-    ) = None,
-    nac_episodes: count_option("Stochastic episodes per eNAC update (>= 8).") = 8,
-    start_radius: unset_option(
-        float,
-        "Start eNAC uniformly within this radius of the paper's theta* (Fig. 1d); "
-        "default: at theta = 0.",
-    ) = None,
-    trials: count_option("Independent trials per setting.") = 500,
-    budget: count_option("Episodes per trial.") = 10000,
-    max_redraws: count_option(
-        "CMA-ES redraws of one candidate outside [-50,50]^6 before it is clipped."
-    ) = 1000,
-    cma_stop: option(
+    sigma0: Annotated[
+        str | None,
+        unset_opt("CMA-ES initial step sizes (default: 0.001,0.01,0.1,1,5,10,15,20,25,50)."),
+    ] = None,
+    theta_max: Annotated[
+        str | None,
+        unset_opt("Random-search box half-widths (default: 0.001,0.01,0.1,1,5,...,35,50)."),
+    ] = None,
+    alpha: Annotated[
+        str | None, unset_opt("eNAC step sizes (default: 0.0001,0.001,0.01,0.1,0.3).")
+    ] = None,
+    nac_sigma: Annotated[
+        str | None, unset_opt("eNAC initial exploration sigmas (default: 0.1,1,5,10,15,25,50,100).")
+    ] = None,
+    nac_episodes: Annotated[int, count_opt("Stochastic episodes per eNAC update (>= 8).")] = 8,
+    start_radius: Annotated[
+        float | None,
+        unset_opt(
+            "Start eNAC uniformly within this radius of the paper's theta* (Fig. 1d); "
+            "default: at theta = 0."
+        ),
+    ] = None,
+    trials: Annotated[int, count_opt("Independent trials per setting.")] = 500,
+    budget: Annotated[int, count_opt("Episodes per trial.")] = 10000,
+    max_redraws: Annotated[
+        int, count_opt("CMA-ES redraws of one candidate outside [-50,50]^6 before it is clipped.")
+    ] = 1000,
+    cma_stop: Annotated[
         bool,
-        "End a CMA-ES trial on pycma's own termination criteria (default: ignore them "
-        "and spend the whole budget, as the paper does).",
-        "--cma-stop/--no-cma-stop",
-    ) = False,
-    flat_escape: option(
+        opt(
+            "End a CMA-ES trial on pycma's own termination criteria (default: ignore them "
+            "and spend the whole budget, as the paper does).",
+            "--cma-stop/--no-cma-stop",
+        ),
+    ] = False,
+    flat_escape: Annotated[
         bool,
-        "CMA-ES: enlarge sigma after a flat generation, as Hansen's reference code "
-        "does (pycma 4 does not; needed to leave the plateau at small --sigma0).",
-        "--flat-escape/--no-flat-escape",
-    ) = False,
-    cma_engine: unset_option(
-        CmaEngine,
-        "CMA-ES engine: batch (a setting's trials in lockstep) or pycma (one trial at "
-        "a time). Default: batch, or pycma with --cma-active or --cma-stop.",
-        parser=choice(CmaEngine),
-    ) = None,
-    cma_active: option(
+        opt(
+            "CMA-ES: enlarge sigma after a flat generation, as Hansen's reference code "
+            "does (pycma 4 does not; needed to leave the plateau at small --sigma0).",
+            "--flat-escape/--no-flat-escape",
+        ),
+    ] = False,
+    cma_engine: Annotated[
+        CmaEngine | None,
+        unset_opt(
+            "CMA-ES engine: batch (a setting's trials in lockstep) or pycma (one trial at "
+            "a time). Default: batch, or pycma with --cma-active or --cma-stop.",
+            parser=choice(CmaEngine),
+        ),
+    ] = None,
+    cma_active: Annotated[
         bool,
-        "CMA-ES with pycma's active covariance update (pycma's default; the paper's "
-        "Shark 2.3 CMA-ES had none); implies --cma-engine pycma.",
-        "--cma-active/--no-cma-active",
-    ) = False,
+        opt(
+            "CMA-ES with pycma's active covariance update (pycma's default; the paper's "
+            "Shark 2.3 CMA-ES had none); implies --cma-engine pycma.",
+            "--cma-active/--no-cma-active",
+        ),
+    ] = False,
     sweep: SweepOptions = SweepOptions(),
     replay: ReplayOption = None,
     render: RenderOption = None,
@@ -116,8 +132,9 @@ def doublepole(
     Writes table1.csv, comparisons.csv, trials.csv, curves.csv, trials.jsonl (the
     resume log) and figure1.png.
     """
+    from orlcli.envs import doublepole as dp
     from orlcli.experiments.doublepole import DoublePoleConfig, run_doublepole
-    from orlcli.output.console_doublepole import render as render_table
+    from orlcli.output.console_doublepole import show
     from orlcli.output.figures_doublepole import figures
 
     exit_if_replay(ctx, replay, render, max_frames, common)  # --replay trains nothing
@@ -147,7 +164,9 @@ def doublepole(
         sweep,
         workers=n_workers,
         figures=figures,
-        render=render_table,
+        show=show,
+        # populations run in lanes, single episodes (eNAC's deterministic policy) scalar
+        kernel={"doublepole": dp.kernel_identity(dp.VECTORISED, dp.SCALAR)},
     )
     raise typer.Exit(code)
 

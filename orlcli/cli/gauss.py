@@ -2,34 +2,44 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Annotated
+
 import typer
 
-from orlcli.cli.common import execute, run_seed
+from orlcli.cli.common import RunContext, execute, run_seed
 from orlcli.cli.options import (
     CommonOptions,
     common_options,
-    count_option,
+    count_opt,
     parse_count_list,
     parse_float_list,
     parsed,
-    unset_option,
+    unset_opt,
 )
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from orlcli.experiments.gauss import GaussResult
 
 COMMAND = "gauss"
 
 
 @common_options
 def gauss(
-    dim: count_option("n, the dimension (1..200).") = 5,
-    m: unset_option(
-        str,
-        "Comma-separated numbers of summed vectors, e.g. 2,5,10 "
-        "(default: n//2, n, 2n, covering m < n and m >= n).",
-    ) = None,
-    samples: count_option("Monte Carlo samples per m (2..1e7).") = 100_000,
-    weights: unset_option(
-        str, "Comma-separated weights w_1..w_m for z_w (default: random positive)."
-    ) = None,
+    dim: Annotated[int, count_opt("n, the dimension (1..200).")] = 5,
+    m: Annotated[
+        str | None,
+        unset_opt(
+            "Comma-separated numbers of summed vectors, e.g. 2,5,10 "
+            "(default: n//2, n, 2n, covering m < n and m >= n)."
+        ),
+    ] = None,
+    samples: Annotated[int, count_opt("Monte Carlo samples per m (2..1e7).")] = 100_000,
+    weights: Annotated[
+        str | None,
+        unset_opt("Comma-separated weights w_1..w_m for z_w (default: random positive)."),
+    ] = None,
     *,
     common: CommonOptions,
 ) -> None:
@@ -48,20 +58,20 @@ def gauss(
         seed=run_seed(common),
     )
 
-    def run(ctx):
+    def run(ctx: RunContext) -> GaussResult:
         return run_gauss(config, progress=ctx.progress)
 
     code = execute(
-        COMMAND, common, config, run, figures=figures, render=_render, exit_code_of=_exit_code
+        COMMAND, common, config, run, figures=figures, show=_show, exit_code_of=_exit_code
     )
     raise typer.Exit(code)
 
 
-def _exit_code(result) -> int:
+def _exit_code(result: GaussResult) -> int:
     return 0 if result.all_passed else 1
 
 
-def _render(console, result) -> None:
+def _show(console: Console, result: GaussResult) -> None:
     from orlcli.output.console import fmt, table
 
     rows = [

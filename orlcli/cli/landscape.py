@@ -2,46 +2,62 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Annotated
+
 import typer
 
-from orlcli.cli.common import execute, run_seed
+from orlcli.cli.common import RunContext, execute, run_seed
 from orlcli.cli.options import (
     CommonOptions,
     common_options,
-    count_option,
-    option,
+    count_opt,
+    opt,
     parse_float_list,
     parsed,
-    unset_option,
+    unset_opt,
 )
 from orlcli.errors import ConfigError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from orlcli.experiments.landscape import LandscapeResult
 
 COMMAND = "landscape"
 
 
 @common_options
 def landscape(
-    slice_: unset_option(
-        list[str],
-        "Two different coordinates i,j in 1..6 to vary (theta_i on x, theta_j on y); "
-        "repeat for more panels (default: the paper's 2,6 and 2,5).",
-        "--slice",
-    ) = None,
-    center: unset_option(
+    slice_: Annotated[
+        list[str] | None,
+        unset_opt(
+            "Two different coordinates i,j in 1..6 to vary (theta_i on x, theta_j on y); "
+            "repeat for more panels (default: the paper's 2,6 and 2,5).",
+            "--slice",
+        ),
+    ] = None,
+    center: Annotated[
+        str | None,
+        unset_opt(
+            "The point the slices go through: 6 comma-separated numbers "
+            "(default: the paper's theta* = -4.19408,-13.2605,-1.54318,-36.91,4.39037,3.53484)."
+        ),
+    ] = None,
+    span: Annotated[
         str,
-        "The point the slices go through: 6 comma-separated numbers "
-        "(default: the paper's theta* = -4.19408,-13.2605,-1.54318,-36.91,4.39037,3.53484).",
-    ) = None,
-    span: option(
-        str,
-        "Half-width of the axes around the center: one number for both, or A,B "
-        "for theta_i and theta_j separately (each > 0).",
-    ) = "5",
-    grid: count_option(
-        "Grid points per axis (2 to 1000, and grid^2 x slices <= 1e6); an odd grid "
-        "puts the center exactly on a cell."
-    ) = 201,
-    max_steps: count_option("Episode cap (1 to 100000); the paper's is 1000.") = 1000,
+        opt(
+            "Half-width of the axes around the center: one number for both, or A,B "
+            "for theta_i and theta_j separately (each > 0)."
+        ),
+    ] = "5",
+    grid: Annotated[
+        int,
+        count_opt(
+            "Grid points per axis (2 to 1000, and grid^2 x slices <= 1e6); an odd grid "
+            "puts the center exactly on a cell."
+        ),
+    ] = 201,
+    max_steps: Annotated[int, count_opt("Episode cap (1 to 100000); the paper's is 1000.")] = 1000,
     *,
     common: CommonOptions,
 ) -> None:
@@ -52,20 +68,29 @@ def landscape(
     steps), landscape.png and summary.json. Deterministic: --seed is recorded but
     changes nothing (there is no randomness).
     """
-    from orlcli.experiments.landscape import LandscapeConfig, run_landscape
+    from orlcli.envs import doublepole as dp
+    from orlcli.experiments.landscape import PAPER_SLICES, LandscapeConfig, run_landscape
     from orlcli.output.figures_landscape import figures
 
-    fields = {"span": _span(span), "grid": grid, "max_steps": max_steps}
-    if slice_:
-        fields["slices"] = tuple(_slice(text) for text in slice_)
-    if center is not None:
-        fields["center"] = tuple(parsed(parse_float_list, center, "--center"))
-    config = LandscapeConfig(**fields, seed=run_seed(common))
+    spans = _span(span)
+    slices = tuple(_slice(text) for text in slice_) if slice_ else PAPER_SLICES
+    point = dp.THETA_STAR if center is None else tuple(parsed(parse_float_list, center, "--center"))
+    config = LandscapeConfig(
+        center=point,
+        slices=slices,
+        span=spans,
+        grid=grid,
+        max_steps=max_steps,
+        seed=run_seed(common),
+    )
 
-    def run(ctx):
+    def run(ctx: RunContext) -> LandscapeResult:
         return run_landscape(config, progress=ctx.progress)
 
-    code = execute(COMMAND, common, config, run, figures=figures, render=_render, draws=False)
+    kernel = {"doublepole": dp.kernel_identity(dp.VECTORISED)}
+    code = execute(
+        COMMAND, common, config, run, figures=figures, show=_show, draws=False, kernel=kernel
+    )
     raise typer.Exit(code)
 
 
@@ -85,7 +110,7 @@ def _slice(text: str) -> tuple[int, int]:
     return (int(parts[0]), int(parts[1]))
 
 
-def _render(console, result) -> None:
+def _show(console: Console, result: LandscapeResult) -> None:
     from orlcli.output.console import fmt, table
 
     cfg = result.config

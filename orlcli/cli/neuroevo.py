@@ -10,24 +10,30 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import typer
 
-from orlcli.cli.common import check_dask, execute, execute_sweep, run_seed
+from orlcli.cli.common import RunContext, check_dask, execute, execute_sweep, run_seed
 from orlcli.cli.options import (
     CommonOptions,
     SweepOptions,
     choice,
     common_options,
-    count_option,
-    option,
+    count_opt,
+    opt,
     parse_count,
     resolve_workers,
-    unset_option,
+    unset_opt,
 )
 from orlcli.cli.replay import MaxFramesOption, RenderOption, StartSeedOption
 from orlcli.errors import ConfigError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from orlcli.experiments.neuroevo import NeuroevoResult, PolicyRetest
+    from orlcli.stats import Interval
 
 COMMAND = "neuroevo"
 #: ``--start``'s choices.
@@ -39,28 +45,37 @@ EVALUATE_OPTIONS = ("test_episodes", "evaluate", "render", "start_seed", "max_fr
 @common_options
 def neuroevo(
     ctx: typer.Context,
-    bias: option(
+    bias: Annotated[
         bool,
-        "Hidden and output neurons with biases (31 weights) or without (25).",
-        "--bias/--no-bias",
-    ) = True,
-    compare: option(bool, "Run both architectures and compare them.", "--compare") = False,
-    start: option(
+        opt(
+            "Hidden and output neurons with biases (31 weights) or without (25).",
+            "--bias/--no-bias",
+        ),
+    ] = True,
+    compare: Annotated[bool, opt("Run both architectures and compare them.", "--compare")] = False,
+    start: Annotated[
         Start,
-        "Training starts: a fresh random start per evaluation, or one fixed start.",
-        parser=choice(Start),
-    ) = "random",
-    sigma0: option(float, "CMA-ES initial step size.") = 0.01,
-    popsize: unset_option(
-        int, "CMA-ES population size (default: pycma's 4 + floor(3 ln n)).", parser=parse_count
-    ) = None,
-    budget: count_option("Evaluations (episodes) per trial at most.") = 20000,
-    trials: count_option("Independent trials per architecture.") = 10,
-    test_episodes: count_option("Random-start test episodes per solution (or --evaluate).") = 100,
+        opt(
+            "Training starts: a fresh random start per evaluation, or one fixed start.",
+            parser=choice(Start),
+        ),
+    ] = "random",
+    sigma0: Annotated[float, opt("CMA-ES initial step size.")] = 0.01,
+    popsize: Annotated[
+        int | None,
+        unset_opt(
+            "CMA-ES population size (default: pycma's 4 + floor(3 ln n)).", parser=parse_count
+        ),
+    ] = None,
+    budget: Annotated[int, count_opt("Evaluations (episodes) per trial at most.")] = 20000,
+    trials: Annotated[int, count_opt("Independent trials per architecture.")] = 10,
+    test_episodes: Annotated[
+        int, count_opt("Random-start test episodes per solution (or --evaluate).")
+    ] = 100,
     sweep: SweepOptions = SweepOptions(),
-    evaluate: unset_option(
-        Path, "Re-test the saved policy FILE from --test-episodes random starts."
-    ) = None,
+    evaluate: Annotated[
+        Path | None, unset_opt("Re-test the saved policy FILE from --test-episodes random starts.")
+    ] = None,
     render: RenderOption = None,
     start_seed: StartSeedOption = None,
     max_frames: MaxFramesOption = None,
@@ -72,7 +87,7 @@ def neuroevo(
     Writes trials.csv, generations.csv, train_episodes.csv, test_episodes.csv,
     policies/<architecture>-<trial>.json, trials.jsonl (the resume log) and figures.
     """
-    from orlcli.experiments.neuroevo import NeuroevoConfig, run_neuroevo
+    from orlcli.experiments.neuroevo import NeuroevoConfig, StartMode, run_neuroevo
     from orlcli.output.figures_neuroevo import figures
 
     cores = resolve_workers(sweep.workers)
@@ -82,7 +97,7 @@ def neuroevo(
     config = NeuroevoConfig(
         bias=bias,
         compare=compare,
-        start=start,
+        start=StartMode(start),
         sigma0=sigma0,
         popsize=popsize,
         budget=budget,
@@ -92,15 +107,15 @@ def neuroevo(
     check_dask(sweep.dask, sweep.dask_timeout)
     config = replace(config, seed=run_seed(common, sweep.resume))  # bad input drew no seed
     code = execute_sweep(
-        COMMAND, common, config, run_neuroevo, sweep, workers=cores, figures=figures, render=_render
+        COMMAND, common, config, run_neuroevo, sweep, workers=cores, figures=figures, show=_show
     )
     raise typer.Exit(code)
 
 
-def _render(console, result) -> None:
+def _show(console: Console, result: NeuroevoResult) -> None:
     from orlcli.output.console import fmt, table
 
-    def ci(interval) -> str:
+    def ci(interval: Interval) -> str:
         if interval.estimate is None:
             return "n/a"
         bounds = "" if interval.low is None else f" [{fmt(interval.low)}, {fmt(interval.high)}]"
@@ -110,16 +125,31 @@ def _render(console, result) -> None:
         return "n/a" if x is None else fmt(x, 3)
 
     trials = [
-        [t.architecture, t.trial, fmt(t.solved), t.evaluations, t.generations, t.stop_reason]
-        + [fmt(t.held_out.mean), fmt(t.held_out.frac_500, 3)]
+        [
+            t.architecture,
+            t.trial,
+            fmt(t.solved),
+            t.evaluations,
+            t.generations,
+            t.stop_reason,
+            fmt(t.held_out.mean),
+            fmt(t.held_out.frac_500, 3),
+        ]
         for t in result.trials
     ]
     columns = ["arch", "trial", "solved", "evals", "gens", "stop", "test mean", "test 500s"]
     console.print(table("Trials", columns, trials))
     architectures = [
-        [s.architecture, s.parameters, f"{s.solved}/{s.trials}", ci(s.evaluations_mean)]
-        + [ci(s.evaluations_median), ci(s.test_mean_steps)]
-        + [share(s.test_frac_500), share(s.mirror_agreement)]
+        [
+            s.architecture,
+            s.parameters,
+            f"{s.solved}/{s.trials}",
+            ci(s.evaluations_mean),
+            ci(s.evaluations_median),
+            ci(s.test_mean_steps),
+            share(s.test_frac_500),
+            share(s.mirror_agreement),
+        ]
         for s in result.by_architecture
     ]
     columns = ["arch", "weights", "solved", "evals mean", "evals median", "test mean steps"]
@@ -133,7 +163,13 @@ def _render(console, result) -> None:
 # ----------------------------------------------------------------------------- --evaluate
 
 
-def _evaluate(ctx: typer.Context, path: Path | None, episodes: int, common, rendering) -> int:
+def _evaluate(
+    ctx: typer.Context,
+    path: Path | None,
+    episodes: int,
+    common: CommonOptions,
+    rendering: tuple[Path | None, int | None, int | None],
+) -> int:
     """Re-test the policy file ``path``; a training option given beside it is refused."""
     from orlcli.cli.replay import given_options, read_policy, render_policy
     from orlcli.experiments.neuroevo import RetestConfig, retest_policy
@@ -145,7 +181,7 @@ def _evaluate(ctx: typer.Context, path: Path | None, episodes: int, common, rend
     vector, bias, solved_seed = read_policy(path)
     config = replace(RetestConfig(file=str(path), test_episodes=episodes), seed=run_seed(common))
 
-    def render(console, result) -> None:
+    def show(console: Console, result: PolicyRetest) -> None:
         from orlcli.output.console import fmt, table
 
         s = result.stats
@@ -156,14 +192,12 @@ def _evaluate(ctx: typer.Context, path: Path | None, episodes: int, common, rend
         console.print(table(f"Policy {path}", [*columns, "replay of solved seed"], [row]))
 
     if rendering != (None, None, None):
-        return render_policy(
-            COMMAND, common, config, rendering, (vector, bias, solved_seed), render
-        )
+        return render_policy(COMMAND, common, config, rendering, (vector, bias, solved_seed), show)
 
-    def run(ctx):
+    def run(ctx: RunContext) -> PolicyRetest:
         return retest_policy(config, vector, bias, solved_seed, progress=ctx.progress)
 
-    return execute(COMMAND, common, config, run, render=render)
+    return execute(COMMAND, common, config, run, show=show)
 
 
 def register(app: typer.Typer) -> None:

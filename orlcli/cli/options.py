@@ -15,9 +15,10 @@ import typing
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeAlias
 
 import typer
+from typer.models import OptionInfo
 
 from orlcli.errors import ConfigError
 
@@ -172,22 +173,25 @@ def choice_list(names: Iterable[str]) -> Callable[[object], str]:
     return parse
 
 
-def option(kind: Any, help: str, *flags: str, **extra: Any) -> Any:
-    """The annotation of an option of type ``kind`` (``flags``: its spellings, if not the name)."""
-    return Annotated[kind, typer.Option(*flags, help=help, **extra)]
+def opt(help: str, *flags: str, **extra: Any) -> OptionInfo:
+    """The ``typer.Option`` of an option (``flags``: its spellings, if not the name).
+
+    It goes in the parameter's ``Annotated[type, ...]``, so a type checker reads the type.
+    """
+    return typer.Option(*flags, help=help, **extra)
 
 
-def count_option(help: str, *flags: str, **extra: Any) -> Any:
-    """An integer option that also takes ``1e6`` or ``1_000_000`` (``parse_count``)."""
-    return option(int, help, *flags, parser=parse_count, **extra)
+def count_opt(help: str, *flags: str, **extra: Any) -> OptionInfo:
+    """``opt`` of an integer option that also takes ``1e6`` or ``1_000_000`` (``parse_count``)."""
+    return opt(help, *flags, parser=parse_count, **extra)
 
 
-def unset_option(kind: Any, help: str, *flags: str, **extra: Any) -> Any:
-    """An option that is None when not given (no default shown: the help says what happens)."""
-    return option(kind | None, help, *flags, show_default=False, **extra)
+def unset_opt(help: str, *flags: str, **extra: Any) -> OptionInfo:
+    """``opt`` of an option that is None when not given: no default shown, the help says."""
+    return opt(help, *flags, show_default=False, **extra)
 
 
-def parsed(parse: Callable[[str], Any], text: str | None, flag: str) -> list:
+def parsed(parse: Callable[[str], Any], text: str | None, flag: str) -> list[Any]:
     """``parse(text)`` ([] for None), its error naming the option ``flag`` (e.g. ``--m``)."""
     if text is None:
         return []
@@ -197,42 +201,56 @@ def parsed(parse: Callable[[str], Any], text: str | None, flag: str) -> list:
         raise typer.BadParameter(str(error), param_hint=f"'{flag}'") from None
 
 
-OutOption = unset_option(
-    Path,
-    "Run directory (default runs/<command>-<timestamp>); must be new or empty.",
-    "--out",
-    parser=parse_path,
-    metavar="<path>",
-)
-ForceOption = option(bool, "Allow a non-empty --out directory.", "--force")
-JsonOption = option(bool, "Print summary.json to stdout and nothing else.", "--json")
-QuietOption = option(bool, "No progress bars on stderr.", "--quiet", "-q")
-PlotsOption = option(bool, "Write PNG figures (matplotlib).", "--plots/--no-plots")
-ReportOption = option(
+OutOption: TypeAlias = Annotated[
+    Path | None,
+    unset_opt(
+        "Run directory (default runs/<command>-<timestamp>); must be new or empty.",
+        "--out",
+        parser=parse_path,
+        metavar="<path>",
+    ),
+]
+ForceOption: TypeAlias = Annotated[bool, opt("Allow a non-empty --out directory.", "--force")]
+JsonOption: TypeAlias = Annotated[
+    bool, opt("Print summary.json to stdout and nothing else.", "--json")
+]
+QuietOption: TypeAlias = Annotated[bool, opt("No progress bars on stderr.", "--quiet", "-q")]
+PlotsOption: TypeAlias = Annotated[
+    bool, opt("Write PNG figures (matplotlib).", "--plots/--no-plots")
+]
+ReportOption: TypeAlias = Annotated[
     bool,
-    "At the end, write report.html, report.md and report.pdf into the run directory "
-    "(as orl report DIR does).",
-    "--report",
-)
-SeedOption = unset_option(
-    int,
-    "Seed for every random draw (0..2^32-1); drawn from the OS and recorded if omitted.",
-    "--seed",
-    parser=parse_seed,
-)
-WorkersOption = unset_option(
-    int,
-    "Worker processes (default: all cores; 1 runs serially); results do not depend on it.",
-    "--workers",
-    parser=parse_count,
-)
-ResumeOption = unset_option(
-    Path,
-    "Finish an interrupted run in DIR (same options), reusing its finished trials.",
-    "--resume",
-    parser=parse_path,
-    metavar="<path>",
-)
+    opt(
+        "At the end, write report.html, report.md and report.pdf into the run directory "
+        "(as orl report DIR does).",
+        "--report",
+    ),
+]
+SeedOption: TypeAlias = Annotated[
+    int | None,
+    unset_opt(
+        "Seed for every random draw (0..2^32-1); drawn from the OS and recorded if omitted.",
+        "--seed",
+        parser=parse_seed,
+    ),
+]
+WorkersOption: TypeAlias = Annotated[
+    int | None,
+    unset_opt(
+        "Worker processes (default: all cores; 1 runs serially); results do not depend on it.",
+        "--workers",
+        parser=parse_count,
+    ),
+]
+ResumeOption: TypeAlias = Annotated[
+    Path | None,
+    unset_opt(
+        "Finish an interrupted run in DIR (same options), reusing its finished trials.",
+        "--resume",
+        parser=parse_path,
+        metavar="<path>",
+    ),
+]
 
 
 #: Longest wait a duration option takes: a day.
@@ -250,22 +268,26 @@ def parse_seconds(text: object) -> float:
     return value
 
 
-DaskOption = unset_option(
-    str,
-    'Run the trials on the Dask scheduler at tcp://HOST:PORT (pip install -e ".[dask]"); '
-    "results equal a local run.",
-    "--dask",
-)
+DaskOption: TypeAlias = Annotated[
+    str | None,
+    unset_opt(
+        'Run the trials on the Dask scheduler at tcp://HOST:PORT (pip install -e ".[dask]"); '
+        "results equal a local run.",
+        "--dask",
+    ),
+]
 #: ``--dask-timeout``'s default, in seconds (``orlcli.parallel.DASK_WORKER_TIMEOUT_S``).
 DASK_TIMEOUT_DEFAULT = 30.0
-DaskTimeoutOption = option(
+DaskTimeoutOption: TypeAlias = Annotated[
     float,
-    "With --dask: seconds to wait for the scheduler to answer and for a worker to "
-    "join it before giving up (exit 2), and, while the trials run, how long the cluster "
-    "may have no worker before the run stops (exit 1; --resume continues it).",
-    "--dask-timeout",
-    parser=parse_seconds,
-)
+    opt(
+        "With --dask: seconds to wait for the scheduler to answer and for a worker to "
+        "join it before giving up (exit 2), and, while the trials run, how long the cluster "
+        "may have no worker before the run stops (exit 1; --resume continues it).",
+        "--dask-timeout",
+        parser=parse_seconds,
+    ),
+]
 
 
 # ----------------------------------------------------------------------------- --config
@@ -315,7 +337,7 @@ class ConfigFile:
     set: tuple[str, ...] = ()
     overridden: tuple[str, ...] = ()
 
-    def applied(self, ctx: Any) -> ConfigFile:
+    def applied(self, ctx: typer.Context) -> ConfigFile:
         """This file, with ``set`` and ``overridden`` read off ``ctx``'s parameter sources."""
         taken = [k for k, name in self.names.items() if _source(ctx, name) == "DEFAULT_MAP"]
         others = tuple(k for k in self.names if k not in taken)
@@ -331,7 +353,7 @@ class ConfigFile:
         }
 
 
-def _source(ctx: Any, name: str) -> str:
+def _source(ctx: typer.Context, name: str) -> str:
     # compared by name: typer ships its own copy of click, whose ParameterSource this is
     return getattr(ctx.get_parameter_source(name), "name", "DEFAULT")
 
@@ -475,7 +497,7 @@ def _token(value: Any, key: str, param: Any, path: Path) -> Any:
     return value
 
 
-def _checked(ctx: Any, param: Any, key: str, token: Any, value: Any, path: Path) -> None:
+def _checked(ctx: typer.Context, param: Any, key: str, token: Any, value: Any, path: Path) -> None:
     """Refuse ``token`` unless ``param`` parses it, naming the key (its checks run again later)."""
     try:
         param.process_value(ctx, token)
@@ -490,7 +512,7 @@ def _checked(ctx: Any, param: Any, key: str, token: Any, value: Any, path: Path)
         raise ConfigFileError(path, text) from None
 
 
-def load_config(ctx: Any, path: Path) -> ConfigFile:
+def load_config(ctx: typer.Context, path: Path) -> ConfigFile:
     """Read the TOML file ``path`` into option defaults of ``ctx``'s command (see docs/config.md).
 
     The file holds one command's options as top-level keys, spelled as the option without
@@ -546,16 +568,19 @@ def read_config_option(ctx: typer.Context, param: typer.CallbackParam, value: An
     return load_config(ctx, Path(value))
 
 
-ConfigOption = unset_option(
-    Path,
-    "Take option defaults from this TOML file: one top-level key per option, named "
-    "without its dashes (docs/config.md); options on the command line override it.",
-    "--config",
-    parser=parse_path,
-    metavar="<file>",
-    is_eager=True,
-    callback=read_config_option,
-)
+#: A ``ConfigFile``: the callback (``read_config_option``) reads the path given into one.
+ConfigOption: TypeAlias = Annotated[
+    ConfigFile | None,
+    unset_opt(
+        "Take option defaults from this TOML file: one top-level key per option, named "
+        "without its dashes (docs/config.md); options on the command line override it.",
+        "--config",
+        parser=parse_path,
+        metavar="<file>",
+        is_eager=True,
+        callback=read_config_option,
+    ),
+]
 
 
 def resolve_workers(workers: int | None) -> int:
@@ -612,6 +637,10 @@ _SWEEP = (
 )
 
 
+#: The name of the context parameter ``common_options`` adds to a command without one.
+_CONTEXT = "orl_context"
+
+
 def common_options(command: Callable[..., Any]) -> Callable[..., Any]:
     """Give ``command`` the shared options, delivered as one ``common: CommonOptions``.
 
@@ -638,18 +667,27 @@ def common_options(command: Callable[..., Any]) -> Callable[..., Any]:
         for name, hint, default in _COMMON
     ]
     sweeps = "sweep" in own.parameters
+    # Typer hands the click context to the parameter annotated typer.Context: the command's
+    # own, or one added here that the command does not see.
+    context = next((n for n, p in own.parameters.items() if p.annotation is typer.Context), None)
+    if context is None:
+        shared.append(
+            inspect.Parameter(_CONTEXT, inspect.Parameter.KEYWORD_ONLY, annotation=typer.Context)
+        )
 
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        ctx = kwargs[context] if context is not None else kwargs.pop(_CONTEXT)
         if kwargs.get("resume") is not None:
-            kwargs = recorded_options(kwargs["resume"], kwargs)
+            kwargs = recorded_options(ctx, kwargs["resume"], kwargs)
         if kwargs.get("config") is not None:
-            kwargs["config"] = kwargs["config"].applied(current_context())
+            kwargs["config"] = kwargs["config"].applied(ctx)
         common = CommonOptions(**{name: kwargs.pop(name) for name, _, _ in _COMMON})
         if sweeps:
             kwargs["sweep"] = SweepOptions(**{name: kwargs.pop(name) for name, _, _ in _SWEEP})
         return command(*args, common=common, **kwargs)
 
+    # inspect.signature, and so Typer, reads __signature__, which typeshed gives no function
     wrapper.__signature__ = own.replace(parameters=[*parameters, *shared])  # type: ignore[attr-defined]
     wrapper.__annotations__ = {p.name: p.annotation for p in [*parameters, *shared]}
     return wrapper
@@ -687,17 +725,9 @@ def invocation() -> list[str]:
     return list(_INVOCATION[0]) if _INVOCATION else []
 
 
-def current_context() -> Any:
-    """The click context of the command being run."""
-    try:  # typer >= 0.20 vendors click, with a context stack of its own
-        from typer._click.globals import get_current_context
-    except ImportError:
-        from click import get_current_context
-    return get_current_context()
-
-
-def recorded_options(directory: Path, given: dict[str, Any]) -> dict[str, Any]:
-    """``given`` with every option not typed now taken from the interrupted run in ``directory``.
+def recorded_options(ctx: typer.Context, directory: Path, given: dict[str, Any]) -> dict[str, Any]:
+    """``given`` with every option not typed now (in ``ctx``, the click context of the command
+    being run) taken from the interrupted run in ``directory``.
 
     An option typed now that differs from the interrupted run's value is refused, naming
     each such option with both values.
@@ -711,7 +741,6 @@ def recorded_options(directory: Path, given: dict[str, Any]) -> dict[str, Any]:
     arguments = header.get("arguments") if isinstance(header, dict) else None
     if not isinstance(arguments, list) or not all(isinstance(a, str) for a in arguments):
         return given
-    ctx = current_context()
     try:
         recorded = ctx.command.make_context(ctx.info_name, list(arguments), parent=ctx.parent)
     except Exception:  # the log's arguments no longer parse: the config check decides

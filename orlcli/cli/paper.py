@@ -9,7 +9,7 @@ the paper's significance statements on our counts. The run always ends with its 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -18,26 +18,37 @@ from orlcli.cli.options import (
     CommonOptions,
     SweepOptions,
     common_options,
-    option,
+    opt,
     parse_count,
     resolve_workers,
-    unset_option,
+    unset_opt,
 )
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from orlcli.experiments.doublepole import SettingSummary
+    from orlcli.experiments.paper import PaperResult
 
 COMMAND = "paper"
 
 
 @common_options
 def paper(
-    trials: unset_option(
-        int, "Trials per setting (default: 500, the paper's; 3 with --quick).", parser=parse_count
-    ) = None,
-    quick: option(
+    trials: Annotated[
+        int | None,
+        unset_opt(
+            "Trials per setting (default: 500, the paper's; 3 with --quick).", parser=parse_count
+        ),
+    ] = None,
+    quick: Annotated[
         bool,
-        "Tiny budgets (300 episodes per trial, a 21x21 Fig. 2): checks the pipeline "
-        "in seconds; not the paper's numbers.",
-        "--quick",
-    ) = False,
+        opt(
+            "Tiny budgets (300 episodes per trial, a 21x21 Fig. 2): checks the pipeline "
+            "in seconds; not the paper's numbers.",
+            "--quick",
+        ),
+    ] = False,
     sweep: SweepOptions = SweepOptions(),
     *,
     common: CommonOptions,
@@ -52,6 +63,7 @@ def paper(
     curves.csv, landscape_2_6.csv, landscape_2_5.csv, trials.jsonl (the resume log),
     figure1.png, figure1d.png and figure2.png.
     """
+    from orlcli.envs import doublepole as dp
     from orlcli.experiments.paper import PaperConfig, run_paper
     from orlcli.output.figures_paper import figures
 
@@ -66,12 +78,13 @@ def paper(
         sweep,
         workers=n_workers,
         figures=figures,
-        render=_render,
+        show=_show,
+        kernel={"doublepole": dp.kernel_identity(dp.VECTORISED, dp.SCALAR)},
     )
     raise typer.Exit(code)
 
 
-def _render(console: Any, result: Any) -> None:
+def _show(console: Console, result: PaperResult) -> None:
     from orlcli.experiments.paper import QUICK_BANNER
     from orlcli.output.console import fmt, table
 
@@ -80,7 +93,7 @@ def _render(console: Any, result: Any) -> None:
             f"[bold red]{QUICK_BANNER}[/]: the verdicts below test nothing", soft_wrap=True
         )
 
-    def row(s: Any, label: str) -> list[str]:
+    def row(s: SettingSummary, label: str) -> list[str]:
         return [
             label,
             f"{s.successes}/{s.trials}",

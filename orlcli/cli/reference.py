@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 import typer
+from typer.core import TyperGroup
 
 
 def _default_text(param: Any) -> str:
@@ -38,18 +39,30 @@ def _names(param: Any) -> str:
 HELP_WIDTH = 78
 
 
-def rendered_help(group: Any, name: str) -> str:
+def rendered_help(group: TyperGroup, name: str) -> str:
     """Exactly what ``orl NAME --help`` prints on a terminal ``HELP_WIDTH`` columns wide."""
-    import click
-
-    width = {"terminal_width": HELP_WIDTH, "max_content_width": HELP_WIDTH}
-    root = click.Context(group, info_name="orl", **group.context_settings, **width)
-    ctx = click.Context(group.commands[name], info_name=name, parent=root, **width)
-    return group.commands[name].get_help(ctx)
+    # typer.Context: the click Typer vendors, which its commands are made of
+    root = typer.Context(
+        group,
+        info_name="orl",
+        **group.context_settings,
+        terminal_width=HELP_WIDTH,
+        max_content_width=HELP_WIDTH,
+    )
+    command = group.commands[name]
+    ctx = typer.Context(
+        command,
+        info_name=name,
+        parent=root,
+        terminal_width=HELP_WIDTH,
+        max_content_width=HELP_WIDTH,
+    )
+    return command.get_help(ctx)
 
 
 def reference_markdown(app: typer.Typer) -> str:
     group = typer.main.get_command(app)
+    assert isinstance(group, TyperGroup), "the orl app is a group of commands"
     lines = [
         "# CLI reference",
         "",

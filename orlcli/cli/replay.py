@@ -11,8 +11,9 @@ The engine is ``orlcli.experiments.replay``; the drawing ``orlcli.output.animati
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Annotated, Any, TypeAlias, TypeVar
 
 import typer
 
@@ -21,32 +22,51 @@ from orlcli.cli.options import (
     parse_count,
     parse_path,
     parse_seed,
-    unset_option,
+    unset_opt,
 )
 from orlcli.errors import ConfigError
 
-RenderOption = unset_option(
-    Path,
-    "Write an animation of the replayed episode to this .gif (or .mp4, with ffmpeg "
-    "on PATH); real time, 50 frames per second.",
-    parser=parse_path,
-    metavar="<file>",
-)
-StartSeedOption = unset_option(
-    int,
-    "With --render: replay from env.reset(seed=N) (default: the reset seed the "
-    "policy file records, else the re-test's first start).",
-    parser=parse_seed,
-)
-MaxFramesOption = unset_option(
-    int, "With --render: animate at most the first N steps of the episode.", parser=parse_count
-)
-ReplayOption = unset_option(
-    str,
-    "Train nothing: replay the linear policy THETA (six comma-separated numbers, "
-    "or theta*, the paper's optimum) and write trajectory.csv; see --render.",
-    metavar="THETA",
-)
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from orlcli.cli.common import RunContext
+    from orlcli.experiments.neuroevo import PolicyRetest, RetestConfig
+    from orlcli.experiments.replay import LinearReplay, PolicyReplay
+
+#: A replayed episode: a saved CartPole policy's, or a linear double-pole policy's.
+Replay = TypeVar("Replay", "PolicyReplay", "LinearReplay")
+
+RenderOption: TypeAlias = Annotated[
+    Path | None,
+    unset_opt(
+        "Write an animation of the replayed episode to this .gif (or .mp4, with ffmpeg "
+        "on PATH); real time, 50 frames per second.",
+        parser=parse_path,
+        metavar="<file>",
+    ),
+]
+StartSeedOption: TypeAlias = Annotated[
+    int | None,
+    unset_opt(
+        "With --render: replay from env.reset(seed=N) (default: the reset seed the "
+        "policy file records, else the re-test's first start).",
+        parser=parse_seed,
+    ),
+]
+MaxFramesOption: TypeAlias = Annotated[
+    int | None,
+    unset_opt(
+        "With --render: animate at most the first N steps of the episode.", parser=parse_count
+    ),
+]
+ReplayOption: TypeAlias = Annotated[
+    str | None,
+    unset_opt(
+        "Train nothing: replay the linear policy THETA (six comma-separated numbers, "
+        "or theta*, the paper's optimum) and write trajectory.csv; see --render.",
+        metavar="THETA",
+    ),
+]
 #: The options of ``--replay``, beside the shared ones.
 REPLAY_OPTIONS = ("replay", "render", "max_frames")
 
@@ -66,7 +86,7 @@ def given_options(ctx: typer.Context, allowed: tuple[str, ...]) -> list[str]:
 
 def read_policy(path: Path | None) -> tuple[Any, bool, int | None]:
     """The policy file of ``--evaluate``: (vector, bias, solved_on_reset_seed)."""
-    from orlcli.policies.layout import read_policy_file
+    from orlcli.inputs import read_policy_file
 
     if path is None:
         raise ConfigError("evaluate", "a policy FILE, to use --render", "no --evaluate")
@@ -92,7 +112,9 @@ def parse_theta(text: str) -> tuple[float, ...]:
     return values
 
 
-def _animate(ctx: Any, result: Any, render: str | None, max_frames: int | None, title: str):
+def _animate(
+    ctx: RunContext, result: Replay, render: str | None, max_frames: int | None, title: str
+) -> Replay:
     """Write the animation (at ``render``) and the filmstrip (in the run directory)."""
     from orlcli.output.animation import filmstrip_png, write_animation
 
@@ -106,7 +128,7 @@ def _animate(ctx: Any, result: Any, render: str | None, max_frames: int | None, 
     return dataclasses.replace(result, animation=animation)
 
 
-def _print_episode(console: Any, result: Any) -> None:
+def _print_episode(console: Console, result: PolicyReplay | LinearReplay) -> None:
     episode = result.episode
     ending = "balanced to the end" if episode.failure is None else episode.failure
     line = f"Episode: {episode.length} steps ({episode.seconds:g} s), {ending}."
@@ -118,10 +140,10 @@ def _print_episode(console: Any, result: Any) -> None:
 def render_policy(
     command: str,
     common: CommonOptions,
-    retest: Any,
+    retest: RetestConfig,
     rendering: tuple[Path | None, int | None, int | None],
     policy: tuple[Any, bool, int | None],
-    render_retest: Any,
+    show_retest: Callable[[Console, PolicyRetest], None],
 ) -> int:
     """``--evaluate FILE --render OUT``: the re-test (``retest``) as without it, then the replay."""
     from orlcli.cli.common import execute
@@ -137,19 +159,20 @@ def render_policy(
         render=None if out is None else str(out),
         seed=retest.seed,
     )
-    check_animation_path(config.render, common.force)
+    if config.render is not None:  # the config refused --start-seed, --max-frames without it
+        check_animation_path(config.render, common.force)
     vector, bias, solved_seed = policy
 
-    def run(ctx):
+    def run(ctx: RunContext) -> PolicyReplay:
         result = replay_policy(config, vector, bias, solved_seed, progress=ctx.progress)
         title = f"CartPole-v1\nreset seed {result.start_seed}"
         return _animate(ctx, result, config.render, config.max_frames, title)
 
-    def render(console, result) -> None:
-        render_retest(console, result.retest)
+    def show(console: Console, result: PolicyReplay) -> None:
+        show_retest(console, result.retest)
         _print_episode(console, result)
 
-    return execute(command, common, config, run, render=render)
+    return execute(command, common, config, run, show=show)
 
 
 def exit_if_replay(
@@ -161,6 +184,7 @@ def exit_if_replay(
 ) -> None:
     """Run ``orl doublepole --replay THETA [--render OUT]`` and exit; without those, return."""
     from orlcli.cli.common import execute, run_seed
+    from orlcli.envs import doublepole as dp
     from orlcli.experiments.replay import LinearReplayConfig, replay_linear
     from orlcli.output.animation import check_animation_path
 
@@ -180,14 +204,17 @@ def exit_if_replay(
     config = dataclasses.replace(config, seed=run_seed(common))  # bad input drew no seed
     title = "double pole\ntheta*" if config.is_theta_star else "double pole\nlinear theta"
 
-    def run(ctx):
+    def run(ctx: RunContext) -> LinearReplay:
         result = replay_linear(config, progress=ctx.progress)
         return _animate(ctx, result, config.render, config.max_frames, title)
 
-    def show(console, result) -> None:
+    def show(console: Console, result: LinearReplay) -> None:
         theta = ", ".join(f"{v:g}" for v in result.config.theta)
         console.print(f"Policy theta = ({theta})", highlight=False)
         _print_episode(console, result)
 
     # the replay of a deterministic policy from the paper's start draws nothing
-    raise typer.Exit(execute("doublepole", common, config, run, render=show, draws=False))
+    kernel = {"doublepole": dp.kernel_identity(dp.SCALAR)}  # trajectory: one episode, scalar
+    raise typer.Exit(
+        execute("doublepole", common, config, run, show=show, draws=False, kernel=kernel)
+    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -12,11 +13,16 @@ from orlcli.cli.options import (
     SweepOptions,
     choice,
     common_options,
-    count_option,
-    option,
+    count_opt,
+    opt,
     resolve_workers,
-    unset_option,
+    unset_opt,
 )
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from orlcli.experiments.riverswim import RiverSwimResult
 
 COMMAND = "riverswim"
 
@@ -28,24 +34,30 @@ class Variant(enum.StrEnum):
 
 @common_options
 def riverswim(
-    states: count_option("S, the number of states (2 to 1000).") = 4,
-    gamma: option(float, "Discount, above 0 and at most 0.999999.") = 0.98,
-    epsilon: option(float, "Exploration rate of the epsilon-greedy behaviour, in [0, 1].") = 0.15,
-    alpha: option(float, "Smoothing parameter of P^ and R^ (0 to 1e9).") = 0.1,
-    horizon: count_option("T, steps per run (1 to 1e9; 1e6 is accepted).") = 1_000_000,
-    variant: unset_option(
-        list[Variant],
-        "standard, or uniform-reward (r(L, right) ~ Unif[0, 2]); repeat the option "
-        "to run both, which adds the part (iii) comparison (default: standard).",
-        parser=choice(Variant),
-    ) = None,
-    runs: count_option("Independent runs per variant (1 to 10000).") = 10,
-    record: option(
+    states: Annotated[int, count_opt("S, the number of states (2 to 1000).")] = 4,
+    gamma: Annotated[float, opt("Discount, above 0 and at most 0.999999.")] = 0.98,
+    epsilon: Annotated[
+        float, opt("Exploration rate of the epsilon-greedy behaviour, in [0, 1].")
+    ] = 0.15,
+    alpha: Annotated[float, opt("Smoothing parameter of P^ and R^ (0 to 1e9).")] = 0.1,
+    horizon: Annotated[int, count_opt("T, steps per run (1 to 1e9; 1e6 is accepted).")] = 1_000_000,
+    variant: Annotated[
+        list[Variant] | None,
+        unset_opt(
+            "standard, or uniform-reward (r(L, right) ~ Unif[0, 2]); repeat the option "
+            "to run both, which adds the part (iii) comparison (default: standard).",
+            parser=choice(Variant),
+        ),
+    ] = None,
+    runs: Annotated[int, count_opt("Independent runs per variant (1 to 10000).")] = 10,
+    record: Annotated[
         str,
-        "When metrics are recorded: 'log:N' (N log-spaced times in 1..T), 'every:K' "
-        "(every K-th step) or both, comma-separated, e.g. log:200,every:10000; T is always "
-        "recorded. At most 1e6 times per run and 1e7 over all runs.",
-    ) = "log:200",
+        opt(
+            "When metrics are recorded: 'log:N' (N log-spaced times in 1..T), 'every:K' "
+            "(every K-th step) or both, comma-separated, e.g. log:200,every:10000; T is always "
+            "recorded. At most 1e6 times per run and 1e7 over all runs."
+        ),
+    ] = "log:200",
     sweep: SweepOptions = SweepOptions(),
     *,
     common: CommonOptions,
@@ -80,12 +92,12 @@ def riverswim(
         sweep,
         workers=n_workers,
         figures=figures,
-        render=_render,
+        show=_show,
     )
     raise typer.Exit(code)
 
 
-def _render(console, result) -> None:
+def _show(console: Console, result: RiverSwimResult) -> None:
     from orlcli.experiments.riverswim import METRICS
     from orlcli.output.console import fmt, table
 
@@ -98,7 +110,7 @@ def _render(console, result) -> None:
     console.print(table(title, ["state", "Q*(s, left)", "Q*(s, right)", "pi*(s)"], rows))
     res = result.results()
 
-    def ci(pair) -> str:
+    def ci(pair: list[float] | None) -> str:
         return "n/a" if pair is None else f"[{fmt(pair[0])}, {fmt(pair[1])}]"
 
     rows = []

@@ -3,8 +3,10 @@ Q-learning with and without shaping, a sweep that resumes (``--resume``) and run
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -13,45 +15,62 @@ from orlcli.cli.options import (
     CommonOptions,
     SweepOptions,
     common_options,
-    count_option,
-    option,
+    count_opt,
+    opt,
     parse_count,
-    unset_option,
+    unset_opt,
 )
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from orlcli.experiments.shape import ShapeResult
 
 
 @common_options
 def shape(
-    states: unset_option(
-        int,
-        "States of the RiverSwim MDP (2..1000; 6 if omitted); not with --mdp.",
-        parser=parse_count,
-    ) = None,
-    gamma: option(float, "Discount, strictly between 0 and 1.") = 0.98,
-    mdp: unset_option(
-        Path,
-        "JSON file with any finite MDP: P (S x A x S), R (S x A), optional "
-        "states/actions names (see docs/shape.md).",
-    ) = None,
-    phi: option(
+    states: Annotated[
+        int | None,
+        unset_opt(
+            "States of the RiverSwim MDP (2..1000; 6 if omitted); not with --mdp.",
+            parser=parse_count,
+        ),
+    ] = None,
+    gamma: Annotated[float, opt("Discount, strictly between 0 and 1.")] = 0.98,
+    mdp: Annotated[
+        Path | None,
+        unset_opt(
+            "JSON file with any finite MDP: P (S x A x S), R (S x A), optional "
+            "states/actions names (see docs/shape.md)."
+        ),
+    ] = None,
+    phi: Annotated[
         str,
-        "Potential: arithmetic in s (state number) and n (number of states), "
-        "e.g. 's/2' or 'sqrt(s)'; or 'vstar' for Phi = V*.",
-    ) = "s/2",
-    index_base: option(int, "Number of the first state in s: 1 (as in the course) or 0.") = 1,
-    tolerance: option(
+        opt(
+            "Potential: arithmetic in s (state number) and n (number of states), "
+            "e.g. 's/2' or 'sqrt(s)'; or 'vstar' for Phi = V*."
+        ),
+    ] = "s/2",
+    index_base: Annotated[
+        int, opt("Number of the first state in s: 1 (as in the course) or 0.")
+    ] = 1,
+    tolerance: Annotated[
         float,
-        "Relative tolerance of the checks (times max(1, max|Q*_M|); comparisons "
-        "with M' add 64 * eps * max|Phi| / (1 - gamma) for rounding).",
-    ) = 1e-8,
-    learn: option(bool, "Also compare Q-learning with and without shaping.", "--learn") = False,
-    runs: count_option("Learning runs per setting (with --learn).") = 20,
-    steps: count_option("Steps per learning run (with --learn).") = 300_000,
-    epsilon: option(float, "Exploration probability of the epsilon-greedy learner.") = 0.15,
-    step_exponent: option(
-        float, "omega in the Q-learning step size 1/N(s,a)^omega, in (0.5, 1]."
-    ) = 0.6,
-    workers: count_option("Processes for the learning runs (same results).") = 1,
+        opt(
+            "Relative tolerance of the checks (times max(1, max|Q*_M|); comparisons "
+            "with M' add 64 * eps * max|Phi| / (1 - gamma) for rounding)."
+        ),
+    ] = 1e-8,
+    learn: Annotated[
+        bool, opt("Also compare Q-learning with and without shaping.", "--learn")
+    ] = False,
+    runs: Annotated[int, count_opt("Learning runs per setting (with --learn).")] = 20,
+    steps: Annotated[int, count_opt("Steps per learning run (with --learn).")] = 300_000,
+    epsilon: Annotated[float, opt("Exploration probability of the epsilon-greedy learner.")] = 0.15,
+    step_exponent: Annotated[
+        float, opt("omega in the Q-learning step size 1/N(s,a)^omega, in (0.5, 1].")
+    ] = 0.6,
+    workers: Annotated[int, count_opt("Processes for the learning runs (same results).")] = 1,
     sweep: SweepOptions = SweepOptions(),
     *,
     common: CommonOptions,
@@ -78,7 +97,12 @@ def shape(
         epsilon=epsilon,
         step_exponent=step_exponent,
     )  # every input error comes before a seed is drawn (and announced)
-    check_workers(sweep.workers)
+    workers = 1 if sweep.workers is None else sweep.workers  # shape's own --workers: set
+    check_workers(workers)
+    if mdp is not None:  # read here, after the options' checks: the engine opens no file
+        from orlcli.inputs import load_mdp
+
+        config = replace(config, model=load_mdp(mdp))
     problem = load_problem(config)
     check_dask(sweep.dask, sweep.dask_timeout)
     config = replace(config, seed=run_seed(common, sweep.resume))
@@ -88,10 +112,10 @@ def shape(
         config,
         run_shape,
         sweep,
-        workers=sweep.workers,
+        workers=workers,
         logged=learn or sweep.resume is not None,  # --resume: its header checks --learn
         figures=figures,
-        render=_render,
+        show=_show,
         exit_code_of=lambda result: 0 if result.identities_hold else 1,
         draws=learn,  # without --learn nothing random runs
         problem=problem,
@@ -99,7 +123,7 @@ def shape(
     raise typer.Exit(code)
 
 
-def _render(console, result) -> None:
+def _show(console: Console, result: ShapeResult) -> None:
     from rich.markup import escape
 
     from orlcli.mdp.shaping import ROUNDING_FACTOR
@@ -164,7 +188,7 @@ def _render(console, result) -> None:
     console.print(f"index base {problem.index_base}: {summary}")
 
 
-def _step(value, fmt) -> str:
+def _step(value: float | None, fmt: Callable[..., str]) -> str:
     return "never" if value is None else fmt(value, 6)
 
 

@@ -55,14 +55,26 @@ succeeds at ``MAX_STEPS`` = 1000 steps (20 s).
 states, and ``stochastic_episodes`` runs the Gaussian policy of the episodic
 natural actor-critic from pre-drawn noise, returning each episode's length and its
 summed log-likelihood gradient. numba does no bounds checks, so the Python
-wrappers check every shape first.
+wrappers check every shape first. The compiled cores are public, for other kernels
+to build on (the eNAC kernel, ``orlcli.algos.enac_kernel``): ``step_scalars`` and
+``policy_output_scalars`` (a control step and the policy output, the state as six
+scalars), ``episode_steps`` (one episode, unchecked), ``step_lanes`` (a control step
+of many episodes), ``START_ARRAY`` and ``STATE_SCALE_ARRAY``.
 
 ``rollout_linear`` advances all its episodes together (``step_lanes``), a control
-step at a time in loops that LLVM vectorises, with the sines and cosines of
-``orlcli.envs.sincos`` (glibc's, transcribed); a step that leaves their range is
-redone with libm, so every episode is bit for bit the one-at-a-time kernel's
-(``_episode``), about three times faster on long episodes. Where the transcription
-does not equal this machine's libm, ``rollout_linear`` runs episodes one at a time.
+step at a time in loops that LLVM vectorises (``LANE_WIDTH`` lanes), with the
+branch-free sine and cosine below; a lane whose step met an angle outside their
+range is redone by ``step_scalars``, so every episode is bit for bit the
+one-at-a-time kernel's (``episode_steps``), and faster.
+
+## Sine and cosine
+Every kernel here, scalar or vectorised, and so the Gymnasium env, the replays and
+the eNAC kernel, takes its sines and cosines from ``orlcli.envs.sincos``: glibc
+2.36's ``__sincos_fma`` transcribed, which defines them for |angle| < 0.855 rad, on
+every OS and CPU (its ``fma`` rounds once everywhere). Only outside that range (an
+intermediate RK4 stage of a fast-spinning pole, or NaN) does libm serve. ``KERNEL``
+names this definition, and ``kernel_identity`` is what a run records of it in
+summary.json.
 
 >>> import numpy as np
 >>> rollout_linear(np.zeros((2, 6))).tolist()
@@ -72,12 +84,12 @@ does not equal this machine's libm, ``rollout_linear`` runs episodes one at a ti
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
 
-from orlcli.envs import sincos as glibc
-from orlcli.envs.sincos import sincos as glibc_sincos
+from orlcli.envs.sincos import sin_cos, sincos
 
 GRAVITY = -9.81
 MASSCART = 1.0
@@ -104,28 +116,37 @@ THETA_STAR = (-4.19408, -13.2605, -1.54318, -36.91, 4.39037, 3.53484)
 #: The paper's search box for CMA-ES candidates.
 BOX = 50.0
 
-_SCALE = np.array(STATE_SCALE)
-_START = np.array(START_STATE)
-
-
-@njit(cache=True, inline="always")
-def _libm_sincos(x: float):
-    return math.sin(x), math.cos(x), True
+#: ``STATE_SCALE`` and ``START_STATE`` as arrays, as the compiled kernels read them.
+STATE_SCALE_ARRAY = np.array(STATE_SCALE)
+START_ARRAY = np.array(START_STATE)
+#: The simulator's definition, as summary.json records it (``kernel_identity``).
+KERNEL = (
+    f"Shark DoublePole, RK4 tau={TAU:g} s x{SUBSTEPS} per step, float64; "
+    "sin/cos: glibc 2.36 __sincos_fma transcribed (libm for |x| >= 0.855)"
+)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _accelerations(sincos, force: float, y1: float, y2: float, y3: float, y4: float, y5: float):
-    """(xddot, th1ddot, th2ddot, exact) at state (., y1..y5), with ``sincos`` for the angles.
+def _scalar_sincos(x: float):
+    """``sin_cos`` in the form ``_accelerations`` takes: its values are right for every x."""
+    sin, cos = sin_cos(x)
+    return sin, cos, True
 
-    ``sincos`` is libm's (``_libm_sincos``) or the vectorisable transcription of
-    ``orlcli.envs.sincos``; ``exact`` is False where the latter must not be trusted.
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _accelerations(trig, force: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+    """(xddot, th1ddot, th2ddot, exact) at state (., y1..y5), with ``trig`` for the angles.
+
+    ``trig`` is the scalar ``_scalar_sincos`` or the branch-free ``sincos`` of
+    ``orlcli.envs.sincos``; ``exact`` is False where an angle was outside the latter's
+    range, whose values must then not be trusted.
     The divisions by constants are not turned into multiplications: they must round
     as the simulator's do (numba's "numpy" error model only drops the zero-divisor
     checks, which no divisor here can meet and which would stop vectorisation).
     """
-    sintheta_1, costheta_1, exact_1 = sincos(y2)
+    sintheta_1, costheta_1, exact_1 = trig(y2)
     gsintheta_1 = GRAVITY * sintheta_1
-    sintheta_2, costheta_2, exact_2 = sincos(y4)
+    sintheta_2, costheta_2, exact_2 = trig(y4)
     gsintheta_2 = GRAVITY * sintheta_2
     ml_1 = LENGTH_1 * MASSPOLE_1
     ml_2 = LENGTH_2 * MASSPOLE_2
@@ -145,36 +166,37 @@ def _accelerations(sincos, force: float, y1: float, y2: float, y3: float, y4: fl
 @njit(cache=True)
 def accelerations(force: float, y1: float, y2: float, y3: float, y4: float, y5: float):
     """(xddot, th1ddot, th2ddot) at state (., y1..y5) under ``force`` (x itself does not enter)."""
-    xddot, th1ddot, th2ddot, _ = _accelerations(_libm_sincos, force, y1, y2, y3, y4, y5)
+    xddot, th1ddot, th2ddot, _ = _accelerations(_scalar_sincos, force, y1, y2, y3, y4, y5)
     return xddot, th1ddot, th2ddot
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4(sincos, force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+def _rk4(trig, force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
     """One classical RK4 step of length TAU on scalars, in the simulator's order of operations.
 
     The state lives in registers (no array views, so no reference counting in the loop);
     the four stages are k1 = d, k2 = e, k3 = m, k4 = e again, and the update is
     y + h/6 * (k1 + k4 + 2 * (k2 + k3)), summed exactly as the simulator sums it. The
     intermediate cart positions are never needed: the accelerations do not depend on x.
-    The last value says whether every sine and cosine was exact (see ``_accelerations``).
+    The last value says whether every angle was in the transcription's range (see
+    ``_accelerations``).
     """
     hh = TAU * 0.5
     h6 = TAU / 6.0
-    a1, a3, a5, exact_d = _accelerations(sincos, force, y1, y2, y3, y4, y5)
+    a1, a3, a5, exact_d = _accelerations(trig, force, y1, y2, y3, y4, y5)
     d0, d1, d2, d3, d4, d5 = y1, a1, y3, a3, y5, a5
     t1, t2 = y1 + hh * d1, y2 + hh * d2
     t3, t4, t5 = y3 + hh * d3, y4 + hh * d4, y5 + hh * d5
-    a1, a3, a5, exact_e = _accelerations(sincos, force, t1, t2, t3, t4, t5)
+    a1, a3, a5, exact_e = _accelerations(trig, force, t1, t2, t3, t4, t5)
     e0, e1, e2, e3, e4, e5 = t1, a1, t3, a3, t5, a5
     t1, t2 = y1 + hh * e1, y2 + hh * e2
     t3, t4, t5 = y3 + hh * e3, y4 + hh * e4, y5 + hh * e5
-    a1, a3, a5, exact_m = _accelerations(sincos, force, t1, t2, t3, t4, t5)
+    a1, a3, a5, exact_m = _accelerations(trig, force, t1, t2, t3, t4, t5)
     m0, m1, m2, m3, m4, m5 = t1, a1, t3, a3, t5, a5
     t1, t2 = y1 + TAU * m1, y2 + TAU * m2
     t3, t4, t5 = y3 + TAU * m3, y4 + TAU * m4, y5 + TAU * m5
     m0, m1, m2, m3, m4, m5 = m0 + e0, m1 + e1, m2 + e2, m3 + e3, m4 + e4, m5 + e5
-    a1, a3, a5, exact_k = _accelerations(sincos, force, t1, t2, t3, t4, t5)
+    a1, a3, a5, exact_k = _accelerations(trig, force, t1, t2, t3, t4, t5)
     e0, e1, e2, e3, e4, e5 = t1, a1, t3, a3, t5, a5
     return (
         y0 + h6 * (d0 + e0 + 2.0 * m0),
@@ -202,10 +224,10 @@ def _inside(y0: float, y2: float, y4: float) -> bool:
 
 
 @njit(cache=True)
-def _step(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+def step_scalars(force: float, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
     """One 0.02 s control step on scalars: the new state and whether it has failed."""
     for _ in range(SUBSTEPS):
-        y0, y1, y2, y3, y4, y5, _exact = _rk4(_libm_sincos, force, y0, y1, y2, y3, y4, y5)
+        y0, y1, y2, y3, y4, y5, _exact = _rk4(_scalar_sincos, force, y0, y1, y2, y3, y4, y5)
     return y0, y1, y2, y3, y4, y5, not _inside(y0, y2, y4)
 
 
@@ -215,7 +237,9 @@ def control_step(force: float, y: np.ndarray) -> bool:
 
     A non-finite state fails.
     """
-    y[0], y[1], y[2], y[3], y[4], y[5], failed = _step(force, y[0], y[1], y[2], y[3], y[4], y[5])
+    y[0], y[1], y[2], y[3], y[4], y[5], failed = step_scalars(
+        force, y[0], y[1], y[2], y[3], y[4], y[5]
+    )
     return failed
 
 
@@ -223,17 +247,20 @@ def control_step(force: float, y: np.ndarray) -> bool:
 def _dot(t0, t1, t2, t3, t4, t5, y0, y1, y2, y3, y4, y5):
     """s_n . theta, summed left to right."""
     a = 0.0
-    a += t0 * (y0 / _SCALE[0])
-    a += t1 * (y1 / _SCALE[1])
-    a += t2 * (y2 / _SCALE[2])
-    a += t3 * (y3 / _SCALE[3])
-    a += t4 * (y4 / _SCALE[4])
-    a += t5 * (y5 / _SCALE[5])
+    a += t0 * (y0 / STATE_SCALE_ARRAY[0])
+    a += t1 * (y1 / STATE_SCALE_ARRAY[1])
+    a += t2 * (y2 / STATE_SCALE_ARRAY[2])
+    a += t3 * (y3 / STATE_SCALE_ARRAY[3])
+    a += t4 * (y4 / STATE_SCALE_ARRAY[4])
+    a += t5 * (y5 / STATE_SCALE_ARRAY[5])
     return a
 
 
 @njit(cache=True)
-def _output(theta: np.ndarray, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float):
+def policy_output_scalars(
+    theta: np.ndarray, y0: float, y1: float, y2: float, y3: float, y4: float, y5: float
+) -> float:
+    """``policy_output`` of the state given as six scalars."""
     t = theta
     return _dot(t[0], t[1], t[2], t[3], t[4], t[5], y0, y1, y2, y3, y4, y5)
 
@@ -241,7 +268,7 @@ def _output(theta: np.ndarray, y0: float, y1: float, y2: float, y3: float, y4: f
 @njit(cache=True)
 def policy_output(theta: np.ndarray, y: np.ndarray) -> float:
     """a = s_n . theta for the normalised state of ``y``, summed left to right."""
-    return _output(theta, y[0], y[1], y[2], y[3], y[4], y[5])
+    return policy_output_scalars(theta, y[0], y[1], y[2], y[3], y[4], y[5])
 
 
 @njit(cache=True, inline="always")
@@ -251,7 +278,12 @@ def force_of(a: float) -> float:
 
 
 @njit(cache=True)
-def _episode(theta: np.ndarray, start: np.ndarray, max_steps: int) -> int:
+def episode_steps(theta: np.ndarray, start: np.ndarray, max_steps: int) -> int:
+    """The length of one episode of linear policy ``theta`` from ``start``, unchecked.
+
+    The compiled core of ``episode_length`` (which checks its arguments); ``start``
+    is a (6,) float64 array, e.g. ``START_ARRAY``.
+    """
     y0, y1, y2, y3, y4, y5 = start[0], start[1], start[2], start[3], start[4], start[5]
     return _continue_episode(theta, y0, y1, y2, y3, y4, y5, 0, max_steps)
 
@@ -260,8 +292,8 @@ def _episode(theta: np.ndarray, start: np.ndarray, max_steps: int) -> int:
 def _continue_episode(theta, y0, y1, y2, y3, y4, y5, done: int, max_steps: int) -> int:
     """The length of an episode that is at state y after ``done`` steps."""
     for t in range(done + 1, max_steps + 1):
-        force = force_of(_output(theta, y0, y1, y2, y3, y4, y5))
-        y0, y1, y2, y3, y4, y5, failed = _step(force, y0, y1, y2, y3, y4, y5)
+        force = force_of(policy_output_scalars(theta, y0, y1, y2, y3, y4, y5))
+        y0, y1, y2, y3, y4, y5, failed = step_scalars(force, y0, y1, y2, y3, y4, y5)
         if failed:
             return t
     return max_steps
@@ -271,7 +303,7 @@ def _continue_episode(theta, y0, y1, y2, y3, y4, y5, done: int, max_steps: int) 
 def _rollout_batch(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.ndarray:
     out = np.empty(thetas.shape[0], dtype=np.int64)
     for k in range(thetas.shape[0]):
-        out[k] = _episode(thetas[k], start, max_steps)
+        out[k] = episode_steps(thetas[k], start, max_steps)
     return out
 
 
@@ -289,7 +321,7 @@ def _linear_forces(n: int, thetas_t: np.ndarray, y: np.ndarray, force: np.ndarra
 
 @njit(cache=True, error_model="numpy")
 def _rk4_lanes(n: int, force, src, dst, exact) -> None:
-    """One RK4 step of lanes 0..n-1 from ``src`` (6, n) to ``dst``, with ``glibc_sincos``.
+    """One RK4 step of lanes 0..n-1 from ``src`` (6, n) to ``dst``, with the branch-free ``sincos``.
 
     LLVM vectorises this loop, 4 lanes wide with AVX2. ``src`` and ``dst`` must be
     different arrays: a loop that reads and writes one array fails LLVM's run-time
@@ -298,7 +330,7 @@ def _rk4_lanes(n: int, force, src, dst, exact) -> None:
     """
     for j in range(n):
         z0, z1, z2, z3, z4, z5, ok = _rk4(
-            glibc_sincos, force[j], src[0, j], src[1, j], src[2, j], src[3, j], src[4, j], src[5, j]
+            sincos, force[j], src[0, j], src[1, j], src[2, j], src[3, j], src[4, j], src[5, j]
         )
         dst[0, j] = z0
         dst[1, j] = z1
@@ -313,9 +345,10 @@ def _rk4_lanes(n: int, force, src, dst, exact) -> None:
 def step_lanes(n: int, force, y, w, z, exact) -> None:
     """One control step of lanes 0..n-1 under ``force``: ``y`` (6, n) to ``z``; ``w`` is scratch.
 
-    Exactly ``_step`` for every lane. Each RK4 step is its own vectorised loop (a loop
-    holding both has more table loads than LLVM's dependence analysis accepts), and a
-    lane whose step met an angle outside the transcribed range is redone with libm.
+    Exactly ``step_scalars`` for every lane. Each RK4 step is its own vectorised loop (a
+    loop holding both has more table loads than LLVM's dependence analysis accepts), and
+    a lane whose step met an angle outside the transcribed range is redone by
+    ``step_scalars``, which takes libm's values for exactly those angles.
     The loops run on to ``padded_lanes(n)``: the lanes past n hold finished episodes'
     states, whose results nobody reads.
     """
@@ -328,7 +361,7 @@ def step_lanes(n: int, force, y, w, z, exact) -> None:
         src = dst
     for j in range(n):
         if not exact[j]:
-            r = _step(force[j], y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j])
+            r = step_scalars(force[j], y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j])
             z[0, j], z[1, j], z[2, j], z[3, j], z[4, j], z[5, j] = r[:6]
 
 
@@ -353,7 +386,7 @@ SCALAR_TAIL = 2
 
 @njit(cache=True)
 def lane_failed(z: np.ndarray, j: int) -> bool:
-    """Whether lane j's new state ``z[:, j]`` has failed (``_step``'s test)."""
+    """Whether lane j's new state ``z[:, j]`` has failed (``step_scalars``' test)."""
     return not _inside(z[0, j], z[2, j], z[4, j])
 
 
@@ -363,7 +396,7 @@ def _rollout_lanes(thetas: np.ndarray, start: np.ndarray, max_steps: int) -> np.
 
     Lanes hold the running episodes; a finished one leaves, and the rest close up, so
     the loops stay dense; the last ``SCALAR_TAIL`` finish one at a time. Every episode
-    is exactly ``_episode``'s.
+    is exactly ``episode_steps``'.
     """
     n = thetas.shape[0]
     out = np.empty(n, dtype=np.int64)
@@ -436,7 +469,7 @@ def _stochastic_batch(
             eps = noise[e, t]
             # grad log N(a; s_n.theta, sigma) with a - s_n.theta = sigma * eps
             for i in range(N_STATE):
-                grads[e, i] += eps / sigma * (y[i] / _SCALE[i])
+                grads[e, i] += eps / sigma * (y[i] / STATE_SCALE_ARRAY[i])
             grads[e, N_STATE] += (eps * eps - 1.0) / sigma
             a = policy_output(theta, y) + sigma * eps
             if control_step(force_of(a), y):
@@ -448,7 +481,7 @@ def _stochastic_batch(
 
 def _start(start: np.ndarray | None) -> np.ndarray:
     if start is None:
-        return _START
+        return START_ARRAY
     s = np.ascontiguousarray(start, dtype=np.float64)
     if s.shape != (N_STATE,):
         raise ValueError(f"start must have shape ({N_STATE},), got {s.shape}")
@@ -468,9 +501,7 @@ def rollout_linear(
     t = np.ascontiguousarray(thetas, dtype=np.float64)
     if t.ndim != 2 or t.shape[1] != N_STATE:
         raise ValueError(f"thetas must have shape (N, {N_STATE}), got {t.shape}")
-    if glibc.matches_libm():
-        return _rollout_lanes(t, _start(start), _check_steps(max_steps))
-    return _rollout_batch(t, _start(start), _check_steps(max_steps))
+    return _rollout_lanes(t, _start(start), _check_steps(max_steps))
 
 
 def episode_length(
@@ -535,10 +566,30 @@ def stochastic_rollouts(
 
 def normalise(state: np.ndarray) -> np.ndarray:
     """The policy input s_n of a state (or of states, along the last axis)."""
-    return np.asarray(state, dtype=np.float64) / _SCALE
+    return np.asarray(state, dtype=np.float64) / STATE_SCALE_ARRAY
 
 
 def kernels_ready() -> bool:
     """Whether a rollout kernel is compiled (or loaded) in this process already."""
-    kernel = _rollout_lanes if glibc.matches_libm() else _rollout_batch
-    return bool(getattr(kernel, "signatures", True))
+    return bool(getattr(_rollout_lanes, "signatures", True))
+
+
+#: How the kernels run a run's episodes, as ``kernel_identity`` names them.
+VECTORISED = f"vectorised, {LANE_WIDTH} lanes"
+SCALAR = "scalar"
+
+
+def kernel_identity(*paths: str) -> dict[str, Any]:
+    """summary.json's record of the double pole: the simulator's definition and its paths.
+
+    ``paths`` are ``VECTORISED`` and/or ``SCALAR``, the kernels a command runs. Both
+    compute the same episodes, so the paths say what ran, not what the numbers
+    depend on; ``KERNEL`` does that.
+    """
+    if not paths or not set(paths) <= {VECTORISED, SCALAR}:
+        raise ValueError(f"paths must be VECTORISED and/or SCALAR, got {paths!r}")
+    return {"simulator": KERNEL, "paths": list(paths)}
+
+
+# Kept while bench/bench_paper.py reads this name; it moves to START_ARRAY.
+_START = START_ARRAY

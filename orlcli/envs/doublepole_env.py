@@ -1,8 +1,10 @@
 """Double-pole balancing as a Gymnasium environment, ``orl/DoublePole-v0``.
 
 Importing ``orlcli.envs`` registers it. The physics is the compiled kernel's
-(``orlcli.envs.doublepole.control_step``); this module only wraps it in the Gymnasium
-API, so an episode stepped here equals the kernel's ``trajectory`` state for state.
+(``orlcli.envs.doublepole.control_step``), sines and cosines included (the
+simulator's own, ``orlcli.envs.sincos``, not this machine's libm); this module only
+wraps it in the Gymnasium API, so an episode stepped here equals the kernel's
+``trajectory`` and its batched evaluation bit for bit.
 """
 
 from __future__ import annotations
@@ -96,7 +98,8 @@ class DoublePoleEnv(gym.Env):
 
     ## Transitions
     Deterministic: the dynamics of ``orlcli.envs.doublepole`` (the equations and constants
-    of its "Dynamics" section, with their RK4 order of operations). One step is 0.02 s:
+    of its "Dynamics" section, with their RK4 order of operations, and the sines and
+    cosines of its "Sine and cosine" section). One step is 0.02 s:
     two classical RK4 steps of tau = 0.01 s with the force held across both
     (``orlcli.envs.doublepole.control_step``).
 

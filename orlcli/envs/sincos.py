@@ -1,32 +1,53 @@
-"""Sine and cosine for the vectorised double-pole kernel: glibc's ``sincos``, transcribed.
+"""The double-pole simulator's sine and cosine: glibc 2.36's ``__sincos_fma``, transcribed.
 
 The double-pole simulator is chaotic near the optimum, so the last bit of every
-sine and cosine is part of its definition: the kernel must compute exactly what
-the C library's ``sincos`` computes, as Shark's C++ simulator does. A libm call
-cannot be vectorised, and it is made 16 times per control step. Pole angles stay
-within 0.63 rad of upright, so only glibc's small-angle path matters. It is
-transcribed here operation for operation, with the ``fma`` steps of the x86-64 FMA
-build that glibc selects on CPUs with FMA and AVX2, and without branches, so that
-LLVM can vectorise a loop over many episodes (4 lanes with AVX2, gathering the
-table).
+sine and cosine is part of its definition. This module is that definition: for
+|x| < 105414336, sin and cos are glibc 2.36's ``__sincos_fma``, the x86-64 build that
+glibc selects on CPUs with FMA and AVX2 (what Shark's C++ simulator computes on such
+a Linux machine), transcribed operation for operation. glibc takes one of three
+paths below that bound, and the transcription computes all three:
 
-``sincos(x)`` also says whether its values are exact, that is, whether x lies in
-the transcribed range. For other x (|x| >= 0.855, NaN), the caller must ask libm.
-``matches_libm()`` checks the transcription against this machine's libm. A
-different libm (another C library, or a CPU without FMA) is detected, and the
-kernel then keeps libm.
+- |x| < 0.855: ``do_sin(x, 0)`` and ``do_cos(x, 0)``, a Taylor polynomial below
+  0.126 and otherwise the table of sin and cos at multiples of 1/128 with
+  polynomials in the remainder;
+- 0.855 <= |x| < 2.426: the same functions of pi/2 - |x|, formed to 106 bits as
+  a + da: sin x = copysign(do_cos(a, da), x) and cos x = do_sin(a, da);
+- 2.426 <= |x| < 105414336 (2**26.65): ``reduce_sincos``, x - n pi/2 to 136 bits as
+  b + db (pi/2 in four parts, n the nearest integer to x 2/pi), then do_sin and
+  do_cos of it, exchanged for an odd n and signed by its quadrant.
+
+glibc is where the arithmetic comes from, not what runs: every double-pole kernel
+computes this transcription, whatever C library and CPU the process has. Each ``fma``
+step is LLVM's ``llvm.fma.f64``, rounded once on every platform (an FMA instruction,
+or else the C library's correctly rounded ``fma``), and the rest is plain IEEE
+arithmetic and a table, so these values are the same on every OS and CPU.
+
+Beyond the bound (where glibc switches to its multi-precision ``__branred``), and for
+inf and NaN, libm's ``sin`` and ``cos`` serve. Every state has its angles within 36
+degrees (0.63 rad), and an intermediate RK4 stage of a fast-spinning pole, which can
+pass 0.855 rad, stays far below the bound: in none of 340,000 random policies (near
+theta*, in random search's box, and wide) did a finite stage angle reach it, and only
+an overflowing, already failed state (NaN) still meets libm.
+
+``sincos(x)`` is the transcription without branches: every path is computed and one
+is selected, so that LLVM vectorises a loop over many episodes (4 lanes with AVX2,
+gathering the table). It also says whether x lies in the range (``exact``), and a
+caller must take libm's values where it does not. ``sin_cos(x)`` does that: the
+simulator's sine and cosine of any x.
 
 Source: glibc 2.36, ``sysdeps/ieee754/dbl-64/s_sincos.c`` and ``s_sin.c``
-(``do_sin``, ``do_cos``, ``TAYLOR_SIN``), the coefficients of ``usncs.h`` and the
-table ``sincostab.c``. The constants are those of the built ``__sincos_fma``.
-``tests/envs/test_sincos.py`` compares the transcription with ``math.sin`` and
-``math.cos`` bit for bit on tens of millions of arguments.
+(``do_sin``, ``do_cos``, ``TAYLOR_SIN``, ``reduce_sincos``), the coefficients of
+``usncs.h`` and the table ``sincostab.c``. The constants, and which products the
+compiler fused into an addition, are those of the built ``__sincos_fma``: in its
+machine code every product of ``reduce_sincos`` is fused, and for n = 1 or 2 it
+negates b + db before do_sin and do_cos rather than their results. On a machine with
+that very glibc and FMA, ``tests/envs/test_sincos.py`` compares the transcription
+with ``math.sin`` and ``math.cos`` bit for bit on tens of millions of arguments.
 
->>> import math
->>> sincos(0.3) == (math.sin(0.3), math.cos(0.3), True)
+>>> sincos(0.3)[2], sincos(1e9)[2]  # the second is beyond the range: libm's
+(True, False)
+>>> sin_cos(2.0) == sincos(2.0)[:2]
 True
->>> sincos(1.0)[2]  # outside the transcribed range: ask libm
-False
 """
 
 from __future__ import annotations
@@ -43,7 +64,10 @@ from numba.extending import intrinsic
 
 @intrinsic
 def fma(typingctx, a, b, c):
-    """a * b + c with one rounding (LLVM's ``llvm.fma.f64``; vectorisable)."""
+    """a * b + c rounded once, on every platform (LLVM's ``llvm.fma.f64``; vectorisable).
+
+    Without an FMA instruction LLVM calls the C library's ``fma``, which rounds correctly.
+    """
     sig = types.float64(types.float64, types.float64, types.float64)
 
     def codegen(context, builder, signature, args):
@@ -57,14 +81,28 @@ def fma(typingctx, a, b, c):
     return sig, codegen
 
 
+@intrinsic
+def low_bits(typingctx, x):
+    """The integer whose two's complement is the bit pattern of float ``x`` (vectorisable)."""
+    sig = types.int64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return sig, codegen
+
+
 def _double(bits: int) -> float:
     return float(np.array(bits, dtype=np.uint64).view(np.float64))
 
 
 _BIG = _double(0x42C8000000000000)  # 1.5 * 2**45: big + |x| rounds |x| to a multiple of 1/128
 _TAYLOR_LIMIT = _double(0x3FC020C49BA5E354)  # 0.126: below it, sin is a polynomial
-_EXACT_LIMIT = _double(0x3FEB600000000000)  # 0.85546875: the end of the transcribed range
 _TINY_LIMIT = _double(0x3E40000000000000)  # 2**-27: below it, sin x = x and cos x = 1
+# glibc compares the high word of |x|, so each limit is a double with a zero low word
+_TABLE_LIMIT = _double(0x3FEB600000000000)  # 0.85546875: below it, x itself is looked up
+_HALF_PI_LIMIT = _double(0x400368FD00000000)  # 2.42626...: below it, pi/2 - |x| is
+_REDUCE_LIMIT = _double(0x419921FB00000000)  # 105414336: the end of the transcribed range
 _LAST_ROW = 109.0 / 128.0  # the table's last argument
 _SN3 = _double(0xBFC5555555555515)
 _SN5 = _double(0x3F811110E829872F)
@@ -76,6 +114,17 @@ _S2 = _double(0x3F81111111110ECE)
 _S3 = _double(0xBF2A01A019DB08B8)
 _S4 = _double(0x3EC71DE27B9A7ED9)
 _S5 = _double(0xBE5ADDFFC2FCDF59)
+# pi/2 as hp0 + hp1 (106 bits), for pi/2 - |x|
+_HP0 = _double(0x3FF921FB54442D18)
+_HP1 = _double(0x3C91A62633145C07)
+# reduce_sincos: 2/pi, and pi/2 in four parts; mp1, mp2 and pp3 are short (26 or 27
+# significant bits), so that their products with n < 2**26 are exact
+_HPINV = _double(0x3FE45F306DC9C883)
+_TOINT = _double(0x4338000000000000)  # 1.5 * 2**52: toint + y rounds y to an integer
+_MP1 = _double(0x3FF921FB58000000)
+_MP2 = _double(0xBE4DDE973C000000)
+_PP3 = _double(0xBC8CB3B398000000)
+_PP4 = _double(0xBACD747F23E32ED7)
 
 #: sin(i/128) and cos(i/128) for i = 0..109, each as a double and its correction:
 #: (sn, ssn, cs, ccs) per row, as glibc's ``__sincostab`` stores them.
@@ -527,14 +576,13 @@ _TABLE = np.array(
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def sincos(x: float):
-    """(sin x, cos x, exact): glibc's values wherever ``exact`` is True (|x| < 0.855).
+def _do_sin_cos(u: float, du: float) -> tuple[float, float]:
+    """glibc's do_sin(u, du) and do_cos(u, du) for |u| < 0.855, both branches of do_sin computed.
 
-    Both of glibc's branches (the Taylor polynomial below 0.126 and the table above
-    it) are computed and one is selected, so a loop over this function vectorises.
+    u + du is the argument, du a correction below u's last bit (0 when u is x itself).
     """
-    ax = abs(x)
-    hi = (_BIG + ax) - _BIG
+    au = abs(u)
+    hi = (_BIG + au) - _BIG
     # clamped before the conversion (NaN included: the comparison is false), so a lane
     # outside the range converts a small number and reads a valid row
     k = 4 * int((hi if hi < _LAST_ROW else _LAST_ROW) * 128.0)
@@ -542,32 +590,83 @@ def sincos(x: float):
     ssn = _TABLE[k + 1]
     cs = _TABLE[k + 2]
     ccs = _TABLE[k + 3]
-    r = ax - hi
-    # do_sin(x, 0) for |x| < 0.126: TAYLOR_SIN(x * x, x, 0)
-    xx = x * x
+    r = au - hi
+    # do_sin for |u| < 0.126: TAYLOR_SIN(u * u, u, du)
+    xx = u * u
     p = fma(xx, _S5, _S4)
     p = fma(xx, p, _S3)
     p = fma(xx, p, _S2)
     p = fma(xx, p, _S1)
-    p = fma(x, p, -0.0)
-    sin_taylor = x + fma(xx, p, 0.0)
-    # do_sin(x, 0) from the table
-    dx = 0.0 if x > 0.0 else -0.0
+    p = fma(u, p, -0.5 * du)
+    sin_taylor = u + fma(xx, p, du)
+    # do_sin from the table
+    dx = du if u > 0.0 else -du
     rr = r * r
     s = fma(rr * r, fma(rr, _SN5, _SN3), dx) + r
     c = fma(dx, r, rr * fma(fma(rr, _CS6, _CS4), rr, _CS2))
-    sin_table = math.copysign(fma(s, cs, fma(-c, sn, fma(s, ccs, ssn))) + sn, x)
-    # do_cos(x, 0) from the table
-    r = r + (-0.0 if x < 0.0 else 0.0)
+    sin_table = math.copysign(fma(s, cs, fma(-c, sn, fma(s, ccs, ssn))) + sn, u)
+    # do_cos from the table
+    r = r + (-du if u < 0.0 else du)
     xx = r * r
     s = fma(r * xx, fma(xx, _SN5, _SN3), r)
     c = xx * fma(fma(xx, _CS6, _CS4), xx, _CS2)
     cos = fma(-s, sn, fma(-c, cs, fma(-ssn, s, ccs))) + cs
-    sin = sin_taylor if ax < _TAYLOR_LIMIT else sin_table
+    return (sin_taylor if au < _TAYLOR_LIMIT else sin_table), cos
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sincos(x: float) -> tuple[float, float, bool]:
+    """(sin x, cos x, exact): the simulator's values wherever ``exact`` (|x| < 105414336).
+
+    Where ``exact`` is False the values mean nothing and the caller takes libm's
+    (``sin_cos``). All three of glibc's paths are computed and one is selected, so a
+    loop over this function vectorises.
+    """
+    ax = abs(x)
+    # pi/2 - |x| = a + da
+    y = _HP0 - ax
+    a = y + _HP1
+    da = (y - a) + _HP1
+    # reduce_sincos: x - n pi/2 = b + db
+    t = fma(x, _HPINV, _TOINT)
+    xn = t - _TOINT
+    y = fma(-xn, _MP2, fma(-xn, _MP1, x))
+    t2 = fma(-xn, _PP3, y)
+    db = fma(-xn, _PP3, y - t2)
+    b = fma(-xn, _PP4, t2)
+    db = db + fma(-xn, _PP4, t2 - b)
+    n = low_bits(t) & 3
+    negated = (n == 1) | (n == 2)
+    b = -b if negated else b
+    db = -db if negated else db
+    direct = ax < _TABLE_LIMIT
+    half_pi = ax < _HALF_PI_LIMIT
+    # du = +0.0 for x itself: do_sin(x, 0) and do_cos(x, 0) then keep their signed zeros
+    sin_u, cos_u = _do_sin_cos(
+        x if direct else (a if half_pi else b),
+        0.0 if direct else (da if half_pi else db),
+    )
+    cos_n = -cos_u if n >= 2 else cos_u
+    odd = (n & 1) == 1
+    if direct:
+        sin, cos = sin_u, cos_u
+    elif half_pi:
+        sin, cos = math.copysign(cos_u, x), sin_u
+    else:
+        sin, cos = (cos_n, sin_u) if odd else (sin_u, cos_n)
     if ax < _TINY_LIMIT:
         sin = x
         cos = 1.0
-    return sin, cos, ax < _EXACT_LIMIT
+    return sin, cos, ax < _REDUCE_LIMIT
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sin_cos(x: float) -> tuple[float, float]:
+    """The simulator's (sin x, cos x) for any x: ``sincos`` in its range, libm's outside."""
+    sin, cos, exact = sincos(x)
+    if exact:
+        return sin, cos
+    return math.sin(x), math.cos(x)
 
 
 @njit(cache=True, error_model="numpy")
@@ -582,21 +681,41 @@ def _both(xs: np.ndarray):
     return ours, libm, exact
 
 
+def _with_neighbours(xs: np.ndarray) -> np.ndarray:
+    xs = np.asarray(xs, dtype=np.float64)
+    return np.concatenate([xs, np.nextafter(xs, -np.inf), np.nextafter(xs, np.inf)])
+
+
 def check_arguments() -> np.ndarray:
-    """Arguments that exercise every branch and table row: a grid, the row edges, tiny values."""
-    grid = np.linspace(-0.855, 0.855, 40_001)
-    edges = np.arange(-109, 110) / 128.0 + 1.0 / 256.0
-    edges = np.concatenate([edges, np.nextafter(edges, 0.0), np.nextafter(edges, 1.0)])
-    special = np.array([0.0, -0.0, 5e-324, -5e-324, 2.0**-27, -(2.0**-27), 0.126, -0.126])
-    special = np.concatenate([special, np.nextafter(special, 0.0), np.nextafter(special, 1.0)])
-    return np.concatenate([grid, edges, special])
+    """Arguments that exercise every path, branch and table row, with both signs.
+
+    Grids over each path, the table rows' edges, each path's ends, tiny values,
+    multiples of pi/2 (where the reduced argument is smallest) and of pi/4 (where n
+    changes), each with its neighbouring doubles.
+    """
+    edges = np.arange(110) / 128.0 + 1.0 / 256.0
+    ends = [2.0**-27, 0.126, _TABLE_LIMIT, _HALF_PI_LIMIT, _REDUCE_LIMIT]
+    ends += [math.pi / 2 - 0.126, math.pi / 2 + 0.126]
+    k = np.concatenate([np.arange(1.0, 257.0), np.geomspace(257.0, 6.7e7, 300).round()])
+    xs = np.concatenate(
+        [
+            np.linspace(0.0, 0.86, 20_001),
+            np.linspace(0.85, 2.43, 20_001),
+            np.linspace(2.42, 40.0, 20_001),
+            np.geomspace(40.0, _REDUCE_LIMIT, 20_001),
+            _with_neighbours(np.concatenate([edges, ends, k * (math.pi / 2), k * (math.pi / 4)])),
+            [0.0, 5e-324, 1e-300],
+        ]
+    )
+    xs = xs[xs < _REDUCE_LIMIT]
+    return np.concatenate([xs, -xs])
 
 
 @functools.cache
 def matches_libm() -> bool:
     """Whether ``sincos`` equals this machine's libm bit for bit where it says it is exact.
 
-    Checked on ``check_arguments()``; the tests check tens of millions more.
+    Only a diagnostic: no kernel depends on it. Checked on ``check_arguments()``.
     """
     ours, libm, exact = _both(check_arguments())
     return bool(np.array_equal(ours[exact].view(np.uint64), libm[exact].view(np.uint64)))

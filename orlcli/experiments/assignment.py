@@ -191,7 +191,6 @@ class PartRun:
     result: Any
     exit_code: int
     error: str | None
-    wall_s: float
     files: tuple[str, ...] = ()  # the part's files, relative to the run (set once written)
 
 
@@ -235,10 +234,13 @@ def run_assignment(
     workers: int = 1,
     progress: Progress = SILENT,
     log_for: Callable[[Part, Any], TrialSink | None] | None = None,
+    seconds: dict[str, float] | None = None,
 ) -> AssignmentResult:
     """Every part in the assignment's order; a part that fails does not stop the others.
 
-    ``log_for(part, engine_config)`` may give a sweep part its trial log.
+    ``log_for(part, engine_config)`` may give a sweep part its trial log. ``seconds``, when
+    given, receives each part's wall-clock seconds by part name: the run's timing, which
+    the result leaves out because it differs between identical runs.
     """
     seeds = config.part_seeds
     runs = []
@@ -258,22 +260,11 @@ def run_assignment(
                 log=log,
             )
         except OrlError as error:
-            runs.append(
-                PartRun(
-                    part,
-                    arguments,
-                    engine_config,
-                    None,
-                    1,
-                    str(error),
-                    time.perf_counter() - started,
-                )
-            )
+            runs.append(PartRun(part, arguments, engine_config, None, 1, str(error)))
             continue
+        finally:
+            if seconds is not None:
+                seconds[part.name] = time.perf_counter() - started
         code = part_exit_code(part.command, result)
-        runs.append(
-            PartRun(
-                part, arguments, engine_config, result, code, None, time.perf_counter() - started
-            )
-        )
+        runs.append(PartRun(part, arguments, engine_config, result, code, None))
     return AssignmentResult(config, tuple(runs))

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import enum
 import math
-import time
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -52,6 +51,17 @@ from orlcli.algos.random_search import RandomSearch
 from orlcli.algos.search import Evaluation, run_search
 from orlcli.envs import doublepole
 from orlcli.errors import ConfigError, check_range
+from orlcli.experiments.published import (
+    CMA_POPSIZE,
+    LEVEL,
+    PAPER_ALPHA,
+    PAPER_BUDGET,
+    PAPER_NAC_SIGMA,
+    PAPER_SIGMA0,
+    PAPER_THETA_MAX,
+    PAPER_TRIALS,
+    paper_successes,
+)
 from orlcli.progress import SILENT, Progress, note_compiling
 from orlcli.records import Table, fields_of, to_json
 from orlcli.seeding import generator, int_seed
@@ -65,40 +75,15 @@ class OptimizerName(enum.StrEnum):
     NAC = "nac"
 
 
-#: The parameter each optimizer sweeps (eNAC also sweeps nac_sigma).
-PARAMETER = {
+#: The parameter each optimizer sweeps (eNAC also sweeps nac_sigma); a StrEnum key is its
+#: name, so the plain name (a CSV's "optimizer" column) looks it up too.
+PARAMETER: dict[str, str] = {
     OptimizerName.CMA: "sigma0",
     OptimizerName.RANDOM: "theta_max",
     OptimizerName.NAC: "alpha",
 }
-#: The paper's grids.
-PAPER_SIGMA0 = (0.001, 0.01, 0.1, 1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 50.0)
-PAPER_THETA_MAX = (0.001, 0.01, 0.1, 1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 50.0)
-PAPER_ALPHA = (0.0001, 0.001, 0.01, 0.1, 0.3)
-PAPER_NAC_SIGMA = (0.1, 1.0, 5.0, 10.0, 15.0, 25.0, 50.0, 100.0)
-#: The paper's Table 1 success counts out of 500 (the CMA-ES row of the paper's table is
-#: damaged: sigma0 = 1 reads "~224", 5 and 25 are illegible; docs/paper.md).
-PAPER_CMA = {0.001: 151, 0.01: 172, 0.1: 201, 1.0: 224, 10.0: 144, 15.0: 145, 20.0: 141, 50.0: 161}
-PAPER_RANDOM = {
-    0.001: 0,
-    0.01: 0,
-    0.1: 0,
-    1.0: 0,
-    5.0: 171,
-    10.0: 182,
-    15.0: 191,
-    20.0: 159,
-    25.0: 113,
-    30.0: 85,
-    35.0: 77,
-    50.0: 20,
-}
-PAPER_NAC_SUCCESSES = {(0.001, 100.0): 1, (0.01, 50.0): 2}
-PAPER_TRIALS = 500
 #: Seed streams of the run seed, per optimizer.
 STREAM = {OptimizerName.CMA: 1, OptimizerName.RANDOM: 2, OptimizerName.NAC: 3}
-#: CMA-ES population and parent number (the paper's lambda and mu).
-CMA_POPSIZE = 6
 #: The CMA-ES engines: pycma's algorithm batched over trials, or pycma itself.
 CMA_ENGINES = ("batch", "pycma")
 #: Trials of a CMA-ES setting per task of the batched engine: the more in one lockstep, the
@@ -107,17 +92,6 @@ CMA_ENGINES = ("batch", "pycma")
 CMA_CHUNK = 250
 #: Random-search candidates scored per kernel call (does not change the search).
 RANDOM_BATCH = 100
-
-
-def paper_successes(optimizer: str, value: float, nac_sigma: float | None) -> int | None:
-    """The paper's success count out of 500 for a setting, or None where it gives none."""
-    if optimizer == OptimizerName.CMA:
-        return PAPER_CMA.get(value)
-    if optimizer == OptimizerName.RANDOM:
-        return PAPER_RANDOM.get(value)
-    if value in PAPER_ALPHA and nac_sigma in PAPER_NAC_SIGMA:
-        return PAPER_NAC_SUCCESSES.get((value, nac_sigma), 0)
-    return None
 
 
 @dataclass(frozen=True)
@@ -183,8 +157,8 @@ class DoublePoleConfig:
     nac_sigma: tuple[float, ...] = PAPER_NAC_SIGMA  # eNAC initial exploration sigma
     nac_episodes: int = 8  # stochastic episodes per eNAC update (at least n + 1 = 8)
     start_radius: float | None = None  # eNAC starts in this ball around theta* (None: at 0)
-    trials: int = 500  # independent trials per setting
-    budget: int = 10000  # episodes per trial
+    trials: int = PAPER_TRIALS  # independent trials per setting
+    budget: int = PAPER_BUDGET  # episodes per trial
     max_redraws: int = 1000  # CMA-ES redraws of one outside candidate before clipping it
     cma_stop: bool = False  # end a CMA-ES trial on pycma's own termination criteria
     flat_escape: bool = False  # CMA-ES: enlarge sigma after a flat generation (purecmaes.m)
@@ -374,7 +348,6 @@ class TrialResult(TrialOutcome):
 
     theta_best: tuple[float, ...]  # the solution, or the best policy seen (first on ties)
     curve: tuple[tuple[int, int], ...]  # (episode, best steps so far) where the best rose
-    wall_s: float  # timing only (batched CMA-ES: from its batch's start); differs between runs
 
     @property
     def setting(self) -> Setting:
@@ -390,7 +363,7 @@ class TrialResult(TrialOutcome):
 
 @dataclass(frozen=True)
 class TrialRow(TrialOutcome):
-    """Row of trials.csv: a trial without its curve and timing, theta_best spread out."""
+    """Row of trials.csv: a trial without its curve, theta_best spread out."""
 
     theta_1: float
     theta_2: float
@@ -454,7 +427,6 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         return run_batch(TrialBatch((spec,))).trials[0]
     if name is OptimizerName.NAC:
         return run_nac_trial(spec)
-    started = time.perf_counter()
     opt_seq = np.random.SeedSequence(spec.seed).spawn(3)[0]
     evaluator = LinearPolicyEvaluator()
     optimizer: Any
@@ -484,7 +456,6 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         flat_generations=int(getattr(optimizer, "flat_generations", 0)),
         skipped_updates=int(getattr(optimizer, "skipped_updates", 0)),
         curve=best_so_far_curve(steps),
-        wall_s=time.perf_counter() - started,
     )
 
 
@@ -495,7 +466,6 @@ def run_nac_trial(spec: TrialSpec, *, vectorised: bool = True) -> TrialResult:
     ``LinearPolicyEvaluator`` with the same start and noise generator, with each
     update's episodes run together (``vectorised``) or one at a time.
     """
-    started = time.perf_counter()
     _opt_seq, noise_seq, start_seq = np.random.SeedSequence(spec.seed).spawn(3)
     theta0 = np.zeros(doublepole.N_STATE)
     if spec.start_radius is not None:
@@ -522,7 +492,6 @@ def run_nac_trial(spec: TrialSpec, *, vectorised: bool = True) -> TrialResult:
         flat_generations=0,
         skipped_updates=trial.skipped_updates,
         curve=trial.curve,
-        wall_s=time.perf_counter() - started,
     )
 
 
@@ -551,7 +520,7 @@ def run_batch(batch: TrialBatch) -> BatchResult:
 
     Each trial draws from the generator ``BoxedCMAES`` would build from its seed, and
     no trial's arithmetic depends on the others', so a trial's result is the same in
-    any batch. ``wall_s`` is the time from the batch's start to the trial's end.
+    any batch.
     """
     first = batch.trials[0]
     generators = [generator(np.random.SeedSequence(t.seed).spawn(3)[0]) for t in batch.trials]
@@ -577,7 +546,6 @@ def run_batch(batch: TrialBatch) -> BatchResult:
                 flat_generations=t.flat_generations,
                 skipped_updates=0,
                 curve=tuple((e, int(-f)) for e, f in t.improvements),
-                wall_s=t.wall_s,
             )
             for spec, t in zip(batch.trials, done, strict=True)
         )
@@ -707,7 +675,7 @@ def compare_with_cma(rows: Sequence[SettingSummary]) -> tuple[Comparison, ...]:
             )
             p = chi2_p if chi2_p is not None else fisher_p
             better = "neither"
-            if p < 0.05 and cma.success_rate != other.success_rate:
+            if p < LEVEL and cma.success_rate != other.success_rate:
                 better = "cma" if cma.success_rate > other.success_rate else other.optimizer
             out.append(
                 Comparison(
@@ -788,7 +756,7 @@ class DoublePoleResult:
         )
 
     def results(self) -> dict[str, Any]:
-        """summary.json ``results`` (timings excluded, so identical runs give identical results)."""
+        """summary.json ``results``, the same in every run with the same seed and options."""
         trials = self.trials
         return {
             "settings": [to_json(s) for s in self.settings],
@@ -828,7 +796,7 @@ def run_doublepole(config: DoublePoleConfig, **sweep: Unpack[SweepSettings]) -> 
     done = run_sweep(
         run_task,
         tasks,
-        TrialResult | BatchResult,  # type: ignore[arg-type]  # from_json tries each
+        TrialResult | BatchResult,  # from_json tries each
         description=_task_label(tasks) if batched else "trials",
         unit="tasks" if batched else "trials",
         **sweep,

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import enum
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Unpack
@@ -36,7 +35,7 @@ from orlcli.algos.cmaes import CMAES, default_popsize
 from orlcli.algos.search import Evaluation, SearchResult, run_search
 from orlcli.envs import cartpole
 from orlcli.errors import ConfigError, check_range
-from orlcli.output.verdicts import neuroevo_reading
+from orlcli.experiments.verdicts import neuroevo_reading
 from orlcli.policies.layout import n_params, policy_document
 from orlcli.progress import SILENT, Progress
 from orlcli.records import Table, fields_of, to_json
@@ -122,7 +121,7 @@ def fitness_of_steps(steps: np.ndarray) -> np.ndarray:
 
 
 def steps_of_fitness(f: float) -> int:
-    return cartpole.MAX_STEPS if f <= FTARGET else int(round(-f))
+    return cartpole.MAX_STEPS if f <= FTARGET else round(-f)
 
 
 def draw_reset_seeds(rng: np.random.Generator, n: int, parity: int) -> list[int]:
@@ -297,7 +296,6 @@ class TrialResult(TrialId):
     train_episodes: tuple[tuple[int, int], ...]  # (reset_seed, steps) in evaluation order
     test_episodes: tuple[tuple[int, int], ...]  # held out: (reset_seed, steps)
     test_mirror_steps: tuple[int, ...]  # steps from the mirrored start -s of each held-out s
-    wall_s: float  # timing only: differs between runs
 
     @property
     def policy_file(self) -> str:
@@ -403,7 +401,6 @@ def run_trial(spec: TrialSpec) -> TrialResult:
 
     Torch-free (the kernel, pycma and the layout only), so a worker starts quickly.
     """
-    started = time.perf_counter()
     mean_seq, cma_seq, train_seq, held_out_seq = np.random.SeedSequence(spec.seed).spawn(4)
     n = n_params(spec.bias)
     x0 = generator(mean_seq).normal(0.0, spec.init_std, size=n)
@@ -440,7 +437,6 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         train_episodes=tuple(search.records),
         test_episodes=tuple((s, int(n)) for s, n in zip(held_out_seeds, steps, strict=True)),
         test_mirror_steps=tuple(int(m) for m in mirror_steps),
-        wall_s=time.perf_counter() - started,
     )
 
 
@@ -523,7 +519,9 @@ def rank_test(
             None,
             note + "; not tested: an architecture has no values",
         )
-    u_statistic, p_value = mann_whitney(bias, nobias)
+    tested = mann_whitney(bias, nobias)
+    assert tested is not None  # both samples have values
+    u_statistic, p_value = tested
 
     def med(v: Sequence[float]) -> float:
         return float(np.median(np.asarray(v, dtype=np.float64)))
@@ -598,10 +596,11 @@ class NeuroevoResult:
         ]
 
     def results(self) -> dict[str, Any]:
-        """summary.json ``results``; only ``wall_s`` differs between identical runs.
+        """summary.json ``results``, the same in every run with the same seed and options.
 
         A resumed run gives the same results as an uninterrupted one, so how many trials
-        came from the log is not part of them.
+        came from the log is not part of them; each trial's time is the run's timing
+        (summary.json ``timing.tasks``), not a result.
         """
         return {
             "trials": [
@@ -612,7 +611,6 @@ class NeuroevoResult:
                     "solved": t.solved,
                     "evaluations": t.evaluations,
                     "generations": t.generations,
-                    "wall_s": round(t.wall_s, 3),
                     "test_mean_steps": t.held_out.mean,
                     "policy_file": t.policy_file,
                     "stop_reason": t.stop_reason,
@@ -711,7 +709,7 @@ def retest_policy(
     """Run a saved policy from ``config.test_episodes`` random starts (stream 3 of the seed).
 
     ``vector``, ``bias`` and ``solved_on_reset_seed`` are what
-    ``orlcli.policies.layout.read_policy_file`` gives for ``config.file``.
+    ``orlcli.inputs.read_policy_file`` gives for ``config.file``.
     """
     progress.start("episodes", config.test_episodes)
     (seq,) = child_sequences(config.seed, 1, STREAM_RETEST)

@@ -29,13 +29,6 @@ from typing import Any, ClassVar, Unpack
 
 from orlcli.errors import ConfigError
 from orlcli.experiments.doublepole import (
-    PAPER_ALPHA,
-    PAPER_CMA,
-    PAPER_NAC_SIGMA,
-    PAPER_RANDOM,
-    PAPER_SIGMA0,
-    PAPER_THETA_MAX,
-    PAPER_TRIALS,
     Comparison,
     CurvePoint,
     DoublePoleConfig,
@@ -45,26 +38,32 @@ from orlcli.experiments.doublepole import (
     run_doublepole,
 )
 from orlcli.experiments.landscape import LandscapeConfig, LandscapeResult, run_landscape
+from orlcli.experiments.published import (
+    FIG1D_ALPHA,
+    FIG1D_RADIUS,
+    FIG1D_SIGMA,
+    LEVEL,
+    PAPER_ALPHA,
+    PAPER_BUDGET,
+    PAPER_CMA,
+    PAPER_NAC_SIGMA,
+    PAPER_NAC_SUCCESSES,
+    PAPER_RANDOM,
+    PAPER_SIGMA0,
+    PAPER_THETA_MAX,
+    PAPER_TRIALS,
+)
 from orlcli.progress import SILENT, Phase
 from orlcli.records import Table, row_of, to_json
 from orlcli.sweep import SweepSettings, TrialSink
 
-#: The paper's protocol: 500 trials of 10000 episodes per setting; Fig. 2 on 201 x 201 grids.
-PAPER_BUDGET = 10_000
+#: Fig. 2's grid points per axis: our choice, not the paper's (docs/landscape.md).
 PAPER_GRID = 201
 #: ``--quick``: a smoke test of every code path in seconds; its numbers are not the paper's.
 QUICK_TRIALS = 3
 QUICK_BUDGET = 300
 QUICK_GRID = 21
 QUICK_BANNER = "orl paper --quick: tiny budgets, not the paper's numbers"
-#: Fig. 1d: eNAC from within ``FIG1D_RADIUS`` of theta*, at the paper's alpha and sigma_NAC.
-FIG1D_ALPHA = 0.01
-FIG1D_SIGMA = 1.0
-FIG1D_RADIUS = 0.1
-#: The paper's significance level.
-LEVEL = 0.05
-#: The two eNAC settings that the paper says solved (1 and 2 of 500 trials).
-NAC_SOLVED = {(0.001, 100.0): 1, (0.01, 50.0): 2}
 
 
 @dataclass(frozen=True)
@@ -171,8 +170,8 @@ class PrefixedLog:
         n = len(self.prefix)
         return {k[n:]: v for k, v in self.inner.finished().items() if k.startswith(self.prefix)}
 
-    def append(self, key: str, result: Any) -> None:
-        self.inner.append(self.prefix + key, result)
+    def append(self, key: str, result: Any, seconds: float | None = None) -> None:
+        self.inner.append(self.prefix + key, result, seconds)
 
 
 # ----------------------------------------------------------------------------- statements
@@ -256,7 +255,7 @@ def all_better_case(
     ]
     failing = [(label, c) for label, c in checked if not c.holds]
     shown = failing or checked
-    label, weakest = max(shown, key=lambda lc: -1.0 if lc[1].p_value is None else lc[1].p_value)
+    _, weakest = max(shown, key=lambda lc: -1.0 if lc[1].p_value is None else lc[1].p_value)
     if len(failing) == len(checked):
         reading = (
             f"does not hold in any of the {len(checked)} comparisons; the weakest, "
@@ -442,11 +441,11 @@ def check_statements(
         )
     )
 
-    for (a, n), paper in NAC_SOLVED.items():
+    for (a, n), paper in PAPER_NAC_SUCCESSES.items():
         r = nac[(a, n)]
         case = f"alpha={a:g} sigma_NAC={n:g}"
         cases[6].append(consistent_case(6, case, r.successes, r.trials, paper, PAPER_TRIALS))
-    others = [r for key, r in nac.items() if key not in NAC_SOLVED]
+    others = [r for key, r in nac.items() if key not in PAPER_NAC_SUCCESSES]
     cases[6].append(
         consistent_case(
             6,
@@ -561,15 +560,15 @@ def run_paper(config: PaperConfig, **sweep: Unpack[SweepSettings]) -> PaperResul
 
     ``sweep``'s log is the run's one trial log; finished trials in it are reused, not rerun.
     """
-    progress = sweep.pop("progress", SILENT)
-    log = sweep.pop("log", None)
+    progress = sweep.get("progress", SILENT)
+    log = sweep.get("log")
+
+    def piece_sweep(name: str, prefix: str) -> SweepSettings:
+        log_piece = None if log is None else PrefixedLog(log, prefix)
+        return {**sweep, "progress": Phase(progress, name), "log": log_piece}
+
     table1, fig1d = (
-        run_doublepole(
-            piece_config(),
-            progress=Phase(progress, name),
-            log=None if log is None else PrefixedLog(log, prefix),
-            **sweep,
-        )
+        run_doublepole(piece_config(), **piece_sweep(name, prefix))
         for piece_config, name, prefix in (
             (config.table1_config, "Table 1", "table1/"),
             (config.fig1d_config, "Fig. 1d", "fig1d/"),

@@ -134,7 +134,8 @@ def trajectory_table(episode: Episode) -> Table:
     """trajectory.csv: one row per state, the start state (step 0) first."""
     row_type = CartPoleStateRow if episode.system == CARTPOLE else DoublePoleStateRow
     rows = [
-        row_type(
+        # mypy cannot count the unpacked state: it has one value per state field of row_type
+        row_type(  # type: ignore[call-arg]
             k,
             round(k * episode.time_step, 10),
             *(float(v) for v in state),

@@ -24,8 +24,12 @@ import numpy as np
 
 from orlcli.envs.riverswim import ACTION_NAMES, VARIANTS, noisy_pair, riverswim_model
 from orlcli.errors import ConfigError, check_range
-from orlcli.output.verdicts import RIVERSWIM_SETTLE_NOTE, riverswim_difference, riverswim_overall
-from orlcli.records import Table
+from orlcli.experiments.verdicts import (
+    RIVERSWIM_SETTLE_NOTE,
+    riverswim_difference,
+    riverswim_overall,
+)
+from orlcli.records import Table, to_json
 from orlcli.stats import mann_whitney, mean_sd_ci, welch
 from orlcli.sweep import SweepSettings, run_sweep
 
@@ -450,8 +454,6 @@ class RiverSwimResult:
 
     def results(self) -> dict[str, Any]:
         """The ``results`` object of summary.json, as plain JSON values."""
-        from orlcli.output.summary import jsonable
-
         cfg = self.config
         variants: dict[str, Any] = {}
         for name, vr in self.variants.items():
@@ -479,7 +481,7 @@ class RiverSwimResult:
             }
         spec = cfg.record_spec
         residual = max(r.max_bellman_residual for vr in self.variants.values() for r in vr.runs)
-        return jsonable(
+        return to_json(
             {
                 "states": cfg.states,
                 "state_numbering": "1..S; state 1 is the left bank, state S (L) the right bank",

@@ -2,8 +2,9 @@
 
 Steps (assignment part 3, "Potential-based reward shaping"; Ng, Harada & Russell 1999):
 
-1. the MDP: S-state RiverSwim (``orlcli.envs.riverswim``) or a JSON file
-   (``orlcli.mdp.mdpfile``); the discount is ``gamma``;
+1. the MDP: S-state RiverSwim (``orlcli.envs.riverswim``) or the model of a JSON file
+   (``orlcli.mdp.mdpfile``), which the CLI reads into ``ShapeConfig.model``
+   (``orlcli.inputs.load_mdp``); the discount is ``gamma``;
 2. the potential: an expression in s (numbered from ``index_base``) and n
    (``orlcli.mdp.potential``), or ``vstar`` for Phi = V*_M; refused when it is so large
    that float64 cannot verify the identities at ``tolerance`` (its rounding in M' would
@@ -18,20 +19,21 @@ Steps (assignment part 3, "Potential-based reward shaping"; Ng, Harada & Russell
 
 The learning runs are the trials of ``orlcli.sweep.run_sweep``: one ``LearningTrial``
 per run, one ``LearningRun`` record back, logged as it finishes, so ``--resume`` and
-``--dask`` work as for every sweep. ``load_problem`` reads and checks the inputs (a
+``--dask`` work as for every sweep. ``load_problem`` builds and checks the problem (a
 ``ConfigError`` before any run directory exists); ``run_shape`` computes.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Unpack
 
 import numpy as np
 
 from orlcli.errors import ConfigError, check_range
+from orlcli.mdp.mdpfile import MDPFile
 from orlcli.mdp.potential import VSTAR, parse_potential
 from orlcli.mdp.shaping import (
     DEFAULT_TOLERANCE,
@@ -47,7 +49,7 @@ from orlcli.mdp.shaping import (
     verify_shaping,
 )
 from orlcli.parallel import check_workers
-from orlcli.records import Table
+from orlcli.records import UNRECORDED, Table
 from orlcli.sweep import SweepSettings, run_sweep
 
 #: RiverSwim size when neither --states nor --mdp is given (the assignment's 6 states).
@@ -72,8 +74,12 @@ class ShapeConfig:
     epsilon: float = 0.15  # exploration probability of the epsilon-greedy learner
     step_exponent: float = 0.6  # omega in the step size alpha = 1 / N(s,a)^omega
     seed: int = 0  # run seed; learning run i uses child i of it
+    # mdp's model, read by the CLI (orlcli.inputs.load_mdp); summary.json records mdp instead
+    model: MDPFile | None = field(default=None, compare=False, repr=False, metadata=UNRECORDED)
 
     def __post_init__(self) -> None:
+        if self.model is not None and self.mdp is None:
+            raise ConfigError("mdp", "the path of the file the model was read from", None)
         if self.states is not None and self.mdp is not None:
             raise ConfigError(
                 "states", "no value together with --mdp (the file fixes S)", self.states
@@ -130,9 +136,13 @@ def load_problem(config: ShapeConfig) -> ShapeProblem:
     """Build the MDP, solve it and evaluate Phi; every input problem is a ``ConfigError`` here,
     including a potential too large for float64 to verify the identities at the tolerance."""
     if config.mdp is not None:
-        from orlcli.mdp.mdpfile import load_mdp
-
-        loaded = load_mdp(config.mdp)
+        loaded = config.model
+        if loaded is None:
+            raise ConfigError(
+                "mdp",
+                "a file read into ShapeConfig.model (orlcli.inputs.load_mdp)",
+                str(config.mdp),
+            )
         P, R = loaded.P, loaded.R
         source, state_names, action_names = str(config.mdp), loaded.state_names, loaded.action_names
     else:

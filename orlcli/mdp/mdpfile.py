@@ -1,4 +1,4 @@
-"""Finite MDPs read from JSON files (``orl shape --mdp FILE``), validated entry by entry.
+"""Finite MDPs from JSON files (``orl shape --mdp FILE``), validated entry by entry.
 
 File format (an object; only these keys)::
 
@@ -20,7 +20,8 @@ being read). Every violation is a ``ConfigError('mdp', ...)`` naming the state a
 action (by position and, when given, by name). The discount comes from ``--gamma``.
 
 Limits, checked before the work they bound: a regular file (a FIFO would block, a device
-such as /dev/zero never ends) of at most ``MAX_FILE_BYTES``, checked before reading;
+such as /dev/zero never ends) of at most ``MAX_FILE_BYTES``, checked before reading (the
+file is read by ``orlcli.inputs.load_mdp``; this module only parses its bytes);
 S <= ``MAX_STATES``, A <= ``MAX_ACTIONS`` and S * A * S <= ``MAX_ENTRIES``, checked before
 any number is converted; ``states``, ``actions`` and ``description`` at most
 ``MAX_TEXT_BYTES`` each. At the limits a file validates in a few seconds and the exact
@@ -35,11 +36,10 @@ its numbers are converted in one call to ``numpy.fromstring``. Only the small va
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
-import os
 import re
-import stat
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,7 +51,7 @@ from orlcli.errors import ConfigError
 from orlcli.mdp.finite import ROW_SUM_TOLERANCE
 
 _KEYS = ("P", "R", "states", "actions", "description")
-#: Largest file read; its size is checked before reading.
+#: Largest file ``orlcli.inputs.load_mdp`` reads; its size is checked before reading.
 MAX_FILE_BYTES = 200 * 2**20
 #: Refuse models whose exact solve (O(S^3) per step) or arrays would not fit the bounds
 #: above; 1000 states is also the largest RiverSwim of ``orl shape --states``.
@@ -76,45 +76,17 @@ class MDPFile:
     description: str
 
 
-def load_mdp(path: Path) -> MDPFile:
-    """Read and validate an MDP file; raise ``ConfigError('mdp', ...)`` on the first problem."""
-    path = Path(path)
-    return _Document(path, _read(path)).mdp()
+def parse_mdp(data: bytes, path: Path | str) -> MDPFile:
+    """Validate the bytes of an MDP file; raise ``ConfigError('mdp', ...)`` on the first problem.
+
+    ``path`` only names the file in the errors: the bytes come from ``orlcli.inputs.load_mdp``,
+    which reads the file (a regular file of at most ``MAX_FILE_BYTES``).
+    """
+    return _Document(Path(path), data).mdp()
 
 
 def _fail(path: Path, accepts: str, detail: str) -> ConfigError:
     return ConfigError("mdp", f"a JSON MDP file with {accepts}", f"{path}: {detail}")
-
-
-def _read(path: Path) -> bytes:
-    """The file's bytes, if it is a regular file of at most ``MAX_FILE_BYTES``."""
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
-    try:
-        # non-blocking: a FIFO opens at once (then is refused) instead of waiting for a writer
-        fd = os.open(path, flags)
-    except OSError as error:
-        raise ConfigError("mdp", "a readable JSON file", f"{path}: {error.strerror}") from None
-    try:
-        info = os.fstat(fd)  # of the file opened, so it cannot be swapped after the check
-        if not stat.S_ISREG(info.st_mode):
-            raise ConfigError("mdp", "a regular file (not a FIFO, device or directory)", str(path))
-        if info.st_size > MAX_FILE_BYTES:
-            raise _too_big(path, info.st_size)
-        with os.fdopen(os.dup(fd), "rb") as handle:
-            data = handle.read(MAX_FILE_BYTES + 1)  # it may have grown since fstat
-    except OSError as error:
-        raise ConfigError("mdp", "a readable JSON file", f"{path}: {error.strerror}") from None
-    finally:
-        os.close(fd)
-    if len(data) > MAX_FILE_BYTES:
-        raise _too_big(path, len(data))
-    return data
-
-
-def _too_big(path: Path, size: int) -> ConfigError:
-    return ConfigError(
-        "mdp", f"a file of at most {MAX_FILE_BYTES:,} bytes", f"{path}: {size:,} bytes"
-    )
 
 
 # ----------------------------------------------------------------------------- byte tables
@@ -133,7 +105,7 @@ _DECODER = json.JSONDecoder()
 # is a bytes.translate, which runs at memory speed; numpy fancy indexing is ten times slower.
 _OPEN, _CLOSE, _COMMA, _DIGIT, _DOT, _EXP, _PLUS, _MINUS, _OTHER = range(9)
 _NUMBER_CLASSES = (_DIGIT, _DOT, _EXP, _PLUS, _MINUS)
-_CLASS = bytearray([_OTHER]) * 256
+_classes = bytearray([_OTHER]) * 256
 for _chars, _kind in (
     (b"[", _OPEN),
     (b"]", _CLOSE),
@@ -145,8 +117,8 @@ for _chars, _kind in (
     (b"-", _MINUS),
 ):
     for _byte in _chars:
-        _CLASS[_byte] = _kind
-_CLASS = bytes(_CLASS)
+        _classes[_byte] = _kind
+_CLASS = bytes(_classes)
 _WHITESPACE = b" \t\n\r"
 _KEPT = bytes(0 if byte in _WHITESPACE else 1 for byte in range(256))
 _NUMERIC = bytes(1 if kind in _NUMBER_CLASSES else 0 for kind in range(256))
@@ -269,7 +241,9 @@ class _Document:
         return _fail(self.path, "valid JSON", f"{message} at line {self._line(position)}")
 
     def _space(self, i: int) -> int:
-        return _SPACE.match(self.data, i).end()
+        match = _SPACE.match(self.data, i)
+        assert match is not None  # the pattern matches the empty string too
+        return match.end()
 
     def _at(self, i: int) -> bytes:
         return self.data[i : i + 1]
@@ -418,7 +392,7 @@ class _Document:
                 self._no_numbers_between(key, depth, start, previous, position, stack)
             if data[position] == ord("["):
                 if level == depth:
-                    path = _path(stack) + [data.count(b",", row_open, position)]
+                    path = [*_path(stack), data.count(b",", row_open, position)]
                     self._check_syntax(start, position)
                     raise self._wrong(
                         key,
@@ -456,10 +430,10 @@ class _Document:
             token -= 1  # '-Infinity' starts at its sign
         if len(stack) < depth:
             self._no_numbers_between(key, depth, start, previous, token, stack)
-            path = _path(stack) + [stack[-1]]
+            path = [*_path(stack), stack[-1]]
             accepts = f"{key} an {_SHAPE[depth]} list of numbers"
         else:
-            path = _path(stack) + [data.count(b",", row_open, token)]
+            path = [*_path(stack), data.count(b",", row_open, token)]
             accepts = f"finite numbers in {key}"
         self._check_syntax(start, token)
         value, _ = self._small_value(token, f"an element of {key}")
@@ -473,7 +447,7 @@ class _Document:
         number = _NOT_SPACE_OR_COMMA.search(self.data, low, high)
         if number is not None:
             self._check_syntax(start, number.start())
-            path = _path(stack) + [stack[-1]]
+            path = [*_path(stack), stack[-1]]
             accepts = f"{key} an {_SHAPE[depth]} list of numbers"
             raise self._wrong(key, path, accepts, "is a number, not a list")
 
@@ -493,10 +467,8 @@ class _Document:
         with warnings.catch_warnings():
             # older numpy stops at a malformed number with a warning instead of an error
             warnings.simplefilter("error", DeprecationWarning)
-            try:
+            with contextlib.suppress(ValueError, DeprecationWarning):
                 values = np.fromstring(text, dtype=float, sep=",")
-            except (ValueError, DeprecationWarning):
-                pass
         del text
         if values is None or values.size != count:
             bad = _MALFORMED_NUMBER.search(self.data, array.start, array.end)
@@ -550,12 +522,12 @@ class _Document:
         outside = _first((~((rows >= 0.0) & (rows <= 1.0))).ravel())
         bad_sum = None
         sums = rows.sum(axis=1)  # pairwise: within ~1e-15 of the exact sum, decided by fsum
-        for r in np.flatnonzero(np.abs(sums - 1.0) > ROW_SUM_TOLERANCE / 2):
-            if outside is not None and r > outside // S:
+        for row in np.flatnonzero(np.abs(sums - 1.0) > ROW_SUM_TOLERANCE / 2):
+            if outside is not None and row > outside // S:
                 break
-            total = math.fsum(rows[r])
+            total = math.fsum(rows[row])
             if abs(total - 1.0) > ROW_SUM_TOLERANCE:
-                bad_sum = (int(r), total)
+                bad_sum = (int(row), total)
                 break
         if outside is not None and (bad_sum is None or outside // S <= bad_sum[0]):
             r, j = divmod(outside, S)

@@ -35,6 +35,7 @@ import re
 import tokenize
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -347,7 +348,8 @@ def _evaluate(
     ``log(s, 0)`` must not pass because a later step happens to turn inf into 0.
     """
     if isinstance(node, ast.Constant):
-        return np.asarray(float(node.value))
+        # _check let through int and float literals only
+        return np.asarray(float(cast("int | float", node.value)))
     if isinstance(node, ast.Name):
         return env[node.id]
 
@@ -373,7 +375,7 @@ def _evaluate(
                 )
         out = _BINARY[type(node.op)](left, right)
     elif isinstance(node, ast.Call):
-        name = node.func.id  # type: ignore[union-attr]
+        name = cast(ast.Name, node.func).id  # _check let through calls by name only
         args = [sub(arg) for arg in node.args]
         if name == "log" and len(args) == 2:
             base = np.broadcast_to(args[1], numbers.shape)

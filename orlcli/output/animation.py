@@ -180,7 +180,7 @@ class Stage:
         degrees = round(math.degrees(self.spec["limit"]))
         legend = f"dashed: the \u00b1{degrees}\u00b0 failure angles"
         ax.text(0.0, -0.16, legend, ha="center", va="top", fontsize=0.85 * font, color=_WEDGE)
-        style = {"fontsize": font, "family": "DejaVu Sans Mono", "va": "top"}
+        style: dict[str, Any] = {"fontsize": font, "family": "DejaVu Sans Mono", "va": "top"}
         # The overlay's labels are still (drawn once); only its numbers are drawn per frame.
         self.labels = ax.text(0.01, 0.97, "", transform=ax.transAxes, **style)
         self.numbers = [
@@ -282,8 +282,8 @@ def state_frame(system: str, state: Sequence[float], *, step: int = 0, width: in
     """
     steps = cartpole.MAX_STEPS if system == CARTPOLE else dp.MAX_STEPS
     time_s = step * (cartpole.TAU if system == CARTPOLE else dp.SUBSTEPS * dp.TAU)
-    state = np.asarray(state, dtype=np.float64)
-    return Stage(system, width=width).draw(state, step=step, steps=steps, time_s=time_s, force=None)
+    array = np.asarray(state, dtype=np.float64)
+    return Stage(system, width=width).draw(array, step=step, steps=steps, time_s=time_s, force=None)
 
 
 def frame_steps(length: int, max_frames: int | None = None, stride: int = 1) -> list[int]:
@@ -328,7 +328,9 @@ def _palette(sample: Sequence[np.ndarray]) -> Any:
     strip = np.concatenate(list(sample), axis=1)
     cut = Image.fromarray(strip).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
     keys = [c for colour in _KEY_COLOURS for c in ImageColor.getrgb(colour)]
-    adaptive = cut.getpalette()[: 3 * 64]
+    adaptive = cut.getpalette()
+    assert adaptive is not None  # a quantized image has a palette
+    adaptive = adaptive[: 3 * 64]
     palette = Image.new("P", (1, 1))
     palette.putpalette(keys + adaptive)
     return palette
@@ -392,8 +394,9 @@ def _kill_group(process: subprocess.Popen) -> None:
         process.communicate(timeout=5)
     except subprocess.TimeoutExpired:  # a descendant that left the group holds the pipes
         for pipe in (process.stdin, process.stdout, process.stderr):
-            with contextlib.suppress(OSError):
-                pipe.close()
+            if pipe is not None:
+                with contextlib.suppress(OSError):
+                    pipe.close()
         process.wait()
 
 
@@ -579,7 +582,7 @@ def write_animation(
 
 def filmstrip_steps(length: int, count: int = FILMSTRIP_FRAMES) -> list[int]:
     """The steps a filmstrip of an episode of ``length`` steps shows: first to last, spread."""
-    return sorted({int(round(s)) for s in np.linspace(1, length, count)})
+    return sorted({round(s) for s in np.linspace(1, length, count)})
 
 
 def filmstrip_frame_width(columns: int = FILMSTRIP_COLUMNS) -> int:
@@ -700,7 +703,7 @@ def _best_cartpole(directory: Path, results: dict[str, Any]) -> tuple[Episode, s
     that file is still where the run found it.
     """
     from orlcli.experiments.replay import cartpole_episode
-    from orlcli.policies.layout import read_policy_file
+    from orlcli.inputs import read_policy_file
 
     trials = _rows(directory / "trials.csv")
     tests = _rows(directory / "test_episodes.csv")
@@ -722,7 +725,8 @@ def _best_cartpole(directory: Path, results: dict[str, Any]) -> tuple[Episode, s
         mean = float(best["test_mean_steps"])
         label = f"the best policy of the run, {name} (held-out mean {mean:g} steps)"
     else:
-        policy = name = Path(str(results.get("file", "")))
+        policy = Path(str(results.get("file", "")))
+        name = str(policy)
         label = f"the re-tested policy, {name}"
     if not policy.is_file():
         return None

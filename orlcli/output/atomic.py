@@ -6,6 +6,7 @@ old file or the complete new one.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -39,10 +40,8 @@ def write_bytes(path: Path, data: bytes) -> Path:
             os.fsync(handle.fileno())
         os.replace(tmp, path)
     except BaseException:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         raise
     return path
 

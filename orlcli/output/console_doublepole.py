@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from orlcli.experiments.doublepole import DoublePoleResult
 
 
-def render(console: Any, result: Any) -> None:
+def show(console: Console, result: DoublePoleResult) -> None:
     """Table 1 (rates with Wilson intervals beside the paper's counts), then the redraws."""
     from orlcli.output.console import fmt, table
 

@@ -120,6 +120,7 @@ def covariance_figure(result: GaussResult) -> Any:
             se_text += f", {se[0, 1]:.2g} (off)"
         head = f"m = {sums.m}, Σw² = {variance:.3g}"
         worst_text = f"max |diff| = {worst:.2g}"
+        lines: tuple[str, ...]
         if cols == 3:  # a third of the page is too narrow for two lines
             lines = (head, worst_text, se_text.replace("diagonal", "diag."))
         else:

@@ -103,6 +103,7 @@ def learning_figure(result: ShapeResult) -> Any:
     [0, S], the error to >= 0).
     """
     learning = result.learning
+    assert learning is not None  # shape_figures draws it only for a run with learning
     t = learning.checkpoints
     fig, (top, bottom) = subplots(2, 1, figsize=page_size(6.0), sharex=True)
     # a line through one or two checkpoints would be invisible: mark the points

@@ -18,7 +18,7 @@ that write no figure never load it.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -54,7 +54,10 @@ def page_size(height: float) -> tuple[float, float]:
     return FIGURE_WIDTH_IN, min(float(height), MAX_FIGURE_HEIGHT_IN)
 
 
-def new_figure(figsize: tuple[float, float], layout: str | None = "constrained") -> Any:
+def new_figure(
+    figsize: tuple[float, float],
+    layout: Literal["constrained", "compressed", "tight"] | None = "constrained",
+) -> Any:
     """A ``matplotlib.figure.Figure`` outside pyplot: no global registry, nothing to close.
 
     The constrained layout keeps titles, labels, legends and colour bars inside the figure,

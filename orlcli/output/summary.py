@@ -6,11 +6,18 @@ Keys: ``command``, ``version``, ``config`` (every resolved option), ``seed``,
 with the same seed and options. A command's own summary also records, for its
 report's title page, ``environment.argv`` (the command line as typed) and
 ``timing.started`` (ISO-8601 UTC).
+
+``timing`` is the run's clock, kept out of ``results`` and the CSVs: ``started`` (a
+command's own run), ``wall_seconds`` (the whole run) and, for a run with a trial log,
+``tasks``: the wall-clock seconds of each finished trial by its key in trials.jsonl (a
+batch of the batched CMA-ES engine is one task), measured where it ran, in the order
+they finished (those of an interrupted run first, with ``--resume``).
 """
 
 from __future__ import annotations
 
 import platform
+from collections.abc import Mapping
 from importlib import metadata
 from typing import Any
 
@@ -47,12 +54,16 @@ def build_summary(
     *,
     started: str | None = None,
     argv: list[str] | None = None,
+    tasks: Mapping[str, float] | None = None,
 ) -> dict[str, Any]:
+    """summary.json of a run; ``tasks``: its trials' seconds by key (``TrialLog.seconds``)."""
     environment = environment_info()
     if argv is not None:
         environment["argv"] = list(argv)
     timing: dict[str, Any] = {} if started is None else {"started": started}
     timing["wall_seconds"] = round(wall_seconds, 3)
+    if tasks is not None:
+        timing["tasks"] = {key: round(seconds, 3) for key, seconds in tasks.items()}
     return {
         "command": command,
         "version": __version__,

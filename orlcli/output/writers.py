@@ -8,7 +8,7 @@ matplotlib Figure)`` pairs. A library user can call ``write_result`` too.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -65,9 +65,17 @@ def _with_banner(figures: Callable[[Any], Iterable[tuple[str, Any]]], banner: st
     return marked
 
 
-def write_assignment_parts(run_dir: RunDir, result: Any, plots: bool) -> Any:
+def write_assignment_parts(
+    run_dir: RunDir,
+    result: Any,
+    plots: bool,
+    seconds: Mapping[str, float],
+    logs: Mapping[str, Any],
+) -> Any:
     """Each part of an ``orl assignment`` result into its sub-directory, with its summary.json.
 
+    ``seconds`` and ``logs`` (trial logs, ``TrialLog``) by part name give each part's
+    summary.json its ``timing``: the part's ``wall_seconds`` and its trials' ``tasks``.
     Returns the result with each part's files recorded.
     """
     import dataclasses
@@ -92,7 +100,8 @@ def write_assignment_parts(run_dir: RunDir, result: Any, plots: bool) -> Any:
             run.config.seed,
             run.result.results(),
             [*files, "summary.json"],
-            run.wall_s,
+            seconds[run.part.name],
+            tasks=logs[run.part.name].seconds() if run.part.name in logs else None,
         )
         if result.config.quick:
             summary["quick"] = QUICK_BANNER

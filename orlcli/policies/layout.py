@@ -1,9 +1,10 @@
 """The 4-5-1 tanh network's shape and parameter layout, and its policy files, without torch.
 
 The training path (the compiled kernel in ``orlcli.envs.cartpole`` and CMA-ES) only
-needs parameter counts and the vector order, and reading a policy file needs no
+needs parameter counts and the vector order, and a policy file's schema needs no
 network either; keeping them here spares every worker process the ~1 s import of
-torch. ``orlcli.policies.mlp`` (the torch module) re-exports all of it.
+torch. ``orlcli.policies.mlp`` (the torch module) re-exports all of it. A policy file
+is read by ``orlcli.inputs.read_policy_file``; this module parses what it holds.
 
 Parameter vector order (one order, used everywhere: CMA-ES search space, the batched
 kernel, the policy files)::
@@ -17,21 +18,18 @@ holds the input weights of hidden unit ``j``.
 
 from __future__ import annotations
 
-import json
-import os
-import stat
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from orlcli.seeding import MAX_SEED
 
 INPUTS = 4
 HIDDEN = 5
 OUTPUTS = 1
-#: Largest policy file ``read_policy_file`` reads; a real one is about 2 kB.
+#: Largest policy file ``orlcli.inputs.read_policy_file`` reads; a real one is about 2 kB.
 MAX_POLICY_BYTES = 1_000_000
 
 
@@ -54,7 +52,7 @@ class Weights:
         return self.hidden_bias is not None
 
 
-def unflatten(vector: np.ndarray, bias: bool) -> Weights:
+def unflatten(vector: ArrayLike, bias: bool) -> Weights:
     """Split a parameter vector in the documented order into weight arrays (copies)."""
     v = np.asarray(vector, dtype=np.float64).ravel()
     if v.size != n_params(bias):
@@ -83,7 +81,7 @@ def flatten(weights: Weights) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def policy_document(vector: np.ndarray, bias: bool, solved_on_reset_seed: int | None) -> dict:
+def policy_document(vector: ArrayLike, bias: bool, solved_on_reset_seed: int | None) -> dict:
     """The policy file's JSON object (docs/neuroevo.md, "Outputs"), weights listed explicitly."""
     w = unflatten(vector, bias)
     return {
@@ -147,41 +145,3 @@ def parse_policy_document(doc: Any) -> tuple[np.ndarray, bool, int | None]:
     ):
         raise ValueError('"solved_on_reset_seed" must be an integer from 0 to 2^32-1 or null')
     return flatten(Weights(w1, b1, w2, b2)), bias, seed
-
-
-def _policy_text(path: Path) -> str:
-    # stat before opening: opening a FIFO would block, and /dev/zero never ends
-    if not stat.S_ISREG(os.stat(path).st_mode):
-        raise ValueError("not a regular file")
-    with open(path, "rb") as handle:
-        data = handle.read(MAX_POLICY_BYTES + 1)
-    if len(data) > MAX_POLICY_BYTES:
-        raise ValueError(f"larger than {MAX_POLICY_BYTES:,} bytes")
-    return data.decode("utf-8")
-
-
-def read_policy_file(path: Path | str) -> tuple[np.ndarray, bool, int | None]:
-    """Read and validate a policy file: (vector, bias, solved_on_reset_seed).
-
-    Only a regular file of at most ``MAX_POLICY_BYTES`` is read. Raises ``ValueError``
-    saying what is wrong (unreadable, not UTF-8, not JSON, not the schema), never
-    another exception for a bad file.
-    """
-    try:
-        text = _policy_text(Path(path))
-    except UnicodeDecodeError:
-        raise ValueError("cannot read it: not UTF-8 text") from None
-    except OSError as error:
-        raise ValueError(f"cannot read it: {type(error).__name__}") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise ValueError(f"not JSON: {error.msg} at line {error.lineno}") from None
-    except RecursionError:
-        raise ValueError("not JSON: nested too deeply") from None
-    except ValueError as error:  # e.g. an integer longer than Python's digit limit
-        raise ValueError(f"not JSON: {error}") from None
-    try:
-        return parse_policy_document(doc)
-    except (ValueError, RecursionError, OverflowError) as error:
-        raise ValueError(str(error) or type(error).__name__) from None

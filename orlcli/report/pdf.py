@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from orlcli.output.plotting import PRINT_WIDTH_IN
-from orlcli.report.model import Block, Figure, Report, Section
+from orlcli.report.model import Block, Figure, Prose, Report, Section
 
 #: The text width of the page, in inches: a figure prints at its natural width up to this,
 #: the width the figures are designed for (so their text prints at the size it was drawn).
@@ -72,14 +72,12 @@ def _block(block: Block, markup: dict[str, str]) -> dict[str, Any]:
         data[field.name] = value
     if isinstance(block, Figure):
         data = _figure(block)
-    if block.kind == "prose":
-        data["markup"] = markup[block.source]  # type: ignore[union-attr]
+    if isinstance(block, Prose):
+        data["markup"] = markup[block.source]
     return data
 
 
-def _figure(figure: Figure | None) -> dict[str, Any] | None:
-    if figure is None:
-        return None
+def _figure(figure: Figure) -> dict[str, Any]:
     return {
         "kind": "figure",
         "path": figure.path,
@@ -121,7 +119,8 @@ def render_pdf(report: Report, run_dir: Path) -> bytes:
 
     source = json.dumps(document(report), ensure_ascii=False)
     try:
-        pdf = typst.compile(
+        # typst's stubs tie root's type to input's: a directory's path, beside the source's bytes
+        pdf = typst.compile(  # type: ignore[call-overload]
             _template().encode("utf-8"),
             root=str(Path(run_dir).resolve()),
             format="pdf",
@@ -131,7 +130,7 @@ def render_pdf(report: Report, run_dir: Path) -> bytes:
         )
     except RuntimeError as error:
         raise TypesetError(f"Typst could not typeset the report: {error}") from error
-    return bytes(pdf)  # type: ignore[arg-type]
+    return bytes(pdf)
 
 
 def _run_date(text: str | None) -> datetime.datetime:

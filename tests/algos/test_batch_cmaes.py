@@ -9,6 +9,11 @@ Three checks that ``BatchCMAES`` is pycma's CMA-ES with ``CMA_active=False``:
 - it follows pycma itself (``BoxedCMAES(active=False)``, same generator) candidate for
   candidate, redraws and fallbacks included, until rounding differences grow.
 
+The batch decomposes C with ``orlcli.algos.linalg.eigh`` (Jacobi), whose eigenvectors
+may have the other sign than LAPACK's: the two references decompose with it too, so
+that the same draws give the same candidates. That the decomposition is C's is
+tests/algos/test_linalg.py's business.
+
 The double-pole distributions against pycma are in tests/experiments.
 """
 
@@ -27,6 +32,7 @@ from orlcli.algos.batch_cmaes import (
     run_lockstep,
 )
 from orlcli.algos.cmaes import CMAES, BoxedCMAES
+from orlcli.algos.linalg import eigh
 from orlcli.algos.search import Evaluation, run_search
 
 
@@ -109,7 +115,9 @@ class Transcription:
     box redraws of ``BoxedCMAES``, pycma's repair of a clipped candidate, and pycma's
     changes of representation of an ill-conditioned C (``alleviate_conditioning`` and
     ``alleviate_conditioning_in_coordinates``): a candidate is ``A g`` for a genotype
-    ``g = m + sigma * s * (B D z)``. It draws one normal vector at a time from ``rng``.
+    ``g = m + sigma * s * (B D z)``. It draws one normal vector at a time from ``rng``
+    and decomposes C with the batch's eigensolver (its eigenvectors' signs decide which
+    candidates the draws give), everything else with numpy.
     """
 
     def __init__(self, x0, sigma0, rng, bound, max_redraws, lam, c, flat_escape=False):
@@ -132,7 +140,7 @@ class Transcription:
     def decompose(self) -> None:
         if self.stale:
             self.C = (self.C + self.C.T) / 2
-            values, self.B = np.linalg.eigh(self.C)
+            values, self.B = eigh(self.C)
             self.D = np.sqrt(values)
             self.stale = False
 
@@ -255,7 +263,7 @@ SCENARIOS = {
     # C's diagonal spans 1e8: the coordinate scaling takes it over
     "scaling": (np.full(6, 1.0), 1.0, 1e9, 10, steep_ellipsoid, False, 600),
     # C's condition reaches 1e12: the transform takes sqrt(C) over, with a box around
-    "transform": (np.full(6, 1.0), 1.0, 3.0, 2, rotated_ellipsoid, False, 950),
+    "transform": (np.full(6, 1.0), 1.0, 2.5, 2, rotated_ellipsoid, False, 950),
 }
 
 
@@ -271,10 +279,11 @@ def resolution(batch: BatchCMAES, t: int) -> float:
 
     p_sigma is C^(-1/2) times the mean shift over sigma: a last-bit difference in the
     mean, eps |m|, reaches it divided by the narrowest axis, sigma * min(s) * min(D).
-    Where C is ill-conditioned this floor exceeds 1e-12 for any two implementations.
+    Where C is ill-conditioned this floor exceeds 1e-12 for any two implementations;
+    it is doubled, as each of the two rounds its mean its own way.
     """
     narrowest = batch.sigma[t] * batch.scaling[t].min() * batch.D[t].min()
-    return float(np.finfo(float).eps * np.abs(batch.mean[t]).max() / narrowest)
+    return float(2 * np.finfo(float).eps * np.abs(batch.mean[t]).max() / narrowest)
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
@@ -294,13 +303,14 @@ def test_step_for_step_equal_to_the_transcription(name: str) -> None:
         flat_sigma_increase=flat_escape,
     )  # fmt: skip
     for t, c in enumerate(c0):  # the public state: C and its eigendecomposition
-        values, vectors = np.linalg.eigh(c)
+        values, vectors = eigh(c)
         batch.C[t], batch.B[t], batch.D[t] = c, vectors, np.sqrt(values)
     plain = [
         Transcription(x0, sigma0, g, bound, max_redraws, 6, c, flat_escape)
         for g, c in zip(generators(seeds), c0, strict=True)
     ]
     for _ in range(generations):
+        was_transformed = batch.transformed.copy()
         x = batch.ask()
         for t, ref in enumerate(plain):
             # x = A g: rounding in g reaches x amplified by A's condition (1 until transformed)
@@ -316,7 +326,9 @@ def test_step_for_step_equal_to_the_transcription(name: str) -> None:
             mapped = np.finfo(float).eps * np.linalg.cond(batch.transform[t])
             assert close(batch.mean[t], ref.m, scale, mapped * np.abs(ref.m).max())
             assert close(batch.sigma[t], ref.sigma, floor=ref.sigma * floors[t])
-            assert close(batch.C[t], ref.C)
+            # ... and in that generation pc's mapping error enters C's rank-one term
+            rank_one = 2 * ref.p.c1 * mapped * np.abs(ref.pc).max() ** 2
+            assert close(batch.C[t], ref.C, floor=rank_one * (not was_transformed[t]))
             assert close(batch.pc[t], ref.pc, scale, mapped * np.abs(ref.pc).max())
             assert close(batch.ps[t], ref.ps, 1.0, floor=floors[t])
             assert close(batch.scaling[t], ref.s) and close(batch.transform[t], ref.A)
@@ -351,11 +363,18 @@ def test_step_for_step_equal_to_the_transcription(name: str) -> None:
 def test_candidate_for_candidate_equal_to_pycma_without_active_update(
     x0, sigma0, bound, fitness
 ) -> None:
-    """Same generator, same draws: pycma's candidates, until rounding differences grow."""
+    """Same generator, same draws: pycma's candidates, until rounding differences grow.
+
+    pycma decomposes C with the batch's eigensolver (its option ``CMA_eigenmethod``),
+    so that both turn the same draws into the same candidates.
+    """
     seeds = [0, 1, 2, 3]
     batch = BatchCMAES(x0, sigma0, generators(seeds), bound, max_redraws=3, popsize=6)
+    options = {"CMA_eigenmethod": eigh}
     ref = [
-        BoxedCMAES(x0, sigma0, s, bound=bound, max_redraws=3, popsize=6, active=False)
+        BoxedCMAES(
+            x0, sigma0, s, bound=bound, max_redraws=3, popsize=6, active=False, options=options
+        )
         for s in seeds
     ]
     for generation in range(40):

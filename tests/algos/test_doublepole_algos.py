@@ -463,9 +463,32 @@ def _kernel_skips(hi, lo, inc_hi, inc_lo, counts):
     return hi, lo
 
 
-@njit(cache=True)
-def _numba_lstsq(design, returns, rcond):
-    return np.linalg.lstsq(design, returns, rcond)[0]
+@pytest.mark.parametrize("seed", [0, 1, 2008, 2**32 - 1])
+def test_kernel_first_normals_are_numpys(seed: int) -> None:
+    """The first draws of the kernel's stream, with the tables of orlcli.algos.ziggurat,
+    are numpy's ``Generator(PCG64(seed)).standard_normal``, bit for bit."""
+    ours = np.random.Generator(np.random.PCG64(seed))
+    out = np.empty(4096)
+    state = _kernel_normals(*enac_kernel._words(ours), out)
+    enac_kernel._set_state(ours, *state)
+    numpys = np.random.Generator(np.random.PCG64(seed))
+    assert out.tobytes() == numpys.standard_normal(4096).tobytes()
+    assert ours.bit_generator.state == numpys.bit_generator.state
+
+
+def test_ziggurat_tables_are_the_layers_of_the_normal_density() -> None:
+    """numpy's tables: layer i's edge x_i = wi[i] 2^52 rises to the tail's start r, with
+    fi[i] = exp(-x_i^2 / 2) and ki[i] = 2^52 x_(i-1) / x_i (the fast path's bound)."""
+    from orlcli.algos import ziggurat
+
+    x = ziggurat.wi_double * 2.0**52
+    assert ziggurat.ki_double.dtype == np.uint64 and ziggurat.ki_double.shape == (256,)
+    assert np.all(np.diff(x[1:]) > 0) and x[-1] == pytest.approx(ziggurat.ziggurat_nor_r)
+    assert ziggurat.ziggurat_nor_inv_r == pytest.approx(1 / ziggurat.ziggurat_nor_r, rel=1e-15)
+    np.testing.assert_allclose(ziggurat.fi_double[1:], np.exp(-0.5 * x[1:] ** 2), rtol=1e-14)
+    assert ziggurat.fi_double[0] == 1.0 and ziggurat.ki_double[1] == 0
+    bound = ziggurat.ki_double[2:].astype(np.float64) / 2.0**52
+    np.testing.assert_allclose(bound, x[1:-1] / x[2:], rtol=1e-14)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -491,32 +514,6 @@ def test_kernel_normals_are_numpys_stream(seed: int) -> None:
 def test_kernel_refuses_other_bit_generators() -> None:
     with pytest.raises(ValueError, match="PCG64"):
         run_enac_trial(np.zeros(6), 1.0, 0.1, 8, 10, np.random.Generator(np.random.MT19937(1)))
-
-
-def test_numba_lstsq_is_numpys() -> None:
-    """numba's lstsq (scipy's LAPACK) and numpy's (its own) give the same dgelsd bits."""
-    from orlcli.envs import doublepole
-
-    rng = np.random.default_rng(3)
-    eps = np.finfo(np.float64).eps
-    cases = 0
-    for episodes in (8, 12, 30):
-        for sigma in (0.1, 1.0, 10.0, 100.0):
-            for _ in range(60):
-                theta = rng.normal(0.0, 5.0, 6)
-                noise = rng.standard_normal((episodes, doublepole.MAX_STEPS))
-                steps, grads = doublepole.stochastic_episodes(theta, sigma, noise)
-                design = np.hstack([grads, np.ones((episodes, 1))])
-                returns = steps.astype(np.float64)
-                if cases % 4 == 1:
-                    design[:, 2] = design[:, 1]  # rank deficient
-                if cases % 4 == 2:
-                    returns[:] = returns[0]
-                expected = np.linalg.lstsq(design, returns, rcond=None)[0]
-                got = _numba_lstsq(design, returns, eps * max(design.shape))
-                np.testing.assert_array_equal(got, expected)
-                cases += 1
-    assert cases == 720
 
 
 def _near_star(seed: int, scale: float = 0.04) -> np.ndarray:

@@ -104,13 +104,14 @@ def test_converges_under_uniform_exploration() -> None:
     assert out[0].q_error[-1] < 0.1
     assert out[0].v_error[-1] <= out[0].q_error[-1]
     assert out[0].policy_diff[-1] == 0
-    assert out[0].settled_step is not None and out[0].settled_step <= steps
+    assert out[0].settled_step is not None
+    assert out[0].settled_step <= steps
     np.testing.assert_allclose(out[0].q_final, qstar, atol=0.1)
 
 
 def test_metrics_are_measured_against_the_truth() -> None:
     # one checkpoint at t = 1: exactly one entry updated, with alpha = 1, from Q = 0
-    P, R, qstar, optimal = _setup()
+    _P, _R, qstar, optimal = _setup()
     out = _run([LearnerSpec(np.zeros(4))], steps=1)[0]
     q1 = out.q_final
     assert np.count_nonzero(q1) <= 1
@@ -136,7 +137,8 @@ def test_settle_counters_on_a_one_action_mdp() -> None:
         qstar,
         np.ones((3, 1), bool),
     )
-    assert out[0].first_optimal_step == 0 and out[0].settled_step == 0
+    assert out[0].first_optimal_step == 0
+    assert out[0].settled_step == 0
     np.testing.assert_array_equal(out[0].policy_diff, [0, 0])
 
 
@@ -154,7 +156,8 @@ def test_never_settles_when_wrong_at_the_end() -> None:
         qstar,
         np.zeros((4, 2), bool),
     )
-    assert out[0].first_optimal_step is None and out[0].settled_step is None
+    assert out[0].first_optimal_step is None
+    assert out[0].settled_step is None
     assert out[0].policy_diff[-1] == 4
 
 
@@ -191,8 +194,8 @@ def test_falls_back_to_python_without_numba(monkeypatch) -> None:
     import orlcli.algos.qlearning as ql
 
     monkeypatch.setitem(sys.modules, "numba", None)  # import numba now raises ImportError
-    monkeypatch.setattr(ql, "_KERNEL", None)
-    assert ql.kernel() is ql._run_chunk
+    assert ql.compile_kernel() is ql.run_chunk
+    assert ql.kernel(use_numba=False) is ql.run_chunk
 
 
 class _HighUniforms:
@@ -224,7 +227,8 @@ def test_zero_probability_state_is_never_sampled_when_a_row_sums_below_one(use_n
         use_numba=use_numba,
     )
     assert runs[0].q_final[2, 0] == 0.0  # state 2 was never visited (its reward is 5)
-    assert runs[0].q_final[1, 0] == 0.0 and runs[0].q_final[0, 0] == 0.0
+    assert runs[0].q_final[1, 0] == 0.0
+    assert runs[0].q_final[0, 0] == 0.0
 
 
 def test_sampling_cdf_is_pinned_at_the_last_positive_entry() -> None:
@@ -234,4 +238,5 @@ def test_sampling_cdf_is_pinned_at_the_last_positive_entry() -> None:
     cum = sampling_cdf(P)
     np.testing.assert_array_equal(cum[0, 0], [0.3, 1.0, 1.0])
     np.testing.assert_array_equal(cum[0, 1], [1.0, 1.0, 1.0])
-    assert cum[0, 2, -1] == 1.0 and cum[0, 2, 0] == 0.2
+    assert cum[0, 2, -1] == 1.0
+    assert cum[0, 2, 0] == 0.2

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -12,14 +14,36 @@ from orlcli.cli.app import app
 from orlcli.experiments.assignment import PARTS, AssignmentConfig
 
 
+def _refusing(callback):
+    """``callback``, as Typer sees it, that fails if called: a part re-entering the CLI."""
+
+    @functools.wraps(callback)
+    def refuse(*args, **kwargs):
+        raise AssertionError(f"a part re-entered the command line: orl {callback.__name__}")
+
+    refuse.refuses = True
+    return refuse
+
+
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory) -> tuple[Path, dict]:
+    """One quick assignment, run while every other command refuses to run.
+
+    Each other command's function refuses, both as registered with Typer (so ``app`` builds
+    refusing commands) and as its module's attribute.
+    """
     from typer.testing import CliRunner
 
     out = tmp_path_factory.mktemp("assignment") / "all"
-    result = CliRunner().invoke(
-        app, ["assignment", "--quick", "--seed", "3", "--no-plots", "--json", "--out", str(out)]
-    )
+    with pytest.MonkeyPatch.context() as patch:
+        for info in app.registered_commands:
+            if info.name != "assignment":
+                refuse = _refusing(info.callback)
+                patch.setattr(sys.modules[info.callback.__module__], info.callback.__name__, refuse)
+                patch.setattr(info, "callback", refuse)
+        result = CliRunner().invoke(
+            app, ["assignment", "--quick", "--seed", "3", "--no-plots", "--json", "--out", str(out)]
+        )
     assert result.exit_code == 0, result.output
     return out, json.loads(result.stdout)  # parts' tables are not mixed into --json output
 
@@ -56,34 +80,21 @@ def test_each_part_equals_its_own_command(quick_run, index: int, runner, tmp_pat
     assert result.exit_code == 0, result.output
     mine, theirs = load_summary(out / part.name), load_summary(alone)
     assert mine["config"] == theirs["config"]
-    assert _timeless(mine["results"]) == _timeless(theirs["results"])
+    assert mine["results"] == theirs["results"]
     for name in theirs["files"]:
         if name.endswith(".csv"):
             assert (out / part.name / name).read_bytes() == (alone / name).read_bytes(), name
 
 
-def _timeless(value):
-    if isinstance(value, dict):
-        return {k: _timeless(v) for k, v in value.items() if k != "wall_s"}
-    if isinstance(value, list):
-        return [_timeless(v) for v in value]
-    return value
-
-
-def test_the_assignment_calls_engines_not_the_command_line(monkeypatch, runner, tmp_path) -> None:
-    import orlcli.cli.app as root
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("a part re-entered the command line")
-
-    for command in root.typer.main.get_command(root.app).commands.values():
-        if command.name != "assignment":
-            monkeypatch.setattr(command, "main", refuse)
-    result = runner.invoke(
-        app,
-        ["assignment", "--quick", "--no-plots", "-q", "--seed", "1", "--out", str(tmp_path / "a")],
+def test_the_assignment_calls_engines_not_the_command_line(quick_run) -> None:
+    """``quick_run`` ran while every other command refused to run, and finished."""
+    _, summary = quick_run
+    names = {info.name for info in app.registered_commands}
+    assert names >= {part.command for part in PARTS}  # each part's command was refused
+    assert not any(getattr(info.callback, "refuses", False) for info in app.registered_commands)
+    assert [entry["exit_code"] for entry in summary["results"]["parts"].values()] == [0] * len(
+        PARTS
     )
-    assert result.exit_code == 0, result.output
 
 
 def test_part_seeds_are_derived_and_distinct() -> None:
@@ -93,4 +104,5 @@ def test_part_seeds_are_derived_and_distinct() -> None:
     assert seeds != AssignmentConfig(seed=2).part_seeds
     args = AssignmentConfig(seed=1).part_arguments["part2-riverswim"]
     assert args[:3] == ["riverswim", "--variant", "standard"]
-    assert "--horizon" in args and args[args.index("--horizon") + 1] == "1e6"
+    assert "--horizon" in args
+    assert args[args.index("--horizon") + 1] == "1e6"

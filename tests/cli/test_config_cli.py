@@ -42,7 +42,8 @@ def test_the_file_sets_defaults_and_summary_records_it(runner, tmp_path: Path) -
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert summary["config"]["states"] == 4
-    assert summary["config"]["phi"] == "s/3" and summary["config"]["index_base"] == 0
+    assert summary["config"]["phi"] == "s/3"
+    assert summary["config"]["index_base"] == 0
     assert not any(name.endswith(".png") for name in summary["files"])  # plots = false
     assert summary["config_file"] == {
         "path": str(config),
@@ -138,7 +139,8 @@ def test_an_unknown_key_is_one_line_with_a_did_you_mean(runner, tmp_path: Path) 
 def test_an_underscore_key_gets_a_did_you_mean_too(runner, tmp_path: Path) -> None:
     config = _file(tmp_path, "test_episods = 4\n")
     line = _one_error_line(runner.invoke(app, ["neuroevo", "--config", str(config)]))
-    assert "unknown key 'test_episods'" in line and "did you mean 'test-episodes'?" in line
+    assert "unknown key 'test_episods'" in line
+    assert "did you mean 'test-episodes'?" in line
 
 
 def test_a_key_of_another_command_points_to_help(runner, tmp_path: Path) -> None:
@@ -248,7 +250,8 @@ def test_dev_zero_and_a_directory_fail_fast_as_a_real_process(tmp_path: Path) ->
             timeout=60,
         )
         assert done.returncode == 2, done.stderr
-        assert done.stderr.count("\n") == 1 and "--config" in done.stderr
+        assert done.stderr.count("\n") == 1
+        assert "--config" in done.stderr
 
 
 def test_a_config_value_that_differs_from_the_interrupted_run_is_refused(
@@ -275,4 +278,5 @@ def test_a_config_file_with_evaluate_sets_only_defaults(runner, tmp_path: Path) 
         app, ["neuroevo", "--config", str(config), "--evaluate", str(policy), "--seed", "1"]
     )
     assert result.exit_code == 2
-    assert "--evaluate" in result.stderr and "trains nothing" not in result.stderr
+    assert "--evaluate" in result.stderr
+    assert "trains nothing" not in result.stderr

@@ -14,7 +14,7 @@ import pytest
 from orltest import load_summary, run_orl
 
 from orlcli.cli.app import app
-from orlcli.experiments.doublepole import paper_successes
+from orlcli.experiments.published import paper_successes
 from orlcli.output.rundir import LOCK_NAME
 from orlcli.stats import wilson_interval
 
@@ -69,7 +69,8 @@ def sweep(tmp_path_factory) -> tuple[Path, dict]:
 def test_sweep_writes_its_files_and_the_numbers_agree(sweep) -> None:
     out, summary = sweep
     assert summary == load_summary(out)
-    assert summary["command"] == "doublepole" and summary["seed"] == 5
+    assert summary["command"] == "doublepole"
+    assert summary["seed"] == 5
     expected = {*CSVS, "trials.jsonl", "summary.json"}
     assert set(summary["files"]) == expected
     assert sorted(p.name for p in out.iterdir() if p.name != LOCK_NAME) == sorted(expected)
@@ -82,11 +83,12 @@ def test_sweep_writes_its_files_and_the_numbers_agree(sweep) -> None:
     trials = rows(out / "trials.csv")
     assert len(trials) == 9
     for s in settings:
-        assert ISSUE_KEYS <= set(s)
+        assert set(s) >= ISSUE_KEYS
         mine = [t for t in trials if t["optimizer"] == s["optimizer"]]
         assert [int(t["trial"]) for t in mine] == [1, 2, 3]
         solved = sum(t["solved"] == "true" for t in mine)
-        assert s["trials"] == 3 and s["successes"] == solved
+        assert s["trials"] == 3
+        assert s["successes"] == solved
         assert s["success_rate"] == solved / 3
         assert (s["ci_low"], s["ci_high"]) == pytest.approx(wilson_interval(solved, 3))
         assert s["paper_successes"] == paper_successes(s["optimizer"], s["value"], s["nac_sigma"])
@@ -94,9 +96,13 @@ def test_sweep_writes_its_files_and_the_numbers_agree(sweep) -> None:
         for t in mine:
             episodes, best = int(t["episodes"]), int(t["best_steps"])
             if t["solved"] == "true":
-                assert best == 1000 and episodes <= 300 and t["stop_reason"] == "solved"
+                assert best == 1000
+                assert episodes <= 300
+                assert t["stop_reason"] == "solved"
             else:
-                assert best < 1000 and episodes == 300 and t["stop_reason"] == "budget"
+                assert best < 1000
+                assert episodes == 300
+                assert t["stop_reason"] == "budget"
         if s["optimizer"] == "nac":
             assert s["nac_sigma"] == 1.0
     assert [s["paper_successes"] for s in settings] == [224, 171, 0]
@@ -119,14 +125,16 @@ def test_sweep_writes_its_files_and_the_numbers_agree(sweep) -> None:
     curves = rows(out / "curves.csv")
     for s in settings:
         mine = [c for c in curves if c["optimizer"] == s["optimizer"]]
-        assert int(mine[0]["episode"]) == 1 and int(mine[-1]["episode"]) == 300
+        assert int(mine[0]["episode"]) == 1
+        assert int(mine[-1]["episode"]) == 300
         assert float(mine[-1]["median"]) == s["best_steps_median"]
         medians = [float(c["median"]) for c in mine]
         assert medians == sorted(medians)  # best so far never falls
     # the resume log: the header, then one line per trial
     log = (out / "trials.jsonl").read_text().splitlines()
     # the header, the three CMA-ES trials as one batch of the batched engine, six trials
-    assert json.loads(log[0])["kind"] == "header" and len(log) == 1 + 1 + 6
+    assert json.loads(log[0])["kind"] == "header"
+    assert len(log) == 1 + 1 + 6
     assert sorted(json.loads(x)["key"] for x in log[1:]) == sorted(
         ["cma sigma0=1 #1-3"]
         + [f"{label} #{t}" for label in ("random theta_max=5", "nac alpha=0.1 nac_sigma=1")
@@ -179,7 +187,9 @@ def test_an_unreachable_dask_address_exits_2_quickly(
     assert time.monotonic() - started < 15
     assert result.exit_code == 2, result.output
     line = result.stderr.strip()
-    assert len(line.splitlines()) == 1 and "--dask" in line and address in line
+    assert len(line.splitlines()) == 1
+    assert "--dask" in line
+    assert address in line
     assert not out.exists()
 
 
@@ -238,7 +248,8 @@ def test_resume_refuses_a_different_run(sweep, runner, tmp_path: Path) -> None:
     for argv, option in cases:
         result = runner.invoke(app, argv)
         assert result.exit_code == 2, (argv, result.output)
-        assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
+        assert option in result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1
     assert {p.name: p.read_bytes() for p in copy.iterdir()} == before
     assert not (tmp_path / "o").exists()
 
@@ -275,7 +286,8 @@ def test_bad_options_exit_2_and_leave_nothing(runner, tmp_path: Path, argv, opti
     # with --seed, so the only line on stderr is the error (a drawn seed is announced)
     result = runner.invoke(app, ["doublepole", *argv, *SEED, "--out", str(out)])
     assert result.exit_code == 2, result.output
-    assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert option in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
 
 
@@ -322,6 +334,7 @@ def test_the_table_never_cuts_a_setting_label(runner, tmp_path: Path) -> None:
 # ----------------------------------------------------------------------------- docs
 
 
+@pytest.mark.slow
 def test_the_from_python_snippet_of_the_docs_runs_and_matches_the_cli(
     runner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
 ) -> None:
@@ -340,3 +353,45 @@ def test_the_from_python_snippet_of_the_docs_runs_and_matches_the_cli(
     assert sorted(p.name for p in library.iterdir()) == sorted(names)  # no comparisons: CMA alone
     for name in names:
         assert (library / name).read_bytes() == (cli / name).read_bytes(), name
+
+
+#: summary.json's ``environment.kernel`` of a double-pole sweep, spelled out: a change of
+#: the simulator's definition must change this test too.
+SWEEP_KERNEL = {
+    "doublepole": {
+        "simulator": "Shark DoublePole, RK4 tau=0.01 s x2 per step, float64; "
+        "sin/cos: glibc 2.36 __sincos_fma transcribed (libm for |x| >= 0.855)",
+        "paths": ["vectorised, 4 lanes", "scalar"],
+    }
+}
+
+
+def test_the_summary_names_the_double_pole_kernel(sweep) -> None:
+    out, summary = sweep
+    assert summary["environment"]["kernel"] == SWEEP_KERNEL
+    assert "kernel" not in summary["results"]  # results stay the numbers alone
+    assert load_summary(out)["environment"]["kernel"] == SWEEP_KERNEL
+
+
+@pytest.mark.parametrize(
+    ("argv", "paths"),
+    [
+        (["doublepole", "--replay", "theta*", "--no-plots"], ["scalar"]),
+        (["landscape", "--grid", "5", "--max-steps", "50", "--no-plots"], ["vectorised, 4 lanes"]),
+    ],
+    ids=["replay", "landscape"],
+)
+def test_every_double_pole_command_names_its_kernel(
+    runner, tmp_path: Path, argv: list[str], paths: list[str]
+) -> None:
+    result = runner.invoke(app, [*argv, "--out", str(tmp_path / "run"), "--json", "--quiet"])
+    assert result.exit_code == 0, result.output
+    kernel = json.loads(result.stdout)["environment"]["kernel"]
+    assert kernel == {"doublepole": {**SWEEP_KERNEL["doublepole"], "paths": paths}}
+
+
+def test_commands_without_the_double_pole_name_no_kernel(runner, tmp_path: Path) -> None:
+    argv = ["gauss", "--dim", "2", "--samples", "200", "--seed", "1", "--no-plots"]
+    result = runner.invoke(app, [*argv, "--out", str(tmp_path / "g"), "--json", "--quiet"])
+    assert result.exit_code == 0, result.output
+    assert "kernel" not in json.loads(result.stdout)["environment"]

@@ -43,6 +43,7 @@ def test_json_summary_through_runner(runner, tmp_path: Path) -> None:
     assert load_summary(out) == summary
 
 
+@pytest.mark.slow
 def test_real_subprocess_json_is_pipeable(tmp_path: Path) -> None:
     done = run_orl(
         "gauss", "--json", "--samples", "1e3", "--no-plots", "--out", str(tmp_path / "r")
@@ -91,44 +92,61 @@ def test_same_seed_byte_identical_files(tmp_path: Path, runner) -> None:
     assert results[0] == results[1]
 
 
-@pytest.mark.parametrize(
-    ("args", "needle"),
-    [
-        (["--samples", "-5"], "--samples"),
-        (["--samples", "1.5"], "'--samples'"),
-        (["--samples", "lots"], "'--samples'"),
-        (["--dim", "0"], "--dim"),
-        (["--m", "1,,2"], "'--m'"),
-        (["--weights", "1,x"], "'--weights'"),
-        (["--seed", "-3"], "'--seed'"),
-        (["--nope"], "--nope"),
-    ],
-)
-def test_bad_input_exit_2_one_line_no_run_dir(tmp_path: Path, args: list[str], needle: str) -> None:
-    out = tmp_path / "never"
-    done = run_orl("gauss", *args, "--out", str(out))
-    assert done.returncode == 2
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1, done.stderr
+BAD_INPUT = [
+    (["--samples", "-5"], "--samples"),
+    (["--samples", "1.5"], "'--samples'"),
+    (["--samples", "lots"], "'--samples'"),
+    (["--dim", "0"], "--dim"),
+    (["--m", "1,,2"], "'--m'"),
+    (["--weights", "1,x"], "'--weights'"),
+    (["--seed", "-3"], "'--seed'"),
+    (["--nope"], "--nope"),
+]
+
+
+def _one_error_line(stderr: str, needle: str) -> None:
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
     assert lines[0].startswith("orl gauss: error:")
     assert needle in lines[0]
-    assert "Traceback" not in done.stderr
+    assert "Traceback" not in stderr
+
+
+@pytest.mark.parametrize(("args", "needle"), BAD_INPUT)
+def test_bad_input_exit_2_one_line_no_run_dir(
+    runner, tmp_path: Path, args: list[str], needle: str
+) -> None:
+    out = tmp_path / "never"
+    result = runner.invoke(app, ["gauss", *args, "--out", str(out)])
+    assert result.exit_code == 2
+    _one_error_line(result.stderr, needle)
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_bad_input_in_a_real_subprocess(tmp_path: Path) -> None:
+    for args, needle in BAD_INPUT:
+        out = tmp_path / "never"
+        done = run_orl("gauss", *args, "--out", str(out))
+        assert done.returncode == 2, args
+        _one_error_line(done.stderr, needle)
+        assert not out.exists()
 
 
 def test_unwritable_and_non_empty_out(tmp_path: Path, runner) -> None:
     full = tmp_path / "full"
     full.mkdir()
     (full / "keep.txt").write_text("x")
-    done = run_orl("gauss", "--samples", "100", "--out", str(full))
-    assert done.returncode == 2
-    assert "--out" in done.stderr and "--force" in done.stderr
-    done = run_orl("gauss", "--samples", "100", "--no-plots", "--out", str(full), "--force")
-    assert done.returncode == 0
+    done = runner.invoke(app, ["gauss", "--samples", "100", "--out", str(full)])
+    assert done.exit_code == 2
+    assert "--out" in done.stderr
+    assert "--force" in done.stderr
+    argv = ["gauss", "--samples", "100", "--no-plots", "--out", str(full), "--force"]
+    assert runner.invoke(app, argv).exit_code == 0
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    done = run_orl("gauss", "--samples", "100", "--out", str(blocker / "sub"))
-    assert done.returncode == 2
+    done = runner.invoke(app, ["gauss", "--samples", "100", "--out", str(blocker / "sub")])
+    assert done.exit_code == 2
     assert done.stderr.startswith("orl gauss: error: --out")
 
 

@@ -89,7 +89,8 @@ def test_custom_slice_center_span_and_table(runner, tmp_path: Path) -> None:
         ],
     )
     assert result.exit_code == 0, result.output
-    assert "theta_1 x theta_4" in result.stdout and "theta_6 x theta_3" in result.stdout
+    assert "theta_1 x theta_4" in result.stdout
+    assert "theta_6 x theta_3" in result.stdout
     assert "the center" in result.stdout
     summary = load_summary(out)
     assert summary["files"] == ["landscape_1_4.csv", "landscape_6_3.csv", "summary.json"]
@@ -99,8 +100,10 @@ def test_custom_slice_center_span_and_table(runner, tmp_path: Path) -> None:
     assert header == ["theta_6", "theta_3", "steps"]
     a = sorted({float(r[0]) for r in rows})
     b = sorted({float(r[1]) for r in rows})
-    assert a[0] == pytest.approx(1.5 - 0.5) and a[-1] == pytest.approx(1.5 + 0.5)
-    assert b[0] == pytest.approx(-5.0 - 2.0) and b[-1] == pytest.approx(-5.0 + 2.0)
+    assert a[0] == pytest.approx(1.5 - 0.5)
+    assert a[-1] == pytest.approx(1.5 + 0.5)
+    assert b[0] == pytest.approx(-5.0 - 2.0)
+    assert b[-1] == pytest.approx(-5.0 + 2.0)
     # independent check of a few cells against the one-episode kernel
     for theta6, theta3, steps in rows[::7]:
         theta = np.array(center)

@@ -33,7 +33,6 @@ TRIAL_KEYS = {
     "solved",
     "evaluations",
     "generations",
-    "wall_s",
     "test_mean_steps",
     "policy_file",
     "stop_reason",
@@ -48,13 +47,6 @@ def gym_steps(doc: dict, seed: int) -> int:
 def rows(path: Path) -> list[dict]:
     with open(path, newline="") as handle:
         return list(csv.DictReader(handle))
-
-
-def without_timing(summary: dict) -> dict:
-    results = json.loads(json.dumps(summary["results"]))
-    for t in results["trials"]:
-        t.pop("wall_s")
-    return results
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +82,8 @@ def compare_run(tmp_path_factory):
 def test_compare_writes_results_files_and_policies(compare_run) -> None:
     out, summary = compare_run
     assert summary == load_summary(out)
-    assert summary["command"] == "neuroevo" and summary["seed"] == 4
+    assert summary["command"] == "neuroevo"
+    assert summary["seed"] == 4
     expected = {
         *CSVS,
         "trials.jsonl",
@@ -112,7 +105,8 @@ def test_compare_writes_results_files_and_policies(compare_run) -> None:
     assert all(set(t) == TRIAL_KEYS for t in trials)
     assert set(summary["results"]["by_architecture"]) == {"bias", "nobias"}
     by = summary["results"]["by_architecture"]
-    assert by["bias"]["parameters"] == 31 and by["nobias"]["parameters"] == 25
+    assert by["bias"]["parameters"] == 31
+    assert by["nobias"]["parameters"] == 25
     for arch, t in (("bias", trials[:2]), ("nobias", trials[2:])):
         assert by[arch]["solved"] == sum(x["solved"] for x in t)
     comparison = summary["results"]["comparison"]
@@ -151,9 +145,11 @@ def test_policy_files_have_the_schema_and_replay_in_gymnasium(compare_run) -> No
         assert np.shape(doc["hidden_weight"]) == (5, 4)
         assert np.shape(doc["output_weight"]) == (1, 5)
         if t["bias"]:
-            assert len(doc["hidden_bias"]) == 5 and len(doc["output_bias"]) == 1
+            assert len(doc["hidden_bias"]) == 5
+            assert len(doc["output_bias"]) == 1
         else:
-            assert doc["hidden_bias"] is None and doc["output_bias"] is None
+            assert doc["hidden_bias"] is None
+            assert doc["output_bias"] is None
         if t["solved"]:
             solved += 1
             solved_with_bias += t["bias"]
@@ -199,7 +195,8 @@ def test_evaluate_a_saved_policy(compare_run, runner, tmp_path: Path) -> None:
     )
     assert result.exit_code == 0, result.output
     res = json.loads(result.stdout)["results"]
-    assert res["replay_steps"] == 500 and res["test"]["episodes"] == 15
+    assert res["replay_steps"] == 500
+    assert res["test"]["episodes"] == 15
     episodes = rows(ev / "test_episodes.csv")
     assert len(episodes) == 15
     assert res["test"]["mean"] == pytest.approx(np.mean([int(r["steps"]) for r in episodes]))
@@ -226,10 +223,11 @@ def test_workers_do_not_change_results(runner, tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     done = run_orl(*args, "--workers", "2", "--out", str(two))  # a real process, a real pool
     assert done.returncode == 0, done.stderr
-    assert "Trials" in done.stdout and done.stderr == ""
+    assert "Trials" in done.stdout
+    assert done.stderr == ""
     for name in (*CSVS, *(f"policies/nobias-{t}.json" for t in range(1, 5))):
         assert (one / name).read_bytes() == (two / name).read_bytes(), name
-    assert without_timing(load_summary(one)) == without_timing(load_summary(two))
+    assert load_summary(one)["results"] == load_summary(two)["results"]
 
 
 def test_resume_after_interruption(runner, tmp_path: Path) -> None:
@@ -257,7 +255,12 @@ def test_resume_after_interruption(runner, tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     for name in CSVS:
         assert (full / name).read_bytes() == (cut / name).read_bytes(), name
-    assert without_timing(load_summary(full)) == without_timing(load_summary(cut))
+    assert load_summary(full)["results"] == load_summary(cut)["results"]
+    # the times of the trials from the log are the interrupted run's
+    tasks = load_summary(cut)["timing"]["tasks"]
+    logged = {json.loads(x)["key"]: json.loads(x)["wall_s"] for x in lines[1:3]}
+    assert set(tasks) == {f"nobias-{t}" for t in range(1, 5)}
+    assert {key: tasks[key] for key in logged} == logged
     log = (cut / "trials.jsonl").read_text().splitlines()
     assert log[:3] == lines[:3]  # finished trials were kept, not redone
     keys = [json.loads(x)["key"] for x in log[4:]]
@@ -289,7 +292,8 @@ def test_resume_refuses_a_different_run(runner, tmp_path: Path) -> None:
     for argv, option in cases:
         result = runner.invoke(app, argv)
         assert result.exit_code == 2, (argv, result.output)
-        assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
+        assert option in result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize(
@@ -312,7 +316,8 @@ def test_bad_options_exit_2_and_leave_nothing(runner, tmp_path: Path, argv, opti
     out = tmp_path / "never"
     result = runner.invoke(app, ["neuroevo", *argv, "--out", str(out)])
     assert result.exit_code == 2
-    assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert option in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
 
 
@@ -388,7 +393,8 @@ def test_bad_policy_files_exit_2(runner, tmp_path: Path, kind: str) -> None:
     out = tmp_path / "never"
     result = runner.invoke(app, ["neuroevo", "--evaluate", str(path), "--out", str(out)])
     assert result.exit_code == 2, result.output
-    assert "--evaluate" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert "--evaluate" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
 
 
@@ -396,7 +402,8 @@ def test_dev_zero_is_refused_without_reading_it(runner, tmp_path: Path) -> None:
     out = tmp_path / "never"
     result = runner.invoke(app, ["neuroevo", "--evaluate", "/dev/zero", "--out", str(out)])
     assert result.exit_code == 2, result.output
-    assert "--evaluate" in result.stderr and "regular file" in result.stderr
+    assert "--evaluate" in result.stderr
+    assert "regular file" in result.stderr
     assert not out.exists()
 
 
@@ -408,8 +415,11 @@ def test_evaluate_refuses_training_options(runner, tmp_path: Path) -> None:
     result = runner.invoke(app, [*base, "--trials", "3", "--budget", "5", "--compare"])
     assert result.exit_code == 2, result.output
     line = result.stderr.strip()
-    assert len(line.splitlines()) == 1 and "--evaluate" in line
-    assert "--trials" in line and "--budget" in line and "--compare" in line
+    assert len(line.splitlines()) == 1
+    assert "--evaluate" in line
+    assert "--trials" in line
+    assert "--budget" in line
+    assert "--compare" in line
     assert "--sigma0" not in line  # only what was given is named
     for extra in (
         ["--resume", str(tmp_path)],
@@ -436,7 +446,8 @@ def test_evaluate_takes_every_shared_option(runner, tmp_path: Path, plots: str) 
     result = runner.invoke(app, argv)
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)  # --json: the summary and nothing else
-    assert summary["seed"] == 5 and summary["results"]["test"]["episodes"] == 3
+    assert summary["seed"] == 5
+    assert summary["results"]["test"]["episodes"] == 3
     assert load_summary(out) == summary
     assert (out / "test_episodes.csv").is_file()
     assert not list(out.glob("*.png"))  # a re-test draws no figure either way
@@ -544,7 +555,7 @@ def test_copying_a_finished_run_and_resuming_changes_nothing(
         ],
     )
     assert result.exit_code == 0, result.output
-    assert without_timing(json.loads(result.stdout)) == without_timing(summary)
+    assert json.loads(result.stdout)["results"] == summary["results"]
     for name in CSVS:
         assert (out / name).read_bytes() == (copy / name).read_bytes()
 
@@ -562,7 +573,7 @@ def test_a_dask_run_equals_a_local_run_and_resumes(runner, dask_scheduler, tmp_p
     policies = [f"policies/{a}-{t}.json" for a in ("bias", "nobias") for t in (1, 2)]
     for name in (*CSVS, *policies):
         assert (local / name).read_bytes() == (remote / name).read_bytes(), name
-    assert without_timing(load_summary(local)) == without_timing(load_summary(remote))
+    assert load_summary(local)["results"] == load_summary(remote)["results"]
     # interrupted after two trials, finished on the cluster: the same files again
     lines = (remote / "trials.jsonl").read_text().splitlines()
     cut = tmp_path / "cut"
@@ -572,7 +583,7 @@ def test_a_dask_run_equals_a_local_run_and_resumes(runner, dask_scheduler, tmp_p
     assert result.exit_code == 0, result.output
     for name in CSVS:
         assert (local / name).read_bytes() == (cut / name).read_bytes(), name
-    assert without_timing(load_summary(local)) == without_timing(load_summary(cut))
+    assert load_summary(local)["results"] == load_summary(cut)["results"]
 
 
 @pytest.mark.slow
@@ -585,5 +596,7 @@ def test_an_unreachable_dask_scheduler_is_refused_before_anything_is_written(
     result = runner.invoke(app, argv)
     assert result.exit_code == 2, result.output
     line = result.stderr.strip()
-    assert len(line.splitlines()) == 1 and "--dask" in line and address in line
+    assert len(line.splitlines()) == 1
+    assert "--dask" in line
+    assert address in line
     assert not out.exists()

@@ -43,18 +43,22 @@ def quick_run(tmp_path_factory) -> tuple[Path, dict]:
 def test_one_run_writes_every_table_figure_and_the_report(quick_run) -> None:
     out, summary = quick_run
     assert summary == load_summary(out)
-    assert summary["command"] == "paper" and summary["seed"] == 4
+    assert summary["command"] == "paper"
+    assert summary["seed"] == 4
     assert set(summary["files"]) == {*CSVS, *FIGURES, "trials.jsonl", "summary.json"}
     on_disk = {p.name for p in out.iterdir() if p.name != LOCK_NAME}
     assert on_disk == {*CSVS, *FIGURES, *REPORTS, "trials.jsonl", "summary.json"}
     for name in FIGURES:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     results = summary["results"]
-    assert results["quick"] == QUICK_BANNER and summary["config"]["quick"] is True
-    assert summary["config"]["trials"] == 2 and summary["config"]["budget"] == 300
+    assert results["quick"] == QUICK_BANNER
+    assert summary["config"]["quick"] is True
+    assert summary["config"]["trials"] == 2
+    assert summary["config"]["budget"] == 300
     # one trial log for both sweeps, keys filed under each sweep
     log = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
-    assert log[0]["kind"] == "header" and log[0]["command"] == "paper"
+    assert log[0]["kind"] == "header"
+    assert log[0]["command"] == "paper"
     keys = [entry["key"] for entry in log[1:]]
     assert len(keys) == len(set(keys))
     assert {k.split("/", 1)[0] for k in keys} == {"table1", "fig1d"}
@@ -90,6 +94,7 @@ def test_the_report_has_table1_the_statements_and_the_figures(quick_run) -> None
     assert "| 151/500 |" in report
 
 
+@pytest.mark.slow  # a second whole run; resume in the quick loop: tests/experiments/test_paper.py
 def test_resume_after_a_partial_log_gives_identical_files(quick_run, runner, tmp_path) -> None:
     out, summary = quick_run
     cut = tmp_path / "cut"
@@ -153,7 +158,8 @@ def test_bad_options_exit_2_and_leave_nothing(runner, tmp_path, argv, option) ->
     out = tmp_path / "never"
     result = runner.invoke(app, ["paper", "--quick", *argv, *SEED, "--out", str(out)])
     assert result.exit_code == 2, result.output
-    assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert option in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
 
 

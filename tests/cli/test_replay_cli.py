@@ -59,7 +59,8 @@ def assert_refused(runner, argv: list[str], needle: str, tmp_path: Path) -> str:
     assert time.monotonic() - started < 10  # nothing ran: a 1000-frame GIF takes longer
     line = result.stderr.strip()
     assert len(line.splitlines()) == 1, line
-    assert "--render accepts" in line and needle in line, line
+    assert "--render accepts" in line, line
+    assert needle in line, line
     assert not (tmp_path / "run").exists()
     return line
 
@@ -72,7 +73,8 @@ def test_render_under_a_regular_file_exits_2_before_the_run(
     regular.write_text("a policy, say")
     for render in (regular / "x.gif", regular / "sub" / "x.gif"):
         line = assert_refused(runner, argv_of(mode, tmp_path, render), "not a directory", tmp_path)
-        assert ".gif or .mp4" in line and str(render) in line
+        assert ".gif or .mp4" in line
+        assert str(render) in line
     assert regular.read_text() == "a policy, say"
 
 
@@ -177,6 +179,7 @@ def test_a_failing_ffmpeg_exits_1_in_one_line(
     assert result.exit_code == 1, result.output
     assert time.monotonic() - started < 30
     line = result.stderr.strip().splitlines()[-1]
-    assert "error: ffmpeg" in line and needle in line, result.stderr
+    assert "error: ffmpeg" in line, result.stderr
+    assert needle in line, result.stderr
     assert "internal error" not in result.stderr
     assert not mp4.exists()

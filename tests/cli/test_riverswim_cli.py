@@ -26,7 +26,8 @@ def test_json_summary_files_and_csv(runner, tmp_path: Path) -> None:
     assert summary["command"] == "riverswim"
     assert summary["seed"] == 3
     config = summary["config"]
-    assert config["horizon"] == 2000 and config["variants"] == ["standard", "uniform-reward"]
+    assert config["horizon"] == 2000
+    assert config["variants"] == ["standard", "uniform-reward"]
     assert (config["states"], config["gamma"], config["epsilon"], config["alpha"]) == (
         4,
         0.98,
@@ -86,7 +87,8 @@ def test_default_variant_alone_has_no_comparison(runner, tmp_path: Path) -> None
     )
     assert result.exit_code == 0, result.output
     res = json.loads(result.stdout)["results"]
-    assert list(res["variants"]) == ["standard"] and res["comparison"] is None
+    assert list(res["variants"]) == ["standard"]
+    assert res["comparison"] is None
 
 
 @pytest.mark.slow
@@ -100,7 +102,8 @@ def test_same_seed_same_bytes_any_workers(runner, tmp_path: Path) -> None:
         assert runner.invoke(app, args).exit_code == 0
         outs.append(out)
     csv0, csv1, csv2 = ((o / "metrics.csv").read_bytes() for o in outs)
-    assert csv0 == csv1 and csv0 != csv2
+    assert csv0 == csv1
+    assert csv0 != csv2
     assert load_summary(outs[0])["results"] == load_summary(outs[1])["results"]
 
 
@@ -243,7 +246,8 @@ def local_run(tmp_path_factory) -> tuple[Path, dict]:
 def test_the_trial_log_holds_one_line_per_run(local_run) -> None:
     out, summary = local_run
     lines = [json.loads(x) for x in (out / "trials.jsonl").read_text().splitlines()]
-    assert lines[0]["kind"] == "header" and lines[0]["seed"] == 3
+    assert lines[0]["kind"] == "header"
+    assert lines[0]["seed"] == 3
     keys = sorted(x["key"] for x in lines[1:])
     assert keys == ["standard-0", "standard-1", "uniform-reward-0", "uniform-reward-1"]
     assert summary["files"][0] == "trials.jsonl"
@@ -283,7 +287,8 @@ def test_resume_refuses_a_different_run(local_run, runner, tmp_path: Path) -> No
     for argv, option in cases:
         result = runner.invoke(app, ["riverswim", *argv])
         assert result.exit_code == 2, (argv, result.output)
-        assert option in result.stderr and len(result.stderr.strip().splitlines()) == 1
+        assert option in result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1
     assert {p.name: p.read_bytes() for p in copy.iterdir()} == before
     assert not (tmp_path / "o").exists()
 
@@ -307,5 +312,7 @@ def test_an_unreachable_dask_address_exits_2_quickly(runner, tmp_path, closed_po
     assert time.monotonic() - started < 15
     assert result.exit_code == 2, result.output
     line = result.stderr.strip()
-    assert len(line.splitlines()) == 1 and "--dask" in line and address in line
+    assert len(line.splitlines()) == 1
+    assert "--dask" in line
+    assert address in line
     assert not out.exists()

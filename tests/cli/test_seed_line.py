@@ -16,14 +16,14 @@ def _stderr(arguments: list[str]) -> str:
 
 
 def test_quiet_runs_still_say_which_seed_was_drawn(tmp_path: Path) -> None:
-    err = _stderr(["gauss", "--dim", "2", "--samples", "1e3", "-q", "--out", str(tmp_path / "g")])
+    argv = ["gauss", "--dim", "2", "--samples", "1e3", "--no-plots", "-q"]
+    err = _stderr([*argv, "--out", str(tmp_path / "g")])
     assert "drawn; pass --seed" in err
 
 
 def test_runs_that_draw_nothing_announce_no_seed(tmp_path: Path) -> None:
-    err = _stderr(["shape", "--states", "4", "-q", "--out", str(tmp_path / "s")])
+    err = _stderr(["shape", "--states", "4", "--no-plots", "-q", "--out", str(tmp_path / "s")])
     assert "drawn" not in err
-    err = _stderr(
-        ["gauss", "--dim", "2", "--samples", "1e3", "--seed", "3", "--out", str(tmp_path / "x")]
-    )
+    argv = ["gauss", "--dim", "2", "--samples", "1e3", "--seed", "3", "--no-plots"]
+    err = _stderr([*argv, "--out", str(tmp_path / "x")])
     assert "drawn" not in err

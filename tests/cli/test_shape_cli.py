@@ -35,7 +35,8 @@ def _check_assignment_summary(summary: dict) -> None:
     assert results["phi"] == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
     for s, (left, right) in HAND.items():
         assert results["shaped_reward"][s - 1] == pytest.approx([left, right], abs=1e-12)
-    assert results["reward"][0] == [0.05, 0.0] and results["reward"][5] == [0.0, 1.0]
+    assert results["reward"][0] == [0.05, 0.0]
+    assert results["reward"][5] == [0.0, 1.0]
     assert results["optimal_policy"] == ["right"] * 6
     assert results["shaped_optimal_policy"] == ["right"] * 6
     assert results["policy_invariant"] is True
@@ -51,7 +52,8 @@ def test_json_through_runner(runner, tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     _check_assignment_summary(summary)
-    assert summary["config"]["phi"] == "s/2" and summary["config"]["index_base"] == 1
+    assert summary["config"]["phi"] == "s/2"
+    assert summary["config"]["index_base"] == 1
     assert load_summary(out) == summary
     assert {"rewards.csv", "values.csv", "rewards.png", "summary.json"} <= set(summary["files"])
     with open(out / "rewards.csv", newline="") as handle:
@@ -61,8 +63,10 @@ def test_json_through_runner(runner, tmp_path: Path) -> None:
     assert rows[0] == ["state", "action", "reward", "shaped_reward", "phi", "index_base"]
     assert {row[5] for row in rows[1:]} == {"1"}
     assert len(rows) == 1 + 12
-    assert rows[1][:2] == ["1", "left"] and float(rows[1][3]) == pytest.approx(0.04)
-    assert rows[12][:2] == ["6", "right"] and float(rows[12][3]) == pytest.approx(0.744)
+    assert rows[1][:2] == ["1", "left"]
+    assert float(rows[1][3]) == pytest.approx(0.04)
+    assert rows[12][:2] == ["6", "right"]
+    assert float(rows[12][3]) == pytest.approx(0.744)
     assert float(rows[12][4]) == 3.0
 
 
@@ -73,7 +77,8 @@ def test_real_subprocess_default_run_dir(tmp_path: Path) -> None:
     summary = json.loads(done.stdout)  # stdout is the summary and nothing else
     _check_assignment_summary(summary)
     run_dirs = list((tmp_path / "runs").iterdir())
-    assert len(run_dirs) == 1 and run_dirs[0].name.startswith("shape-")
+    assert len(run_dirs) == 1
+    assert run_dirs[0].name.startswith("shape-")
     assert (run_dirs[0] / "rewards.csv").is_file()
 
 
@@ -82,8 +87,11 @@ def test_table_output_names_the_index_base(runner, tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     text = result.stdout
     assert "states numbered from 1 (--index-base 1)" in text
-    assert "R'(s,right)" in text and "0.744" in text and "-0.51" in text
-    assert "V*_M' = V*_M - Phi" in text and "holds" in text
+    assert "R'(s,right)" in text
+    assert "0.744" in text
+    assert "-0.51" in text
+    assert "V*_M' = V*_M - Phi" in text
+    assert "holds" in text
     assert "pi*_M  = right right right right right right" in text
     assert "index base 1: all identities hold" in text
 
@@ -95,7 +103,8 @@ def test_index_base_zero(runner, tmp_path: Path) -> None:
     )
     assert one.exit_code == zero.exit_code == 0
     r1, r0 = json.loads(one.stdout)["results"], json.loads(zero.stdout)["results"]
-    assert r0["index_base"] == 0 and r0["states"] == [0, 1, 2, 3, 4, 5]
+    assert r0["index_base"] == 0
+    assert r0["states"] == [0, 1, 2, 3, 4, 5]
     shift = np.array(r0["shaped_reward"]) - np.array(r1["shaped_reward"])
     np.testing.assert_allclose(shift, (1 - 0.98) / 2, atol=1e-12)
     table = runner.invoke(
@@ -141,9 +150,11 @@ def test_bad_phi_exit_2_one_line_nothing_run(
     )
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("orl shape: error: --phi accepts")
+    assert len(lines) == 1
+    assert lines[0].startswith("orl shape: error: --phi accepts")
     assert fragment in lines[0]
-    assert not marker.exists() and not out.exists()
+    assert not marker.exists()
+    assert not out.exists()
     assert result.stdout == ""
 
 
@@ -153,7 +164,8 @@ def test_hostile_phi_in_a_real_subprocess(tmp_path: Path) -> None:
     done = run_orl("shape", "--phi", f"__import__('os').system('touch {marker}')", cwd=tmp_path)
     assert done.returncode == 2
     assert "attribute access '.system' is not allowed at column 17" in done.stderr
-    assert not marker.exists() and not (tmp_path / "runs").exists()
+    assert not marker.exists()
+    assert not (tmp_path / "runs").exists()
 
 
 def _write_mdp(tmp_path: Path, P, R, **names) -> Path:
@@ -187,9 +199,11 @@ def test_mdp_file(runner, tmp_path: Path) -> None:
         ],
     )
     assert result.exit_code == 0, result.output
-    assert "low" in result.stdout and "R'(s,work)" in result.stdout
+    assert "low" in result.stdout
+    assert "R'(s,work)" in result.stdout
     summary = load_summary(out)["results"]
-    assert summary["mdp"] == str(path) and summary["state_names"] == ["low", "high"]
+    assert summary["mdp"] == str(path)
+    assert summary["state_names"] == ["low", "high"]
     # R'(1, wait) = 0 + 0.9 * (0.5*10 + 0.5*20) - 10 = 3.5 (s numbered 1, 2)
     assert summary["shaped_reward"][0][0] == pytest.approx(3.5)
     assert summary["policy_invariant"] is True
@@ -218,7 +232,8 @@ def test_mdp_validation_exit_2(runner, tmp_path: Path, P, R, fragments) -> None:
     result = runner.invoke(app, ["shape", "--mdp", str(path), "--out", str(out)])
     assert result.exit_code == 2
     line = result.stderr.strip()
-    assert "\n" not in line and line.startswith("orl shape: error: --mdp accepts")
+    assert "\n" not in line
+    assert line.startswith("orl shape: error: --mdp accepts")
     for fragment in fragments:
         assert fragment in line, line
     assert not out.exists()
@@ -227,9 +242,8 @@ def test_mdp_validation_exit_2(runner, tmp_path: Path, P, R, fragments) -> None:
 def test_states_with_mdp_is_refused(runner, tmp_path: Path) -> None:
     path = _write_mdp(tmp_path, [[[1.0]]], [[0.0]])
     result = runner.invoke(app, ["shape", "--mdp", str(path), "--states", "4"])
-    assert (
-        result.exit_code == 2 and "--states accepts no value together with --mdp" in result.stderr
-    )
+    assert result.exit_code == 2
+    assert "--states accepts no value together with --mdp" in result.stderr
 
 
 @pytest.mark.parametrize(
@@ -263,9 +277,11 @@ def test_failed_identity_exits_1(runner, tmp_path: Path, monkeypatch) -> None:
     monkeypatch.setattr(shaping, "shaping_term", broken)
     result = runner.invoke(app, ["shape", "--no-plots", "--out", str(tmp_path / "f")])
     assert result.exit_code == 1
-    assert "FAILS" in result.stdout and "AN IDENTITY FAILED" in result.stdout
+    assert "FAILS" in result.stdout
+    assert "AN IDENTITY FAILED" in result.stdout
     summary = load_summary(tmp_path / "f")["results"]
-    assert summary["policy_invariant"] is False and summary["identities_hold"] is False
+    assert summary["policy_invariant"] is False
+    assert summary["identities_hold"] is False
 
 
 def _learn(runner, out: Path, *extra: str):
@@ -281,8 +297,10 @@ def test_learn_is_deterministic_and_writes_its_files(runner, tmp_path: Path) -> 
     assert first["results"] == second["results"]
     for name in ("learning_curves.csv", "learning_runs.csv", "rewards.csv", "values.csv"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
-    assert "learning.png" in first["files"] and "learning.png" not in second["files"]
-    assert "trials.jsonl" in first["files"] and (tmp_path / "a" / "trials.jsonl").is_file()
+    assert "learning.png" in first["files"]
+    assert "learning.png" not in second["files"]
+    assert "trials.jsonl" in first["files"]
+    assert (tmp_path / "a" / "trials.jsonl").is_file()
     learning = first["results"]["learning"]
     assert [s["name"] for s in learning["settings"]] == ["Phi = 0", "Phi = s/2", "Phi = V*"]
     assert learning["checkpoints"][-1] == 2000
@@ -309,7 +327,8 @@ def test_learn_table(runner, tmp_path: Path) -> None:
     )
     assert result.exit_code == 0, result.output
     assert "Q-learning: 2 runs x 1000 steps" in result.stdout
-    assert "Phi = V*" in result.stdout and "settled" in result.stdout
+    assert "Phi = V*" in result.stdout
+    assert "settled" in result.stdout
     assert "Phi = 0   │ 0/2" in result.stdout  # the unshaped learner has not settled
 
 
@@ -339,7 +358,8 @@ def test_large_potential_does_not_make_a_worse_action_optimal(runner, tmp_path: 
     assert results["shaped_optimal_actions"] == [["right"]] * 6
     assert results["policy_invariant"] is True
     assert results["tolerance"] < 1e-3
-    assert "max|Q*_M|" in results["tolerance_rule"] and "eps" in results["tolerance_rule"]
+    assert "max|Q*_M|" in results["tolerance_rule"]
+    assert "eps" in results["tolerance_rule"]
 
 
 @pytest.mark.parametrize("phi", ["1e307*s", "1e7*s", "vstar"])
@@ -351,9 +371,13 @@ def test_potentials_float64_cannot_verify_exit_2(runner, tmp_path: Path, phi: st
     result = runner.invoke(app, ["shape", "--phi", phi, *extra, "--out", str(out)])
     assert result.exit_code == 2, result.output
     line = result.stderr.strip()
-    assert "\n" not in line and line.startswith("orl shape: error: --phi accepts a potential")
-    assert "float64" in line and "--tolerance" in line and "rounding" in line
-    assert "holds" not in result.stdout and not out.exists()
+    assert "\n" not in line
+    assert line.startswith("orl shape: error: --phi accepts a potential")
+    assert "float64" in line
+    assert "--tolerance" in line
+    assert "rounding" in line
+    assert "holds" not in result.stdout
+    assert not out.exists()
 
 
 @pytest.mark.parametrize(
@@ -375,8 +399,10 @@ def test_control_characters_in_names_never_reach_the_terminal_or_files(
     line = result.stderr_bytes.decode().rstrip("\n")
     assert line.isprintable(), repr(line)  # escaped: no ESC, newline or other control byte
     assert line.startswith(f"orl shape: error: --mdp accepts a JSON MDP file with '{key}' names")
-    assert f"{key}[1] {name!r}" in line and "index" in line
-    assert result.stdout_bytes == b"" and not out.exists()
+    assert f"{key}[1] {name!r}" in line
+    assert "index" in line
+    assert result.stdout_bytes == b""
+    assert not out.exists()
 
 
 def test_an_integer_too_large_for_a_float_exits_2(runner, tmp_path: Path) -> None:
@@ -386,8 +412,11 @@ def test_an_integer_too_large_for_a_float_exits_2(runner, tmp_path: Path) -> Non
     result = runner.invoke(app, ["shape", "--mdp", str(path), "--out", str(tmp_path / "never")])
     assert result.exit_code == 2
     line = result.stderr.strip()
-    assert "\n" not in line and line.startswith("orl shape: error: --mdp accepts")
-    assert "R[0][0]" in line and "internal error" not in line and len(line) < 300
+    assert "\n" not in line
+    assert line.startswith("orl shape: error: --mdp accepts")
+    assert "R[0][0]" in line
+    assert "internal error" not in line
+    assert len(line) < 300
 
 
 def _run_limited(*args: str, timeout: float) -> subprocess.CompletedProcess:
@@ -430,9 +459,11 @@ def test_user_text_is_not_markup_or_mathtext(runner, tmp_path: Path) -> None:
     args = ["shape", "--mdp", str(path), "--learn", "--runs", "2", "--steps", "300"]
     result = runner.invoke(app, [*args, "--out", str(out)])
     assert result.exit_code == 0, result.output
-    assert "R(s,$\\nope$)" in result.stdout and "R'(s,[/x])" in result.stdout
+    assert "R(s,$\\nope$)" in result.stdout
+    assert "R'(s,[/x])" in result.stdout
     assert "[/bad]" in result.stdout
-    assert (out / "rewards.png").stat().st_size > 0 and (out / "learning.png").stat().st_size > 0
+    assert (out / "rewards.png").stat().st_size > 0
+    assert (out / "learning.png").stat().st_size > 0
 
 
 def test_figures_do_not_accumulate_in_pyplot(tmp_path: Path) -> None:
@@ -459,7 +490,8 @@ def test_deeply_nested_mdp_file_exits_2_without_a_run_dir(runner, tmp_path: Path
     result = runner.invoke(app, ["shape", "--mdp", str(path), "--out", str(out)])
     assert result.exit_code == 2
     line = result.stderr.strip()
-    assert "\n" not in line and line.startswith("orl shape: error: --mdp accepts")
+    assert "\n" not in line
+    assert line.startswith("orl shape: error: --mdp accepts")
     assert "nesting too deep" in line
     assert not out.exists()
 
@@ -557,12 +589,15 @@ def test_resume_checks_the_logged_options_without_learn(runner, tmp_path: Path) 
     log.write_text("\n".join([json.dumps(bare), *trials]) + "\n")  # a log without the command line
     result = runner.invoke(app, ["shape", "--no-plots", "--resume", str(partial)])
     assert result.exit_code == 2
-    assert "learn" in result.stderr and "differs" in result.stderr, result.stderr
-    assert not (partial / "rewards.csv").exists() and not (partial / "summary.json").exists()
+    assert "learn" in result.stderr, result.stderr
+    assert "differs" in result.stderr, result.stderr
+    assert not (partial / "rewards.csv").exists()
+    assert not (partial / "summary.json").exists()
     plain = tmp_path / "plain"
     assert runner.invoke(app, ["shape", "--no-plots", "--out", str(plain)]).exit_code == 0
     again = runner.invoke(app, ["shape", "--no-plots", "--resume", str(plain)])
-    assert again.exit_code == 2 and "trials.jsonl" in again.stderr
+    assert again.exit_code == 2
+    assert "trials.jsonl" in again.stderr
 
 
 def test_unreachable_dask_exits_2_before_anything_is_written(
@@ -575,7 +610,9 @@ def test_unreachable_dask_exits_2_before_anything_is_written(
     assert result.stderr.startswith("orl shape: error: --dask accepts")
     assert not out.exists()
     bad = runner.invoke(app, [*LEARN, "--dask", "localhost", "--out", str(out)])
-    assert bad.exit_code == 2 and "--dask accepts" in bad.stderr and not out.exists()
+    assert bad.exit_code == 2
+    assert "--dask accepts" in bad.stderr
+    assert not out.exists()
 
 
 @pytest.mark.slow

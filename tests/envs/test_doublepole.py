@@ -136,7 +136,7 @@ def test_control_step_is_two_textbook_rk4_steps(state: list[float], force: float
 
 
 def test_rk4_step_is_one_textbook_step() -> None:
-    *y, exact = dp._rk4(dp._libm_sincos, 3.0, *STATES[1])
+    *y, exact = dp._rk4(dp._scalar_sincos, 3.0, *STATES[1])
     assert exact
     np.testing.assert_allclose(y, ref_rk4(3.0, STATES[1]), rtol=1e-13, atol=1e-15)
 
@@ -259,6 +259,28 @@ def test_wrappers_check_shapes() -> None:
         dp.stochastic_episodes(np.zeros(6), 0.0, np.zeros((1, 1000)))
     with pytest.raises(ValueError, match="noise"):
         dp.stochastic_episodes(np.zeros(6), 1.0, np.zeros((1, 999)))
+
+
+def test_the_compiled_cores_are_the_wrappers() -> None:
+    star = np.array(dp.THETA_STAR)
+    assert dp.episode_steps(star, dp.START_ARRAY, 1000) == dp.episode_length(star) == 1000
+    y = np.array(STATES[2])
+    *state, failed = dp.step_scalars(7.0, *y)
+    assert failed == dp.control_step(7.0, y)
+    np.testing.assert_array_equal(state, y)
+    assert dp.policy_output_scalars(star, *STATES[1]) == dp.policy_output(star, np.array(STATES[1]))
+    np.testing.assert_array_equal(dp.START_ARRAY, dp.START_STATE)
+    np.testing.assert_array_equal(dp.STATE_SCALE_ARRAY, dp.STATE_SCALE)
+
+
+def test_kernel_identity_names_the_definition_and_the_paths() -> None:
+    identity = dp.kernel_identity(dp.VECTORISED, dp.SCALAR)
+    assert identity == {"simulator": dp.KERNEL, "paths": ["vectorised, 4 lanes", "scalar"]}
+    assert "__sincos_fma" in dp.KERNEL and "tau=0.01" in dp.KERNEL
+    assert dp.kernel_identity(dp.SCALAR)["paths"] == ["scalar"]
+    for bad in ((), ("gpu",)):
+        with pytest.raises(ValueError, match="paths"):
+            dp.kernel_identity(*bad)
 
 
 def test_normalise_is_the_policy_input() -> None:

@@ -91,6 +91,40 @@ def test_env_equals_the_kernel_step_for_step(wrapped: bool) -> None:
     assert 1000 in lengths and min(lengths) < 20 and len(set(lengths)) > 3
 
 
+def _steps_past_the_sincos_range(theta: np.ndarray) -> int:
+    """Non-failing steps of ``theta``'s episode in which an angle left |x| < 0.855.
+
+    Each step is redone by the vectorised kernel, whose flag says so; it must land on
+    the trajectory's next state.
+    """
+    traj = dp.trajectory(theta)
+    y = np.zeros((dp.N_STATE, dp.LANE_WIDTH))
+    w, z = np.empty_like(y), np.empty_like(y)
+    exact = np.empty(dp.LANE_WIDTH, dtype=np.bool_)
+    count = 0
+    for k in range(len(traj) - 1):
+        y[:, 0] = traj[k]
+        force = np.full(dp.LANE_WIDTH, dp.force_of(dp.policy_output(theta, traj[k])))
+        dp.step_lanes(1, force, y, w, z, exact)
+        np.testing.assert_array_equal(z[:, 0], traj[k + 1])
+        count += bool(not exact[0] and k < len(traj) - 2)
+    return count
+
+
+def test_env_equals_both_kernels_where_a_step_leaves_the_sincos_range() -> None:
+    """There libm gives the sine and cosine, in the env, the scalar and the vectorised kernel."""
+    rng = np.random.default_rng(4)
+    thetas = np.array(dp.THETA_STAR) + rng.normal(0, 0.3, (60, 6))
+    chosen = [t for t in thetas if _steps_past_the_sincos_range(t) > 0]
+    assert len(chosen) >= 2
+    lengths = dp.rollout_linear(np.array(chosen))
+    env = DoublePoleEnv()
+    for theta, length in zip(chosen, lengths, strict=True):
+        states, flags, total = run_linear(env, theta)
+        np.testing.assert_array_equal(states, dp.trajectory(theta))
+        assert total == length == dp.episode_steps(theta, dp.START_ARRAY, dp.MAX_STEPS)
+
+
 def test_theta_star_is_truncated_at_1000() -> None:
     for env in (DoublePoleEnv(), make(), make(max_episode_steps=5000)):
         states, flags, total = run_linear(env, np.array(dp.THETA_STAR))

@@ -21,17 +21,13 @@ from orlcli.experiments.doublepole import (
     best_so_far_curve,
     curve_values,
     episode_grid,
-    paper_successes,
     run_doublepole,
     run_trial,
     trial_specs,
 )
+from orlcli.experiments.published import paper_successes
 from orlcli.records import from_json, to_json
 from orlcli.stats import two_proportions, wilson_interval
-
-
-def timeless(result):
-    return dataclasses.replace(result, wall_s=0.0)
 
 
 def spec_of(optimizer: str, value: float, seed: int, trial: int = 1, **kw):
@@ -88,7 +84,9 @@ def test_config_defaults_are_the_papers_grid() -> None:
     assert config.optimizers == ("cma", "random")
     assert config.sigma0 == (0.001, 0.01, 0.1, 1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 50.0)
     assert config.theta_max[4:] == (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 50.0)
-    assert config.trials == 500 and config.budget == 10000 and config.nac_episodes == 8
+    assert config.trials == 500
+    assert config.budget == 10000
+    assert config.nac_episodes == 8
     assert config.settings_count == 10 + 12
     nac = DoublePoleConfig(optimizers=("nac",), alpha=(0.1, 0.3), nac_sigma=(1, 5, 10))
     assert nac.optimizers == ("nac",)
@@ -143,8 +141,10 @@ def test_trial_seeds_differ_and_a_setting_does_not_depend_on_its_neighbours() ->
 def test_run_trial_is_deterministic(optimizer: str, value: float) -> None:
     spec = spec_of(optimizer, value, seed=0, trial=2, budget=400)
     first, second = run_trial(spec), run_trial(spec)
-    assert timeless(first) == timeless(second)
-    assert first.trial == 2 and first.seed == spec.seed and first.optimizer == optimizer
+    assert first == second
+    assert first.trial == 2
+    assert first.seed == spec.seed
+    assert first.optimizer == optimizer
     assert 1 <= first.episodes <= 400
     if not first.solved:
         assert first.episodes == 400 or first.stop_reason.startswith("pycma:")
@@ -155,25 +155,29 @@ def test_run_trial_is_deterministic(optimizer: str, value: float) -> None:
 
 
 def test_cma_trials_replay_in_the_kernel() -> None:
-    # seed 4: trials 2 and 3 of sigma0 = 1 solve within a few hundred episodes, with the
-    # paper's CMA-ES (no active update; with pycma's active update seed 1 solved all three)
-    config = DoublePoleConfig(optimizers=("cma",), sigma0=(1.0,), trials=3, budget=10000, seed=4)
+    # seed 5: trials 2 and 3 of sigma0 = 1 solve within a few hundred episodes, with the
+    # paper's CMA-ES (no active update), and so does trial 1
+    config = DoublePoleConfig(optimizers=("cma",), sigma0=(1.0,), trials=3, budget=10000, seed=5)
     results = [run_trial(s) for s in trial_specs(config)]
-    assert [(r.solved, r.episodes) for r in results] == [(False, 10000), (True, 152), (True, 333)]
+    assert [(r.solved, r.episodes) for r in results] == [(True, 314), (True, 390), (True, 469)]
     for r in results[1:]:
         theta = np.array(r.theta_best)
-        assert r.best_steps == 1000 and r.stop_reason == "solved"
+        assert r.best_steps == 1000
+        assert r.stop_reason == "solved"
         assert doublepole.episode_length(theta) == 1000
         assert np.all(np.abs(theta) <= doublepole.BOX)
         assert r.curve[-1] == (r.episodes, 1000)  # the solving episode is the last one
-        assert r.redraws == 0 and r.fallbacks == 0  # sigma0 = 1 stays well inside the box
+        assert r.redraws == 0
+        assert r.fallbacks == 0
     # seed 0, trial 2 does not solve and pycma stops it (cma_stop=True): its best policy
     # still balances exactly best_steps
     unsolved = run_trial(spec_of("cma", 1.0, seed=0, trial=2, budget=10000, cma_stop=True))
-    assert not unsolved.solved and unsolved.best_steps < 1000
+    assert not unsolved.solved
+    assert unsolved.best_steps < 1000
     assert doublepole.episode_length(np.array(unsolved.theta_best)) == unsolved.best_steps
     assert unsolved.curve[-1][1] == unsolved.best_steps
-    assert unsolved.stop_reason.startswith("pycma:") and unsolved.episodes < 10000
+    assert unsolved.stop_reason.startswith("pycma:")
+    assert unsolved.episodes < 10000
 
 
 def test_cma_sigma0_50_redraws_and_no_stop_runs_the_budget() -> None:
@@ -183,7 +187,8 @@ def test_cma_sigma0_50_redraws_and_no_stop_runs_the_budget() -> None:
     assert np.all(np.abs(r.theta_best) <= doublepole.BOX)
     assert doublepole.episode_length(np.array(r.theta_best)) == r.best_steps
     if not r.solved:
-        assert r.episodes == 300 and r.stop_reason == "budget"
+        assert r.episodes == 300
+        assert r.stop_reason == "budget"
 
 
 def test_random_trials_replay_in_the_kernel() -> None:
@@ -197,34 +202,34 @@ def test_random_trials_replay_in_the_kernel() -> None:
         assert np.all(np.abs(theta) <= 5.0)
         assert doublepole.episode_length(theta) == r.best_steps
         if not r.solved:
-            assert r.episodes == 10000 and r.stop_reason == "budget"
+            assert r.episodes == 10000
+            assert r.stop_reason == "budget"
 
 
 def test_nac_trial_counts_every_episode_and_replays() -> None:
     r = run_trial(spec_of("nac", 0.1, seed=0, trial=1, budget=95, nac_sigma=1.0))
     # each update: 1 deterministic + 8 stochastic episodes; 95 = 10 * 9 + 5
     assert r.episodes == 95 or r.solved
-    assert r.redraws == 0 and r.fallbacks == 0
+    assert r.redraws == 0
+    assert r.fallbacks == 0
     assert len(r.theta_best) == 6
     # the best record may be a stochastic episode; its mean policy replays to at most 1000
     assert 1 <= r.best_steps <= 1000
     near = run_trial(spec_of("nac", 0.01, seed=0, budget=45, start_radius=0.0, nac_sigma=1.0))
     # started exactly at theta*, the first (deterministic) episode balances 1000 steps
-    assert near.solved and near.episodes == 1
+    assert near.solved
+    assert near.episodes == 1
     np.testing.assert_allclose(near.theta_best, doublepole.THETA_STAR)
 
 
 def ask_tell_nac_trial(spec) -> TrialResult:
     """The eNAC trial as the engine ran it before the compiled loop: run_search over
     EpisodicNAC and LinearPolicyEvaluator, seeded as run_trial seeds it."""
-    import time
-
     from orlcli.algos.enac import EpisodicNAC
     from orlcli.algos.search import run_search
     from orlcli.experiments.doublepole import uniform_in_ball
     from orlcli.seeding import generator
 
-    started = time.perf_counter()
     _opt_seq, noise_seq, start_seq = np.random.SeedSequence(spec.seed).spawn(3)
     theta0 = np.zeros(doublepole.N_STATE)
     if spec.start_radius is not None:
@@ -249,15 +254,14 @@ def ask_tell_nac_trial(spec) -> TrialResult:
         flat_generations=0,
         skipped_updates=optimizer.skipped_updates,
         curve=best_so_far_curve([r[0] for r in search.records]),
-        wall_s=time.perf_counter() - started,
     )
 
 
 def assert_nac_trials_equal_the_ask_tell_loop(config: DoublePoleConfig) -> list[TrialResult]:
     results = []
     for spec in trial_specs(config):
-        result = timeless(run_trial(spec))
-        assert result == timeless(ask_tell_nac_trial(spec)), spec.key
+        result = run_trial(spec)
+        assert result == ask_tell_nac_trial(spec), spec.key
         results.append(result)
     return results
 
@@ -347,8 +351,10 @@ def test_best_so_far_curve_and_curve_values() -> None:
     )
     np.testing.assert_array_equal(curve_values((), np.array([1, 5])), [0, 0])
     grid = episode_grid(10000)
-    assert grid[0] == 1 and grid[-1] == 10000
-    assert np.all(np.diff(grid) > 0) and len(grid) <= 200
+    assert grid[0] == 1
+    assert grid[-1] == 10000
+    assert np.all(np.diff(grid) > 0)
+    assert len(grid) <= 200
     np.testing.assert_array_equal(episode_grid(5), [1, 2, 3, 4, 5])
 
 
@@ -365,7 +371,8 @@ def test_wilson_interval_inverts_the_score_test(k: int, n: int) -> None:
         if 0 < bound < 1:
             assert abs(p - bound) / math.sqrt(bound * (1 - bound) / n) == pytest.approx(z, rel=1e-9)
         else:
-            assert bound == (0.0 if bound == low else 1.0) and p in (0.0, 1.0)
+            assert bound == (0.0 if bound == low else 1.0)
+            assert p in (0.0, 1.0)
     assert low <= p <= high
 
 
@@ -378,7 +385,8 @@ def test_wilson_interval_is_exactly_0_or_1_at_the_ends(n: int) -> None:
 
 def test_wilson_interval_textbook_values() -> None:
     low, high = wilson_interval(0, 20)
-    assert low == 0.0 and high == pytest.approx(0.1611, abs=1e-4)
+    assert low == 0.0
+    assert high == pytest.approx(0.1611, abs=1e-4)
     low, high = wilson_interval(10, 20)
     assert (low, high) == (pytest.approx(0.2993, abs=1e-4), pytest.approx(0.7007, abs=1e-4))
     with pytest.raises(ValueError):
@@ -445,7 +453,8 @@ def test_run_doublepole_summaries_agree_with_the_trials_and_reuse_done_ones() ->
     from orlcli.experiments.doublepole import BatchResult, task_specs
 
     keys = [t.key for t in task_specs(config)]
-    assert keys[0] == "cma sigma0=1 #1-3" and keys[1:] == [s.key for s in trial_specs(config)[3:]]
+    assert keys[0] == "cma sigma0=1 #1-3"
+    assert keys[1:] == [s.key for s in trial_specs(config)[3:]]
     assert sorted(log.appended) == sorted(keys)
     assert log.appended[keys[0]] == to_json(BatchResult(result.trials[:3]))
     assert all(log.appended[t.key] == to_json(t) for t in result.trials[3:])
@@ -456,7 +465,8 @@ def test_run_doublepole_summaries_agree_with_the_trials_and_reuse_done_ones() ->
     ]
     for row in result.settings:
         mine = [t for t in result.trials if t.setting.label == row.label]
-        assert row.trials == 3 and row.successes == sum(t.solved for t in mine)
+        assert row.trials == 3
+        assert row.successes == sum(t.solved for t in mine)
         assert row.success_rate == row.successes / 3
         assert (row.ci_low, row.ci_high) == wilson_interval(row.successes, 3)
         assert row.paper_successes == paper_successes(row.optimizer, row.value, None)
@@ -466,27 +476,27 @@ def test_run_doublepole_summaries_agree_with_the_trials_and_reuse_done_ones() ->
                                 [row.paper_successes, 500 - row.paper_successes]])[1]
         )  # fmt: skip
         assert row.best_steps_median == np.median([t.best_steps for t in mine])
-    # seed 1: CMA-ES solved all three with pycma's active update, one without (the paper's)
-    assert [s.successes for s in result.settings] == [1, 1, 0]
+    # seed 1: CMA-ES (the paper's, without active update) solves all three
+    assert [s.successes for s in result.settings] == [3, 1, 0]
     assert [(c.cma_value, c.other, c.other_value) for c in result.comparisons] == [
         (1.0, "random", 5.0),
         (1.0, "random", 1.0),
     ]
     first = result.comparisons[0]
-    assert first.fisher_p_value == pytest.approx(stats.fisher_exact([[1, 2], [1, 2]])[1])
+    assert first.fisher_p_value == pytest.approx(stats.fisher_exact([[3, 0], [1, 2]])[1])
     assert first.better == "neither"  # 3 trials cannot tell them apart
     curve = result.curves[0]
     assert curve.episodes[-1] == 10000
     assert curve.median[-1] == np.median([t.best_steps for t in result.trials[:3]])
     # tasks already in the log are taken as they are and not rerun
-    marked = [dataclasses.replace(t, wall_s=-1.0) for t in result.trials[:4]]
+    marked = [dataclasses.replace(t, stop_reason="logged") for t in result.trials[:4]]
     resumed = MemoryLog(
         {keys[0]: to_json(BatchResult(tuple(marked[:3]))), keys[1]: to_json(marked[3])}
     )
     again = run_doublepole(config, workers=1, log=resumed)
     assert sorted(resumed.appended) == sorted(keys[2:])
-    assert [t.wall_s for t in again.trials[:4]] == [-1.0] * 4
-    assert [timeless(t) for t in again.trials] == [timeless(t) for t in result.trials]
+    assert again.trials[:4] == tuple(marked)
+    assert again.trials[4:] == result.trials[4:]
     assert again.settings == result.settings
 
 
@@ -496,7 +506,8 @@ def test_a_start_radius_run_has_no_paper_count() -> None:
         optimizers=("nac",), alpha=(0.01,), nac_sigma=(1.0,), trials=2, budget=18, seed=3
     )
     plain = run_doublepole(config, workers=1).settings[0]
-    assert plain.paper_successes == 0 and plain.paper_p_value is not None
+    assert plain.paper_successes == 0
+    assert plain.paper_p_value is not None
     near = dataclasses.replace(config, start_radius=0.1)
     row = run_doublepole(near, workers=1).settings[0]
     assert (row.paper_successes, row.paper_rate, row.paper_p_value) == (None, None, None)
@@ -514,8 +525,10 @@ def test_a_trial_round_trips_through_the_log_json() -> None:
     ):  # fmt: skip
         trial = run_trial(spec)
         back = from_json(TrialResult, json.loads(json.dumps(to_json(trial))))
-        assert back == trial and back.key == spec.key
-        assert isinstance(back.theta_best, tuple) and isinstance(back.curve[0], tuple)
+        assert back == trial
+        assert back.key == spec.key
+        assert isinstance(back.theta_best, tuple)
+        assert isinstance(back.curve[0], tuple)
     with pytest.raises((KeyError, TypeError, ValueError)):
         from_json(TrialResult, {**to_json(trial), "episodes": "many"})
 
@@ -597,21 +610,21 @@ def test_batched_trials_do_not_depend_on_their_batch_and_keep_the_protocol() -> 
 
     config = DoublePoleConfig(optimizers=("cma",), sigma0=(1.0, 50.0), trials=12, budget=600)
     tasks = task_specs(config)
-    assert [len(t.trials) for t in tasks] == [12, 12] and all(
-        isinstance(t, TrialBatch) for t in tasks
-    )
+    assert [len(t.trials) for t in tasks] == [12, 12]
+    assert all(isinstance(t, TrialBatch) for t in tasks)
     assert tasks[0].key == "cma sigma0=1 #1-12"
     together = [t for task in tasks for t in run_batch(task).trials]
     assert [t.key for t in together] == [s.key for s in trial_specs(config)]
     for spec, trial in zip(trial_specs(config), together, strict=True):
         alone = run_trial(spec)
-        assert timeless(alone) == timeless(trial), spec.key
+        assert alone == trial, spec.key
         assert trial.stop_reason == ("solved" if trial.solved else "budget")
         assert trial.episodes == 600 or trial.solved
         theta = np.array(trial.theta_best)
         assert np.all(np.abs(theta) <= doublepole.BOX)
         assert doublepole.episode_length(theta) == trial.best_steps  # the best replays
-        assert trial.curve[-1][1] == trial.best_steps and trial.curve[0][0] == 1
+        assert trial.curve[-1][1] == trial.best_steps
+        assert trial.curve[0][0] == 1
     wide = [t for t in together if t.value == 50.0]
     assert sum(t.redraws for t in wide) > 0  # sigma0 = 50 draws most candidates outside
     # a setting of 500 trials is two tasks of CMA_CHUNK
@@ -619,7 +632,8 @@ def test_batched_trials_do_not_depend_on_their_batch_and_keep_the_protocol() -> 
     many = task_specs(paper)
     batches = [t for t in many if isinstance(t, TrialBatch)]
     assert [len(b.trials) for b in batches] == [CMA_CHUNK] * 2
-    assert batches[-1].key == "cma sigma0=1 #251-500" and len(many) == 2 + 500
+    assert batches[-1].key == "cma sigma0=1 #251-500"
+    assert len(many) == 2 + 500
 
 
 def test_a_batched_run_resumes_from_the_log_of_its_batches() -> None:
@@ -632,11 +646,12 @@ def test_a_batched_run_resumes_from_the_log_of_its_batches() -> None:
     result = run_doublepole(config, log=log)
     keys = [t.key for t in task_specs(config)]
     assert sorted(log.appended) == sorted(keys)
-    assert keys[0] == "cma sigma0=1 #1-3" and "random theta_max=5 #1" in keys
+    assert keys[0] == "cma sigma0=1 #1-3"
+    assert "random theta_max=5 #1" in keys
     batch = from_json(BatchResult, json.loads(json.dumps(log.appended[keys[0]])))
-    assert [timeless(t) for t in batch.trials] == [timeless(t) for t in result.trials[:3]]
+    assert batch.trials == result.trials[:3]
     again = run_doublepole(config, log=MemoryLog(log.appended))
-    assert [timeless(t) for t in again.trials] == [timeless(t) for t in result.trials]
+    assert again.trials == result.trials
 
 
 def test_the_pycma_engine_with_active_update_is_the_old_engine() -> None:
@@ -668,4 +683,5 @@ def test_the_batched_engine_matches_pycma_without_active_update_in_distribution(
         report.append((ours.value, ours.successes, theirs.successes, fisher, mann_whitney))
     print("sigma0, batch successes, pycma successes, Fisher p, Mann-Whitney p:", report)
     for _value, _ours, _theirs, fisher, mann_whitney in report:
-        assert fisher > 0.01 and mann_whitney > 0.01, report
+        assert fisher > 0.01, report
+        assert mann_whitney > 0.01, report

@@ -66,7 +66,8 @@ def test_odd_grids_put_the_center_exactly_on_the_middle_cell(grid: int, span: fl
     for value in THETA_STAR:
         axis = axis_values(value, span, grid)
         assert axis[grid // 2] == value
-        assert axis[0] == pytest.approx(value - span) and axis[-1] == pytest.approx(value + span)
+        assert axis[0] == pytest.approx(value - span)
+        assert axis[-1] == pytest.approx(value + span)
         assert np.all(np.diff(axis) > 0)
 
 
@@ -97,7 +98,8 @@ def test_slices_vary_only_the_chosen_coordinates() -> None:
     assert np.array_equal(thetas[:, 2], np.repeat(a, 7))
     assert np.array_equal(thetas[:, 5], np.tile(b, 5))
     # row p * G_b + q holds (a[p], b[q])
-    assert thetas[2 * 7 + 4, 2] == a[2] and thetas[2 * 7 + 4, 5] == b[4]
+    assert thetas[2 * 7 + 4, 2] == a[2]
+    assert thetas[2 * 7 + 4, 5] == b[4]
 
 
 def test_spans_per_axis_and_slice_order() -> None:

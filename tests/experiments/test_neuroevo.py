@@ -59,7 +59,8 @@ def test_config_defaults_follow_the_notebook() -> None:
         10,
         100,
     )
-    assert d.popsize is None and d.start is ne.StartMode.RANDOM
+    assert d.popsize is None
+    assert d.start is ne.StartMode.RANDOM
     assert d.architectures == (True,)
     assert ne.NeuroevoConfig(compare=True).architectures == (True, False)
 
@@ -67,7 +68,8 @@ def test_config_defaults_follow_the_notebook() -> None:
 def test_fitness_is_minus_length_and_minus_1000_at_500() -> None:
     f = ne.fitness_of_steps(np.array([1, 9, 499, 500]))
     assert f.tolist() == [-1.0, -9.0, -499.0, -1000.0]
-    assert all(v > ne.FTARGET for v in f[:3]) and f[3] <= ne.FTARGET
+    assert all(v > ne.FTARGET for v in f[:3])
+    assert f[3] <= ne.FTARGET
     assert [ne.steps_of_fitness(v) for v in f] == [1, 9, 499, 500]
 
 
@@ -87,16 +89,17 @@ def nobias_trials():
 def test_trial_is_deterministic(nobias_trials) -> None:
     spec = ne.trial_specs(ne.NeuroevoConfig(bias=False, trials=3, seed=11, test_episodes=30))[0]
     again = ne.run_trial(spec)
-    a, b = to_json(again), to_json(nobias_trials[0])
-    a.pop("wall_s"), b.pop("wall_s")
-    assert a == b
+    assert again == nobias_trials[0]
     assert from_json(ne.TrialResult, to_json(nobias_trials[0])) == nobias_trials[0]
-    assert spec.key == again.key == "nobias-1" and again.policy_file == "policies/nobias-1.json"
+    assert spec.key == again.key == "nobias-1"
+    assert again.policy_file == "policies/nobias-1.json"
 
 
 def test_trial_records_are_consistent(nobias_trials) -> None:
     for t in nobias_trials:
-        assert t.solved and t.stop_reason == "solved" and t.best_steps == 500
+        assert t.solved
+        assert t.stop_reason == "solved"
+        assert t.best_steps == 500
         assert len(t.train_episodes) == t.evaluations == t.history[-1][1]
         assert t.generations == len(t.history)
         # only the last episode reached 500 steps: the trial stops at the first one
@@ -105,7 +108,8 @@ def test_trial_records_are_consistent(nobias_trials) -> None:
         train = {s for s, _ in t.train_episodes}
         test = {s for s, _ in t.test_episodes}
         assert not train & test
-        assert all(s % 2 == 0 for s in train) and all(s % 2 == 1 for s in test)
+        assert all(s % 2 == 0 for s in train)
+        assert all(s % 2 == 1 for s in test)
         assert len(t.test_episodes) == 30
         # a bias-free network is odd: from the mirrored start -s it lasts exactly as long
         assert t.mirror_agreement == 1.0
@@ -113,7 +117,8 @@ def test_trial_records_are_consistent(nobias_trials) -> None:
         assert t.held_out.mean == pytest.approx(np.mean([s for _, s in t.test_episodes]))
         # history: best so far is monotone and ends at 500
         so_far = [h[3] for h in t.history]
-        assert so_far == sorted(so_far) and so_far[-1] == 500
+        assert so_far == sorted(so_far)
+        assert so_far[-1] == 500
 
 
 def test_solution_replays_in_plain_gymnasium(nobias_trials) -> None:
@@ -133,7 +138,10 @@ def bias_trial():
 
 def test_with_bias_solution_replays_in_plain_gymnasium(bias_trial) -> None:
     t = bias_trial
-    assert t.bias and t.solved and len(t.vector) == 31 and t.evaluations < 500
+    assert t.bias
+    assert t.solved
+    assert len(t.vector) == 31
+    assert t.evaluations < 500
     assert t.train_episodes[-1] == (t.solved_on_reset_seed, 500)
     assert replay_in_gymnasium(t.vector, True, t.solved_on_reset_seed) == 500
     for seed, steps in t.test_episodes:
@@ -149,10 +157,12 @@ def test_trial_leaves_numpys_global_random_state_alone() -> None:
     before = np.random.get_state()
     first = ne.run_trial(spec)
     after = np.random.get_state()
-    assert np.array_equal(before[1], after[1]) and before[2:] == after[2:]
+    assert np.array_equal(before[1], after[1])
+    assert before[2:] == after[2:]
     np.random.seed(7)  # another global state: the same trial
     again = ne.run_trial(spec)
-    assert first.train_episodes == again.train_episodes and first.vector == again.vector
+    assert first.train_episodes == again.train_episodes
+    assert first.vector == again.vector
 
 
 @pytest.mark.slow
@@ -173,7 +183,8 @@ def test_trial_runs_without_torch() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     evaluations, torch_loaded = done.stdout.split()
-    assert int(evaluations) >= 1 and torch_loaded == "False"
+    assert int(evaluations) >= 1
+    assert torch_loaded == "False"
 
 
 def test_balance_steps_does_not_copy_the_vector_per_episode() -> None:
@@ -198,14 +209,19 @@ def test_balance_steps_does_not_copy_the_vector_per_episode() -> None:
 def test_budget_and_pycma_stops_are_not_solved() -> None:
     spec = ne.trial_specs(ne.NeuroevoConfig(trials=1, seed=3, budget=20, test_episodes=2))[0]
     r = ne.run_trial(spec)
-    assert not r.solved and r.stop_reason == "budget" and r.evaluations == 20
-    assert r.solved_on_reset_seed is None and len(r.train_episodes) == 20
+    assert not r.solved
+    assert r.stop_reason == "budget"
+    assert r.evaluations == 20
+    assert r.solved_on_reset_seed is None
+    assert len(r.train_episodes) == 20
     # a tiny step size in fixed-start mode: every candidate balances equally long -> pycma stops
     flat = ne.NeuroevoConfig(
         trials=1, seed=3, sigma0=1e-9, popsize=4, start="fixed", test_episodes=2
     )
     r = ne.run_trial(ne.trial_specs(flat)[0])
-    assert not r.solved and r.stop_reason.startswith("pycma:") and "tolfun" in r.stop_reason
+    assert not r.solved
+    assert r.stop_reason.startswith("pycma:")
+    assert "tolfun" in r.stop_reason
     assert len({s for s, _ in r.train_episodes}) == 1  # one reset seed for every evaluation
 
 
@@ -228,28 +244,36 @@ def test_mean_ci_is_student_t() -> None:
     iv = mean_ci(x)
     lo, hi = stats.t.interval(0.95, 3, loc=x.mean(), scale=stats.sem(x))
     assert iv.estimate == 5.0
-    assert iv.low == pytest.approx(lo) and iv.high == pytest.approx(hi)
+    assert iv.low == pytest.approx(lo)
+    assert iv.high == pytest.approx(hi)
 
 
 def test_summary_and_comparison(nobias_trials) -> None:
     spec = ne.trial_specs(ne.NeuroevoConfig(trials=1, seed=3, budget=20, test_episodes=2))[0]
     unsolved = ne.run_trial(spec)
     s = ne.summarise_architecture(False, nobias_trials)
-    assert s.parameters == 25 and s.solved == 3 and s.stop_reasons == {"solved": 3}
+    assert s.parameters == 25
+    assert s.solved == 3
+    assert s.stop_reasons == {"solved": 3}
     assert s.evaluations_median.estimate == float(np.median([t.evaluations for t in nobias_trials]))
     c = ne.compare([unsolved], nobias_trials)
     expected = stats.mannwhitneyu([math.inf], [t.evaluations for t in nobias_trials])
     assert c.evaluations.u_bias == expected.statistic
     assert c.evaluations.p_value == pytest.approx(expected.pvalue)
     assert c.test_steps.p_value is None  # no solution with bias to test
-    assert "Evaluations to solve" in c.reading and "not testable" in c.reading
+    assert "Evaluations to solve" in c.reading
+    assert "not testable" in c.reading
     assert s.evaluations_mean.n == s.evaluations_median.n == s.test_mean_steps.n == 3
-    assert "over the 3 solved trials" in s.note and "null" not in s.note
+    assert "over the 3 solved trials" in s.note
+    assert "null" not in s.note
     # no trial solved: the statistics are null, and the summary says why
     none = ne.summarise_architecture(True, [unsolved])
-    assert none.solved == 0 and none.evaluations_median.estimate is None
-    assert none.evaluations_median.n == 0 and none.test_mean_steps.n == 0
-    assert "no trial solved" in none.note and "null" in none.note
+    assert none.solved == 0
+    assert none.evaluations_median.estimate is None
+    assert none.evaluations_median.n == 0
+    assert none.test_mean_steps.n == 0
+    assert "no trial solved" in none.note
+    assert "null" in none.note
 
 
 def test_retest_policy(nobias_trials) -> None:
@@ -257,7 +281,8 @@ def test_retest_policy(nobias_trials) -> None:
     config = ne.RetestConfig(file="x.json", test_episodes=20, seed=5)
     e = ne.retest_policy(config, np.array(t.vector), False, t.solved_on_reset_seed)
     assert e.replay_steps == 500
-    assert len(e.episodes) == 20 and all(s % 2 == 1 for s, _ in e.episodes)
+    assert len(e.episodes) == 20
+    assert all(s % 2 == 1 for s, _ in e.episodes)
     lengths = cartpole.rollout_mlp(
         np.repeat(np.array([t.vector]), 20, axis=0),
         False,
@@ -266,9 +291,11 @@ def test_retest_policy(nobias_trials) -> None:
     assert lengths.tolist() == [n for _, n in e.episodes]
     assert e.stats.frac_500 == pytest.approx(np.mean(lengths == 500))
     (table,) = e.tables()
-    assert table.file == "test_episodes.csv" and table.header == ("episode", "reset_seed", "steps")
+    assert table.file == "test_episodes.csv"
+    assert table.header == ("episode", "reset_seed", "steps")
     assert [r[0] for r in table.rows()] == list(range(1, 21))
-    assert e.results()["test"] == to_json(e.stats) and e.results()["file"] == "x.json"
+    assert e.results()["test"] == to_json(e.stats)
+    assert e.results()["file"] == "x.json"
     with pytest.raises(ConfigError) as info:
         ne.RetestConfig(test_episodes=0)
     assert info.value.field == "test_episodes"
@@ -328,7 +355,8 @@ def test_documents_are_the_policy_files(compare_result) -> None:
     assert [path for path, _ in documents] == [t.policy_file for t in compare_result.trials]
     for (_, doc), t in zip(documents, compare_result.trials, strict=True):
         vector, bias, seed = parse_policy_document(doc)
-        assert vector.tolist() == list(t.vector) and bias is t.bias
+        assert vector.tolist() == list(t.vector)
+        assert bias is t.bias
         assert seed == t.solved_on_reset_seed
 
 
@@ -358,11 +386,14 @@ def test_a_trial_log_is_reused(compare_result, tmp_path) -> None:
     header = TrialLog.header_of("neuroevo", config.seed, {})
     log = TrialLog.start(tmp_path, header)
     first = compare_result.trials[0]
-    log.append(first.key, {**to_json(first), "wall_s": 123.0})  # a run measures its own time
-    again = ne.run_neuroevo(config, workers=1, log=TrialLog.resume(tmp_path, header))
-    assert again.trials[0].wall_s == 123.0
-    timeless = [to_json(t) | {"wall_s": 0} for t in again.trials]
-    assert timeless == [to_json(t) | {"wall_s": 0} for t in compare_result.trials]
+    log.append(first.key, to_json(first), 123.0)
+    resumed = TrialLog.resume(tmp_path, header)
+    again = ne.run_neuroevo(config, workers=1, log=resumed)
+    assert again.trials == compare_result.trials
+    # a trial's time is the log's, beside its result: the logged one is kept, the others measured
+    seconds = resumed.seconds()
+    assert list(seconds) == [t.key for t in compare_result.trials]
+    assert seconds[first.key] == 123.0
 
 
 def test_docs_from_python_snippet_runs(tmp_path, monkeypatch, capsys) -> None:

@@ -12,15 +12,7 @@ from orltest import MemoryLog
 from scipy import stats
 
 from orlcli.errors import ConfigError
-from orlcli.experiments.doublepole import (
-    PAPER_ALPHA,
-    PAPER_CMA,
-    PAPER_NAC_SIGMA,
-    PAPER_RANDOM,
-    PAPER_SIGMA0,
-    SettingSummary,
-    run_doublepole,
-)
+from orlcli.experiments.doublepole import SettingSummary, run_doublepole
 from orlcli.experiments.landscape import run_landscape
 from orlcli.experiments.paper import (
     CLAIMS,
@@ -29,6 +21,13 @@ from orlcli.experiments.paper import (
     PrefixedLog,
     check_statements,
     run_paper,
+)
+from orlcli.experiments.published import (
+    PAPER_ALPHA,
+    PAPER_CMA,
+    PAPER_NAC_SIGMA,
+    PAPER_RANDOM,
+    PAPER_SIGMA0,
 )
 from orlcli.output.writers import csv_text
 
@@ -106,7 +105,7 @@ def test_each_piece_equals_its_own_command(logged) -> None:
 
 
 def test_one_log_holds_both_sweeps_without_a_collision(logged) -> None:
-    result, log = logged
+    _result, log = logged
     keys = list(log.appended)
     assert all(k.startswith(("table1/", "fig1d/")) for k in keys)
     # Fig. 1d's setting has the label of a grid setting; the prefixes keep them apart
@@ -147,7 +146,8 @@ def test_results_are_json_and_say_quick(logged) -> None:
     results = result.results()
     json.dumps(results, allow_nan=False)
     assert results["quick"] == QUICK_BANNER
-    assert results["trials"] == 2 and results["budget"] == 300
+    assert results["trials"] == 2
+    assert results["budget"] == 300
     assert len(results["table1"]["settings"]) == 62
     assert results["fig1d"]["start_radius"] == 0.1
     assert [s["number"] for s in results["statements"]] == list(CLAIMS)
@@ -198,30 +198,39 @@ def test_the_papers_own_counts_satisfy_its_statements() -> None:
     assert first[0].statistic == pytest.approx(
         stats.chi2_contingency([[171, 329], [141, 359]], correction=False)[0]
     )
-    assert "171/500" in first[0].reading and "141/500" in first[0].reading
+    assert "171/500" in first[0].reading
+    assert "141/500" in first[0].reading
     # theta_max = 25 (113) against the weakest CMA-ES setting (141 at sigma0 = 20)
     second = {c.case: c for c in statements[1].cases}
     at_25 = second["theta_max=25 against every sigma0"]
-    assert at_25.p_value == pytest.approx(chi2_p(141, 113)) and at_25.p_value < 0.05
+    assert at_25.p_value == pytest.approx(chi2_p(141, 113))
+    assert at_25.p_value < 0.05
     assert "sigma0=20" in at_25.reading
     # eNAC's counts against the paper's: Fisher's test, consistent
     sixth = statements[5].cases
-    assert [c.test for c in sixth] == ["Fisher"] * 3 and all(c.p_value == 1.0 for c in sixth)
+    assert [c.test for c in sixth] == ["Fisher"] * 3
+    assert all(c.p_value == 1.0 for c in sixth)
 
 
 def test_a_statement_that_fails_says_where_with_its_numbers() -> None:
     rows = paper_rows(cma={20.0: 250, 0.001: 9})  # sigma0 = 20 no longer the worst
     statements = check_statements(rows, summary("nac", 0.01, 0, nac_sigma=1.0))
     first = statements[0]
-    assert not first.holds and first.reading.startswith("does not hold")
+    assert not first.holds
+    assert first.reading.startswith("does not hold")
     worst = first.cases[-1]
-    assert not worst.holds and "9/500 at sigma0=0.001" in worst.reading
+    assert not worst.holds
+    assert "9/500 at sigma0=0.001" in worst.reading
     assert all(not c.holds for c in first.cases[:3])  # 171, 182, 191 are below 250
     second = {c.case: c for c in statements[1].cases}
     at_25 = second["theta_max=25 against every sigma0"]
-    assert not at_25.holds and "sigma0=0.001" in at_25.reading and "9/500" in at_25.reading
+    assert not at_25.holds
+    assert "sigma0=0.001" in at_25.reading
+    assert "9/500" in at_25.reading
     seventh = statements[6].cases[0]  # near theta* no better than from theta = 0
-    assert not seventh.holds and seventh.test == "Fisher" and seventh.p_value == 1.0
+    assert not seventh.holds
+    assert seventh.test == "Fisher"
+    assert seventh.p_value == 1.0
 
 
 def test_statement_4_compares_the_spreads_and_tests_equal_rates() -> None:
@@ -229,8 +238,11 @@ def test_statement_4_compares_the_spreads_and_tests_equal_rates() -> None:
     (case,) = check_statements(rows, summary("nac", 0.01, 145, nac_sigma=1.0))[3].cases
     cma = [r.successes for r in rows if r.optimizer == "cma"]
     chi2, p, _, _ = stats.chi2_contingency([[k, 500 - k] for k in cma], correction=False)
-    assert case.statistic == pytest.approx(chi2) and case.p_value == pytest.approx(p)
-    assert case.holds and "0.282-0.448" in case.reading and "0.000-0.382" in case.reading
+    assert case.statistic == pytest.approx(chi2)
+    assert case.p_value == pytest.approx(p)
+    assert case.holds
+    assert "0.282-0.448" in case.reading
+    assert "0.000-0.382" in case.reading
 
 
 # ----------------------------------------------------------------------------- the docs

@@ -86,7 +86,8 @@ def test_cartpole_episode_is_the_kernels_and_gymnasiums(seed: int, policy: str) 
     assert gym.steps == episode.length
     np.testing.assert_array_equal(gym.states, episode.states)
     assert (episode.failure is None) == (episode.length == 500)
-    assert episode.time_step == 0.02 and episode.seconds == pytest.approx(0.02 * episode.length)
+    assert episode.time_step == 0.02
+    assert episode.seconds == pytest.approx(0.02 * episode.length)
 
 
 def thetas() -> list[np.ndarray]:
@@ -106,7 +107,7 @@ def test_doublepole_episode_is_the_kernels_and_the_envs(index: int) -> None:
     for k in range(episode.length):
         action = dp.policy_output(theta, info["state"])
         assert dp.force_of(action) == episode.forces[k]  # the force of step k + 1
-        obs, _, terminated, truncated, info = env.step(np.array([action]))
+        _obs, _, terminated, truncated, info = env.step(np.array([action]))
         np.testing.assert_array_equal(info["state"], episode.states[k + 1])
     assert terminated or truncated
     assert (episode.length == 1000) == (episode.failure is None or truncated)
@@ -118,7 +119,8 @@ def test_trajectory_csv_round_trips_exactly() -> None:
         text = csv_text(table)
         read = list(csv.DictReader(io.StringIO(text)))
         assert len(read) == episode.length + 1
-        assert read[0]["step"] == "0" and read[0]["force"] == ""
+        assert read[0]["step"] == "0"
+        assert read[0]["force"] == ""
         assert float(read[-1]["time_s"]) == pytest.approx(episode.seconds)
         back = episode_of_rows(episode.system, read, episode.max_steps)
         np.testing.assert_array_equal(back.states, episode.states)
@@ -154,8 +156,11 @@ def test_configs_refuse_what_they_cannot_do() -> None:
 def test_replay_linear_from_python() -> None:
     result = replay_linear(LinearReplayConfig())  # theta*, the default
     summary = result.results()
-    assert summary["steps"] == 1000 and summary["balanced"] and summary["failure"] is None
-    assert summary["policy"]["theta_star"] and summary["animation"] is None
+    assert summary["steps"] == 1000
+    assert summary["balanced"]
+    assert summary["failure"] is None
+    assert summary["policy"]["theta_star"]
+    assert summary["animation"] is None
     assert [t.file for t in result.tables()] == ["trajectory.csv"]
 
 
@@ -178,12 +183,17 @@ def test_evaluate_render_animates_the_recorded_seed(runner, tmp_path: Path) -> N
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     episode = summary["results"]["episode"]
-    assert episode["start_seed"] == 7 and episode["start_from"] == "solved_on_reset_seed"
-    assert episode["steps"] == 500 and episode["failure"] is None  # the whole episode ran
+    assert episode["start_seed"] == 7
+    assert episode["start_from"] == "solved_on_reset_seed"
+    assert episode["steps"] == 500
+    assert episode["failure"] is None
     animation = episode["animation"]
-    assert animation["frames"] == 40 and animation["file"] == str(gif.resolve())  # --max-frames
+    assert animation["frames"] == 40
+    assert animation["file"] == str(gif.resolve())
     frames, durations = gif_info(gif)
-    assert frames == 40 and set(durations) == {20} and gif.stat().st_size == animation["bytes"]
+    assert frames == 40
+    assert set(durations) == {20}
+    assert gif.stat().st_size == animation["bytes"]
     # --render adds the replay; the re-test is the same, to the byte
     assert (plain / "test_episodes.csv").read_bytes() == (
         rendered / "test_episodes.csv"
@@ -204,7 +214,8 @@ def test_evaluate_render_a_failing_policy_from_start_seed(runner, tmp_path: Path
     episode = load_summary(out)["results"]["episode"]
     kernel = cartpole.rollout_policy(np.zeros(25), False, cartpole.reset_states([1]))[0]
     assert episode["steps"] == kernel == gif_info(gif)[0] == 10
-    assert episode["failure"] == "pole past 12 deg" and episode["start_from"] == "--start-seed"
+    assert episode["failure"] == "pole past 12 deg"
+    assert episode["start_from"] == "--start-seed"
     assert pole_angle(last_gif_frame(gif), POLE_1) > 12
     assert not (out / "filmstrip.png").exists()  # --no-plots
 
@@ -249,8 +260,11 @@ def test_render_refusals_exit_2_and_write_nothing(runner, tmp_path: Path, monkey
         result = runner.invoke(app, [*argv, "--out", str(out)] if argv[0] == "doublepole" else argv)
         assert result.exit_code == 2, (argv, result.output)
         line = result.stderr.strip()
-        assert len(line.splitlines()) == 1 and option in line and needle in line, (argv, line)
-    assert not out.exists() and not (tmp_path / "a.gif").exists()
+        assert len(line.splitlines()) == 1, (argv, line)
+        assert option in line, (argv, line)
+        assert needle in line, (argv, line)
+    assert not out.exists()
+    assert not (tmp_path / "a.gif").exists()
     assert (tmp_path / "old.gif").read_bytes() == b"GIF89a"
 
 
@@ -261,10 +275,12 @@ def test_replay_theta_takes_the_shared_options(runner, tmp_path: Path) -> None:
     result = runner.invoke(app, [*argv, "--out", str(out), "--json", "--quiet"])
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
-    assert summary["seed"] == 5 and summary["config"]["theta"] == [0.0] * 6
+    assert summary["seed"] == 5
+    assert summary["config"]["theta"] == [0.0] * 6
     results = summary["results"]
     assert results["steps"] == dp.episode_length(np.zeros(6)) == gif_info(gif)[0] == 5
-    assert not results["balanced"] and results["failure"] == "pole 2 past 36 deg"
+    assert not results["balanced"]
+    assert results["failure"] == "pole 2 past 36 deg"
     assert pole_angle(last_gif_frame(gif), POLE_2) > 36
     assert summary["files"] == ["filmstrip.png", "trajectory.csv", "summary.json"]
     assert len(rows(out / "trajectory.csv")) == 6
@@ -276,7 +292,9 @@ def test_replay_numbers_may_start_with_a_minus(runner, tmp_path: Path) -> None:
     result = runner.invoke(app, ["doublepole", "--replay", theta, "--out", str(out), "--json"])
     assert result.exit_code == 0, result.output
     results = json.loads(result.stdout)["results"]
-    assert results["policy"]["theta_star"] and results["steps"] == 1000 and results["balanced"]
+    assert results["policy"]["theta_star"]
+    assert results["steps"] == 1000
+    assert results["balanced"]
     assert results["animation"] is None  # no --render: the trajectory and filmstrip only
 
 
@@ -306,16 +324,18 @@ def test_done_when_a_trained_policy_and_theta_star_animate(runner, tmp_path: Pat
     assert runner.invoke(app, argv).exit_code == 0
     frames, durations = gif_info(dp_gif)
     assert frames == dp.episode_length(np.array(dp.THETA_STAR)) == 1000
-    assert set(durations) == {20} and dp_gif.stat().st_size < MAX_BYTES
+    assert set(durations) == {20}
+    assert dp_gif.stat().st_size < MAX_BYTES
     image = Image.open(dp_gif)
     for k in (1, 250, 500):
         image.seek(k - 1)
         frame = np.asarray(image.convert("RGB"))
-        assert abs(pole_angle(frame, POLE_1)) < 10 and abs(pole_angle(frame, POLE_2)) < 15
+        assert abs(pole_angle(frame, POLE_1)) < 10
+        assert abs(pole_angle(frame, POLE_2)) < 15
 
 
 def _vector_and_bias(path: Path) -> tuple[np.ndarray, bool]:
-    from orlcli.policies.layout import read_policy_file
+    from orlcli.inputs import read_policy_file
 
     vector, bias, _ = read_policy_file(path)
     return vector, bias
@@ -334,15 +354,19 @@ def test_best_policy_media_of_training_runs(runner, tmp_path: Path) -> None:
     assert runner.invoke(app, argv).exit_code == 0
     media = best_policy_media(dp_run, max_frames=50)
     best = max(int(r["best_steps"]) for r in rows(dp_run / "trials.csv"))
-    assert media is not None and media.steps == best and media.frames == min(best, 50)
+    assert media is not None
+    assert media.steps == best
+    assert media.frames == min(best, 50)
     assert Image.open(io.BytesIO(media.gif)).n_frames == media.frames
     assert Image.open(io.BytesIO(media.filmstrip)).format == "PNG"
-    assert "trial" in media.caption and f"{best} steps" in media.caption
+    assert "trial" in media.caption
+    assert f"{best} steps" in media.caption
     ne_run = tmp_path / "ne"
     argv = ["neuroevo", "--no-bias", "--trials", "2", "--budget", "100", "--seed", "4"]
     assert runner.invoke(app, [*argv, "--test-episodes", "4", "--out", str(ne_run)]).exit_code == 0
     media = best_policy_media(ne_run, max_frames=30)
-    assert media is not None and media.frames == min(media.steps, 30)
+    assert media is not None
+    assert media.frames == min(media.steps, 30)
     assert "policies/nobias-" in media.caption
     assert best_policy_media(tmp_path) is None  # not a run directory
 
@@ -367,7 +391,8 @@ def test_best_policy_media_of_replay_and_retest_runs(runner, tmp_path: Path) -> 
         (linear, 5),
     ):
         media = best_policy_media(directory)
-        assert media is not None and media.steps == media.frames == steps, directory
+        assert media is not None, directory
+        assert media.steps == media.frames == steps, directory
         assert Image.open(io.BytesIO(media.gif)).n_frames == steps
     assert "first test start" in best_policy_media(plain).caption
     (linear / "trajectory.csv").write_text("step,time_s\n0,0.0\n")  # cut short

@@ -174,7 +174,8 @@ def test_a_variant_is_the_same_alone_or_beside_the_other() -> None:
 def test_results_layout() -> None:
     result = run_riverswim(small(seed=1))
     res = result.results()
-    assert len(res["q_star"]) == 4 and all(len(row) == 2 for row in res["q_star"])
+    assert len(res["q_star"]) == 4
+    assert all(len(row) == 2 for row in res["q_star"])
     assert res["optimal_policy"] == ["right"] * 4
     assert res["recording"]["spec"] == "log:30,every:1000"
     assert res["recording"]["times"] == result.times.tolist()
@@ -194,12 +195,14 @@ def test_results_layout() -> None:
         "final return_loss",
         "settle time",
     ]
-    assert all(r["statement"] for r in comparison["rows"]) and comparison["statement"]
+    assert all(r["statement"] for r in comparison["rows"])
+    assert comparison["statement"]
     rows = result.metric_points()
     assert len(rows) == 2 * 3 * result.times.size
     assert (rows[0].variant, rows[0].run, rows[0].t) == ("standard", 0, 1)
     (table,) = result.tables()
-    assert table.file == "metrics.csv" and table.record_type is MetricPoint
+    assert table.file == "metrics.csv"
+    assert table.record_type is MetricPoint
     assert table.header == ("variant", "run", "t", "q_error", "policy_diff", "return_loss")
     assert res["solver"]["error_bound"] < 1e-9
 
@@ -207,18 +210,24 @@ def test_results_layout() -> None:
 def test_comparison_wording() -> None:
     rng = np.random.default_rng(0)
     same = compare("x", np.zeros(10), np.zeros(10), ("standard", "uniform-reward"))
-    assert not same["meaningful"] and "identical in every run" in same["statement"]
+    assert not same["meaningful"]
+    assert "identical in every run" in same["statement"]
     far = compare("x", rng.normal(0, 1, 10), rng.normal(5, 1, 10), ("standard", "uniform-reward"))
-    assert far["meaningful"] and far["welch_p"] < 1e-4 and far["mann_whitney_p"] < 1e-3
+    assert far["meaningful"]
+    assert far["welch_p"] < 1e-4
+    assert far["mann_whitney_p"] < 1e-3
     assert "statistically meaningful" in far["statement"]
     lo, hi = far["difference_ci95"]
-    assert lo < far["difference"] < hi and lo > 0
+    assert lo < far["difference"] < hi
+    assert lo > 0
     near = compare("x", rng.normal(0, 1, 10), rng.normal(0.1, 1, 10), ("a", "b"))
-    assert not near["meaningful"] and "no meaningful difference" in near["statement"]
+    assert not near["meaningful"]
+    assert "no meaningful difference" in near["statement"]
     assert "n = 10" in near["statement"]
     assert near["statement"].startswith("x, mean over runs: b - a = ")  # a difference of means
     single = compare("x", np.array([1.0]), np.array([2.0]), ("a", "b"))
-    assert single["welch_p"] is None and "too few runs" in single["statement"]
+    assert single["welch_p"] is None
+    assert "too few runs" in single["statement"]
 
 
 def test_a_run_record_survives_the_trial_log_exactly() -> None:
@@ -229,7 +238,8 @@ def test_a_run_record_survives_the_trial_log_exactly() -> None:
     back = from_json(RunRecord, json.loads(json.dumps(to_json(record))))
     for name in ("q_error", "policy_diff", "return_loss", "visits"):
         original, decoded = getattr(record, name), getattr(back, name)
-        assert decoded.dtype == original.dtype and decoded.shape == original.shape, name
+        assert decoded.dtype == original.dtype, name
+        assert decoded.shape == original.shape, name
         assert decoded.tobytes() == original.tobytes(), name
     assert to_json(back) == to_json(record)
     assert (back.variant, back.run, back.settle_time) == (
@@ -281,4 +291,5 @@ def test_figures_are_one_figure_object_per_metric() -> None:
     for _, figure in made:
         assert isinstance(figure, Figure)
         (ax,) = figure.axes
-        assert ax.get_xscale() == "log" and len(ax.get_legend().get_texts()) == 2
+        assert ax.get_xscale() == "log"
+        assert len(ax.get_legend().get_texts()) == 2

@@ -53,6 +53,23 @@ def test_config_refuses_bad_fields(fields: dict, field: str) -> None:
     assert info.value.field == field
 
 
+def test_an_mdp_file_is_read_by_the_caller_and_recorded_by_its_path(tmp_path) -> None:
+    from orlcli.inputs import load_mdp
+    from orlcli.records import to_json
+
+    path = tmp_path / "m.json"
+    path.write_text('{"P": [[[0.5, 0.5]], [[0.0, 1.0]]], "R": [[1.0], [0.0]]}')
+    with pytest.raises(ConfigError) as info:  # the engine opens no file
+        load_problem(ShapeConfig(mdp=path))
+    assert info.value.field == "mdp"
+    config = ShapeConfig(mdp=path, model=load_mdp(path), phi="0")
+    assert run_shape(config).problem.source == str(path)
+    assert to_json(config)["mdp"] == str(path)
+    assert "model" not in to_json(config)
+    with pytest.raises(ConfigError):  # a model says which file it came from
+        ShapeConfig(model=load_mdp(path))
+
+
 @pytest.mark.parametrize("workers", [0, 257])
 def test_workers_outside_1_to_256_are_refused(workers: int) -> None:
     with pytest.raises(ConfigError) as info:
@@ -65,7 +82,9 @@ def test_workers_outside_1_to_256_are_refused(workers: int) -> None:
 def test_defaults_are_the_assignment_case() -> None:
     config = ShapeConfig()
     problem = load_problem(config)
-    assert problem.n_states == 6 and problem.gamma == 0.98 and problem.index_base == 1
+    assert problem.n_states == 6
+    assert problem.gamma == 0.98
+    assert problem.index_base == 1
     np.testing.assert_array_equal(problem.phi, np.arange(1, 7) / 2)
     assert problem.state_numbers == [1, 2, 3, 4, 5, 6]
 
@@ -73,15 +92,18 @@ def test_defaults_are_the_assignment_case() -> None:
 def test_results_block() -> None:
     result = run_shape(ShapeConfig(states=6, phi="s/2"))
     block = result.results()
-    assert block["states"] == [1, 2, 3, 4, 5, 6] and block["index_base"] == 1
+    assert block["states"] == [1, 2, 3, 4, 5, 6]
+    assert block["index_base"] == 1
     assert block["phi"] == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
-    assert len(block["reward"]) == 6 and all(len(row) == 2 for row in block["shaped_reward"])
+    assert len(block["reward"]) == 6
+    assert all(len(row) == 2 for row in block["shaped_reward"])
     assert block["shaped_reward"][0] == pytest.approx([0.04, 0.186])
     assert block["shaped_reward"][5] == pytest.approx([-0.55, 0.744])
     assert block["optimal_policy"] == ["right"] * 6 == block["shaped_optimal_policy"]
     assert block["policy_invariant"] is True
     assert block["value_identity_max_error"] < 1e-12
-    assert block["identities_hold"] is True and result.identities_hold
+    assert block["identities_hold"] is True
+    assert result.identities_hold
     assert block["vstar_potential_zero_value"] is None
     assert "learning" not in block
     np.testing.assert_allclose(
@@ -103,7 +125,8 @@ def test_vstar_potential() -> None:
     P, R = riverswim_model(6)
     q, _, _ = policy_iteration(P, R, 0.98)
     np.testing.assert_allclose(result.problem.phi, q.max(axis=1), atol=1e-12)
-    assert result.vstar_zero is True and result.identities_hold
+    assert result.vstar_zero is True
+    assert result.identities_hold
     assert result.check.shaped_value_max_abs < 1e-12
 
 
@@ -121,7 +144,8 @@ def test_learning_settings_do_not_repeat() -> None:
 
 def test_checkpoints() -> None:
     steps = checkpoint_steps(300_000)
-    assert steps[0] == 1 and steps[-1] == 300_000
+    assert steps[0] == 1
+    assert steps[-1] == 300_000
     assert np.all(np.diff(steps) > 0)
     assert checkpoint_steps(1).tolist() == [1]
 
@@ -175,7 +199,8 @@ def test_learning_mask_uses_the_optimal_sets_of_m_at_any_potential() -> None:
     for setting in result.learning.settings:
         assert setting.policy_diff_mean[0] >= 5
     zero = result.learning.settings[0]
-    assert zero.name == "Phi = 0" and zero.policy_diff_mean.tolist() == [6.0]
+    assert zero.name == "Phi = 0"
+    assert zero.policy_diff_mean.tolist() == [6.0]
 
 
 def test_results_state_the_tolerance_rule() -> None:
@@ -202,8 +227,11 @@ def test_potentials_float64_cannot_verify_are_refused(fields: dict, fragment: st
     with pytest.raises(ConfigError) as info:
         load_problem(config)
     message = info.value.message()
-    assert info.value.field == "phi" and message.startswith("--phi accepts a potential small")
-    assert "float64" in message and "rounding" in message and fragment in message
+    assert info.value.field == "phi"
+    assert message.startswith("--phi accepts a potential small")
+    assert "float64" in message
+    assert "rounding" in message
+    assert fragment in message
     assert "\n" not in message
     with pytest.raises(ConfigError):
         run_shape(config)
@@ -215,7 +243,8 @@ def test_the_largest_verifiable_potential_is_accepted() -> None:
         load_problem(ShapeConfig(phi="1e6*s"))
     limit = float(re.search(r"<= ([0-9.e+]+)", info.value.message()).group(1))
     result = run_shape(ShapeConfig(phi=f"{0.99 * limit / 6:.6g}*s"))
-    assert result.identities_hold and result.check.policy_invariant
+    assert result.identities_hold
+    assert result.check.policy_invariant
 
 
 def test_learning_bands_stay_in_the_range_of_the_metric() -> None:
@@ -223,7 +252,8 @@ def test_learning_bands_stay_in_the_range_of_the_metric() -> None:
     learning = run_shape(ShapeConfig(states=4, learn=True, runs=2, steps=400, seed=5)).learning
     for setting in learning.settings:
         low, high = setting.policy_diff_band
-        assert np.all(low >= 0.0) and np.all(high <= 4.0)
+        assert np.all(low >= 0.0)
+        assert np.all(high <= 4.0)
         assert np.all(low <= setting.policy_diff_mean + 1e-12)
         assert np.all(high >= setting.policy_diff_mean - 1e-12)
         assert np.all(setting.v_error_band[0] >= 0.0)
@@ -287,7 +317,8 @@ def test_identities_are_the_verdict() -> None:
         "V*_M' = V*_M - Phi",
         "Phi = V*_M gives V*_M' = 0",
     ]
-    assert all(i.holds for i in result.identities()) and result.identities_hold
+    assert all(i.holds for i in result.identities())
+    assert result.identities_hold
     assert len(run_shape(ShapeConfig()).identities()) == 2
 
 
@@ -298,7 +329,9 @@ def test_a_learning_run_round_trips_through_the_trial_log_exactly() -> None:
     trial = learning_trials(config, problem, check)[1]
     assert trial.key == "run-1"
     run = run_learning_trial(trial)
-    assert isinstance(run, LearningRun) and run.run == 1 and len(run.traces) == 3
+    assert isinstance(run, LearningRun)
+    assert run.run == 1
+    assert len(run.traces) == 3
     back = from_json(LearningRun, json.loads(json.dumps(to_json(run))))
     assert back == run
 

@@ -112,7 +112,8 @@ def test_value_iteration_warm_start_and_failure() -> None:
     P, R = riverswim_model(4)
     q_star, _, _ = policy_iteration(P, R, 0.98)
     q, sweeps = value_iteration(P, R, 0.98, tol=1e-9, q0=q_star)
-    assert sweeps == 1 and np.max(np.abs(q - q_star)) <= 1e-9
+    assert sweeps == 1
+    assert np.max(np.abs(q - q_star)) <= 1e-9
     with pytest.raises(RunError, match="did not reach"):
         value_iteration(P, R, 0.98, tol=1e-12, max_sweeps=3)
 

@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 
 from orlcli.errors import ConfigError
+from orlcli.inputs import load_mdp
 from orlcli.mdp import mdpfile
 from orlcli.mdp.mdpfile import (
     MAX_ACTIONS,
     MAX_ENTRIES,
     MAX_FILE_BYTES,
     MAX_STATES,
-    load_mdp,
 )
 
 
@@ -129,7 +129,8 @@ def test_violations_name_state_and_action(tmp_path: Path, how: str, fragments) -
     with pytest.raises(ConfigError) as info:
         load_mdp(path)
     message = info.value.message()
-    assert info.value.field == "mdp" and message.startswith("--mdp accepts ")
+    assert info.value.field == "mdp"
+    assert message.startswith("--mdp accepts ")
     assert "\n" not in message
     for fragment in fragments:
         assert fragment in message, message
@@ -164,7 +165,8 @@ def test_deeply_nested_json_is_a_config_error(tmp_path: Path, depth: int) -> Non
     with pytest.raises(ConfigError) as info:
         load_mdp(path)
     message = info.value.message()
-    assert message.startswith("--mdp accepts ") and "nesting too deep" in message
+    assert message.startswith("--mdp accepts ")
+    assert "nesting too deep" in message
 
 
 @pytest.mark.parametrize("reward", [1e308, -1e13, 10**400])
@@ -211,7 +213,7 @@ def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path: Path) -> None:
 def _catch(outcome: list[BaseException], path: Path) -> None:
     try:
         load_mdp(path)
-    except BaseException as error:  # noqa: BLE001 - handed to the test thread
+    except BaseException as error:
         outcome.append(error)
 
 
@@ -232,7 +234,7 @@ def test_dev_zero_is_refused_at_once_in_a_memory_limited_process() -> None:
         "import resource, sys, time\n"
         "resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))\n"
         "from orlcli.errors import ConfigError\n"
-        "from orlcli.mdp.mdpfile import load_mdp\n"
+        "from orlcli.inputs import load_mdp\n"
         "start = time.monotonic()\n"
         "try:\n"
         "    load_mdp('/dev/zero')\n"
@@ -242,7 +244,8 @@ def test_dev_zero_is_refused_at_once_in_a_memory_limited_process() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     seconds, message = done.stdout.split(" ", 1)
-    assert float(seconds) < 1.0 and "a regular file" in message
+    assert float(seconds) < 1.0
+    assert "a regular file" in message
 
 
 def test_an_oversize_file_is_refused_before_reading(tmp_path: Path) -> None:
@@ -286,7 +289,8 @@ def test_integers_too_large_for_a_float_are_config_errors(tmp_path: Path, where:
     with pytest.raises(ConfigError) as info:
         load_mdp(write(tmp_path, doc))
     message = info.value.message()
-    assert message.startswith("--mdp accepts ") and "\n" not in message
+    assert message.startswith("--mdp accepts ")
+    assert "\n" not in message
     assert len(message) < 400  # the literal is shortened, not echoed
     if where in ("R", "P"):
         assert "R[1][1]" in message or "P[0][1][1]" in message
@@ -306,7 +310,9 @@ def test_control_characters_in_names_are_refused(tmp_path: Path, key: str, char:
         load_mdp(write(tmp_path, json.dumps(doc)))
     message = info.value.message()
     assert message.isprintable(), repr(message)  # shown escaped, never raw
-    assert f"{key}[1]" in message and "index 1" in message and "printable" in message
+    assert f"{key}[1]" in message
+    assert "index 1" in message
+    assert "printable" in message
 
 
 def test_printable_unicode_names_are_kept(tmp_path: Path) -> None:
@@ -481,13 +487,17 @@ def limit_model(path: Path, S: int = MAX_STATES, A: int = MAX_ENTRIES // MAX_STA
 @pytest.mark.slow
 def test_a_model_at_the_documented_limits_validates(tmp_path: Path) -> None:
     S, A = MAX_STATES, MAX_ENTRIES // MAX_STATES**2
-    assert S * A * S <= MAX_ENTRIES and A <= MAX_ACTIONS
+    assert S * A * S <= MAX_ENTRIES
+    assert A <= MAX_ACTIONS
     path = limit_model(tmp_path / "limit.json")
     assert path.stat().st_size <= MAX_FILE_BYTES
     start = time.monotonic()
     mdp = load_mdp(path)
     seconds = time.monotonic() - start
-    assert mdp.P.shape == (S, A, S) and mdp.R.shape == (S, A)
-    assert mdp.P[3, 1, 3] == 0.25 and mdp.P[3, 1, 5] == 0.75 and mdp.P[3, 1].sum() == 1.0
+    assert mdp.P.shape == (S, A, S)
+    assert mdp.R.shape == (S, A)
+    assert mdp.P[3, 1, 3] == 0.25
+    assert mdp.P[3, 1, 5] == 0.75
+    assert mdp.P[3, 1].sum() == 1.0
     assert mdp.R[9, 0] == 2.0
     assert seconds < 30, seconds  # a few seconds normally; the bound of the documentation

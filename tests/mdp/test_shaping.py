@@ -61,7 +61,8 @@ def test_riverswim_six_states_phi_half_s_by_hand() -> None:
 def test_riverswim_verification_and_vstar() -> None:
     P, R = riverswim_model(6)
     check = verify_shaping(P, R, 0.98, np.arange(1, 7) / 2)
-    assert check.policy_invariant and check.value_identity_holds
+    assert check.policy_invariant
+    assert check.value_identity_holds
     assert check.optimal_policy.tolist() == [1] * 6 == check.shaped_optimal_policy.tolist()
     assert check.value_identity_max_error < 1e-12
     vstar = optimal_value(P, R, 0.98)
@@ -155,7 +156,8 @@ def test_large_potential_does_not_widen_the_optimal_sets_of_m() -> None:
     assert check.rounding_allowance == pytest.approx(64 * eps * 6e7 / (1 - gamma))
     assert check.tolerance == pytest.approx(check.optimal_tolerance + check.rounding_allowance)
     assert check.tolerance < 1e-4 < gaps[0, 0]
-    assert check.policy_invariant and check.value_identity_holds
+    assert check.policy_invariant
+    assert check.value_identity_holds
 
 
 def test_optimal_sets_of_m_do_not_depend_on_phi() -> None:
@@ -220,7 +222,8 @@ def test_property_invariance_never_holds_while_the_optimal_sets_differ(case) -> 
         assert check.optimal_actions == check.shaped_optimal_actions
         pairs = zip(check.optimal_policy, check.shaped_optimal_policy, strict=True)
         for s, (a, b) in enumerate(pairs):
-            assert a in check.shaped_optimal_actions[s] and b in check.optimal_actions[s]
+            assert a in check.shaped_optimal_actions[s]
+            assert b in check.optimal_actions[s]
 
 
 def test_phi_1e307_on_riverswim_is_not_verifiable_and_does_not_hold() -> None:

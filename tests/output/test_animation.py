@@ -48,14 +48,16 @@ def gif_frames(data: bytes, wanted: list[int]) -> dict[int, np.ndarray]:
 @pytest.fixture(scope="module")
 def balanced_cartpole():
     episode = cartpole_episode(BALANCER, False, 7)
-    assert episode.length == 500 and episode.failure is None
+    assert episode.length == 500
+    assert episode.failure is None
     return episode
 
 
 @pytest.fixture(scope="module")
 def theta_star():
     episode = doublepole_episode(np.array(dp.THETA_STAR))
-    assert episode.length == 1000 and episode.failure is None
+    assert episode.length == 1000
+    assert episode.failure is None
     return episode
 
 
@@ -63,7 +65,8 @@ def test_cartpole_frames_1_250_500_show_the_pole_upright(balanced_cartpole) -> N
     stage = an.Stage("cartpole")
     for k in (1, 250, 500):
         frame = stage.frame(balanced_cartpole, k)
-        assert frame.shape == (an.HEIGHT, an.WIDTH, 3) and frame.dtype == np.uint8
+        assert frame.shape == (an.HEIGHT, an.WIDTH, 3)
+        assert frame.dtype == np.uint8
         measured = pole_angle(frame, POLE_1)
         assert measured == pytest.approx(math.degrees(balanced_cartpole.states[k][2]), abs=0.5)
         assert abs(measured) < CARTPOLE_LIMIT - 1
@@ -88,7 +91,8 @@ def test_double_pole_frames_1_250_500_show_both_poles_upright(theta_star) -> Non
         long_pole, short_pole = (pole_angle(frame, c) for c in (POLE_1, POLE_2))
         assert long_pole == pytest.approx(math.degrees(theta_star.states[k][2]), abs=0.5)
         assert short_pole == pytest.approx(math.degrees(theta_star.states[k][4]), abs=5)
-        assert abs(long_pole) < 10 and abs(short_pole) < 10
+        assert abs(long_pole) < 10
+        assert abs(short_pole) < 10
 
 
 def test_double_pole_last_frame_of_a_failed_episode_is_past_36_degrees() -> None:
@@ -105,7 +109,8 @@ def test_drawn_poles_are_to_scale() -> None:
     long_pole, short_pole = an.poles_of("doublepole", state)
     for pole, length in ((long_pole, 2 * dp.LENGTH_1), (short_pole, 2 * dp.LENGTH_2)):
         assert math.dist(pole.hinge, pole.tip) == pytest.approx(length)
-    assert long_pole.tip[0] > long_pole.hinge[0] and short_pole.tip[0] < short_pole.hinge[0]
+    assert long_pole.tip[0] > long_pole.hinge[0]
+    assert short_pole.tip[0] < short_pole.hinge[0]
     (pole,) = an.poles_of("cartpole", np.array([-1.0, 0.0, 0.1, 0.0]))
     assert math.dist(pole.hinge, pole.tip) == pytest.approx(2 * cartpole.LENGTH)
 
@@ -133,8 +138,10 @@ def test_short_gif_has_one_frame_per_step_and_real_time_delays() -> None:
     episode = doublepole_episode(np.zeros(6))
     data, info = an.animation_bytes(episode)
     image = Image.open(io.BytesIO(data))
-    assert image.format == "GIF" and image.n_frames == info.frames == episode.length
-    assert image.info["duration"] == 20 and image.info["loop"] == 0  # 0.02 s: 50 fps
+    assert image.format == "GIF"
+    assert image.n_frames == info.frames == episode.length
+    assert image.info["duration"] == 20
+    assert image.info["loop"] == 0
     assert (info.stride, info.fps, info.width, info.height) == (1, 50.0, 560, 200)
     assert info.bytes == len(data)
     image.seek(episode.length - 1)
@@ -146,7 +153,8 @@ def test_frames_are_dropped_to_keep_a_file_small_and_real_time() -> None:
     _, full = an.animation_bytes(episode, max_frames=60)
     data, small = an.animation_bytes(episode, max_frames=60, max_bytes=full.bytes // 2)
     assert small.bytes == len(data) <= full.bytes // 2
-    assert small.stride >= 2 and small.fps == pytest.approx(50 / small.stride)
+    assert small.stride >= 2
+    assert small.fps == pytest.approx(50 / small.stride)
     assert small.frames == len(an.frame_steps(60, None, small.stride))
 
 
@@ -157,7 +165,8 @@ def test_filmstrip_is_four_frames_two_to_a_row_the_text_column_wide(theta_star) 
 
     png = an.filmstrip_png(theta_star)
     image = Image.open(io.BytesIO(png))
-    assert image.format == "PNG" and an.FILMSTRIP_FRAMES == 4
+    assert image.format == "PNG"
+    assert an.FILMSTRIP_FRAMES == 4
     dpi = image.info["dpi"][0]
     assert dpi == pytest.approx(an.FILMSTRIP_DPI, rel=1e-3)
     assert image.size[0] / dpi == pytest.approx(PRINT_WIDTH_IN, abs=0.01)  # prints at 100%
@@ -173,7 +182,8 @@ def test_filmstrip_is_four_frames_two_to_a_row_the_text_column_wide(theta_star) 
 def test_filmstrip_frames_are_the_stage_drawn_without_words(theta_star) -> None:
     figure = an.filmstrip_figure(theta_star)
     titles = [ax.get_title(loc="left") for ax in figure.axes]
-    assert titles[0].startswith("step 1/1000") and titles[-1].startswith("step 1000/1000")
+    assert titles[0].startswith("step 1/1000")
+    assert titles[-1].startswith("step 1000/1000")
     (image,) = figure.axes[0].get_images()
     frame = next(an.frames(theta_star, [1], width=an.filmstrip_frame_width(), labelled=False))
     assert np.array_equal(image.get_array(), frame)
@@ -190,7 +200,8 @@ def test_state_frame_draws_gymnasium_cartpole_without_pygame() -> None:
         assert not env.step(0)[2]
     state = np.array(env.unwrapped.state)
     frame = an.state_frame("cartpole", state, step=6)
-    assert frame.shape == (200, 560, 3) and frame.dtype == np.uint8
+    assert frame.shape == (200, 560, 3)
+    assert frame.dtype == np.uint8
     assert pole_angle(frame, POLE_1) == pytest.approx(math.degrees(state[2]), abs=0.5)
     env.close()
 
@@ -230,7 +241,8 @@ def test_check_animation_path_refuses_a_directory_it_cannot_write_in(tmp_path: P
             an.check_animation_path(bad)
         message = caught.value.message()
         assert message.startswith("--render accepts a .gif or .mp4 file in a directory")
-        assert str(bad) in message and "\n" not in message
+        assert str(bad) in message
+        assert "\n" not in message
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
@@ -306,12 +318,15 @@ def test_mp4_goes_through_ffmpeg_at_the_episode_frame_rate(tmp_path: Path, monke
     episode = doublepole_episode(np.zeros(6))
     info = an.write_animation(tmp_path / "fall.mp4", episode)
     data = (tmp_path / "fall.mp4").read_bytes()
-    assert data.startswith(MP4_HEAD) and an.is_mp4(data)
+    assert data.startswith(MP4_HEAD)
+    assert an.is_mp4(data)
     written = json.loads(data[len(MP4_HEAD) :])
     assert written["frames"] == info.frames == episode.length
     args = written["args"]
-    assert args[args.index("-r") + 1] == "50" and args[args.index("-s") + 1] == "560x200"
-    assert "libx264" in args and info.file == str((tmp_path / "fall.mp4").resolve())
+    assert args[args.index("-r") + 1] == "50"
+    assert args[args.index("-s") + 1] == "560x200"
+    assert "libx264" in args
+    assert info.file == str((tmp_path / "fall.mp4").resolve())
 
 
 @pytest.mark.slow
@@ -319,7 +334,9 @@ def test_mp4_goes_through_ffmpeg_at_the_episode_frame_rate(tmp_path: Path, monke
 def test_real_ffmpeg_writes_an_mp4(tmp_path: Path, theta_star) -> None:
     info = an.write_animation(tmp_path / "dp.mp4", theta_star, max_frames=100)
     head = (tmp_path / "dp.mp4").read_bytes()[:12]
-    assert head[4:8] == b"ftyp" and info.frames == 100 and info.bytes < an.MAX_BYTES
+    assert head[4:8] == b"ftyp"
+    assert info.frames == 100
+    assert info.bytes < an.MAX_BYTES
 
 
 @pytest.mark.slow
@@ -328,7 +345,8 @@ def test_full_cartpole_gif_500_frames_under_5_mb(balanced_cartpole, tmp_path: Pa
     data = (tmp_path / "pole.gif").read_bytes()
     frames = gif_frames(data, [1, 250, 500])
     assert frames[0] == info.frames == balanced_cartpole.length == 500
-    assert info.stride == 1 and len(data) == info.bytes < an.MAX_BYTES
+    assert info.stride == 1
+    assert len(data) == info.bytes < an.MAX_BYTES
     for k in (1, 250, 500):
         measured = pole_angle(frames[k], POLE_1)
         assert measured == pytest.approx(math.degrees(balanced_cartpole.states[k][2]), abs=0.5)
@@ -340,12 +358,14 @@ def test_full_double_pole_gif_1000_frames_under_5_mb(theta_star, tmp_path: Path)
     data = (tmp_path / "dp.gif").read_bytes()
     frames = gif_frames(data, [1, 250, 500, 1000])
     assert frames[0] == info.frames == theta_star.length == 1000
-    assert info.stride == 1 and len(data) == info.bytes < an.MAX_BYTES
+    assert info.stride == 1
+    assert len(data) == info.bytes < an.MAX_BYTES
     for k in (1, 250, 500, 1000):
         long_pole, short_pole = (pole_angle(frames[k], c) for c in (POLE_1, POLE_2))
         assert long_pole == pytest.approx(math.degrees(theta_star.states[k][2]), abs=0.5)
         assert short_pole == pytest.approx(math.degrees(theta_star.states[k][4]), abs=6)
-        assert abs(long_pole) < DOUBLE_LIMIT and abs(short_pole) < DOUBLE_LIMIT
+        assert abs(long_pole) < DOUBLE_LIMIT
+        assert abs(short_pole) < DOUBLE_LIMIT
 
 
 def doc_snippets() -> list[str]:
@@ -418,7 +438,8 @@ def test_an_ffmpeg_that_never_exits_is_killed_with_what_it_started(
     with pytest.raises(RunError, match=r"did not finish encoding 5 frames in 0\.5 s") as caught:
         an.write_animation(tmp_path / "x.mp4", short_episode)
     assert time.monotonic() - started < 10
-    assert "\n" not in str(caught.value) and "no MP4 written" in str(caught.value)
+    assert "\n" not in str(caught.value)
+    assert "no MP4 written" in str(caught.value)
     assert not (tmp_path / "x.mp4").exists()
     sleeper = int(pids.read_text())
     deadline = time.monotonic() + 5

@@ -118,6 +118,23 @@ BUILDERS = {
 }
 
 
+#: The layouts beyond each command's first: in the full suite only (rendering is slow).
+MORE_LAYOUTS = {
+    "gauss n=1",
+    "gauss five m",
+    "gauss nine m",
+    "shape 40 states",
+    "neuroevo one architecture",
+    "doublepole fig1d",
+    "landscape 1 slice",
+    "landscape 6 slices",
+}
+CASES = [
+    pytest.param(case, marks=pytest.mark.slow) if case in MORE_LAYOUTS else case
+    for case in BUILDERS
+]
+
+
 def _texts(figure) -> list[matplotlib.text.Text]:
     """Every text the figure draws: visible, not empty, not on a hidden panel."""
     return [
@@ -169,7 +186,7 @@ def _printed_inches(png: bytes) -> tuple[float, float]:
     return image.size[0] / dpi_x, image.size[1] / dpi_y
 
 
-@pytest.mark.parametrize("case", list(BUILDERS))
+@pytest.mark.parametrize("case", CASES)
 def test_every_text_of_every_figure_prints_at_6_pt_or_more(case: str) -> None:
     drawn = BUILDERS[case]()
     assert drawn
@@ -209,12 +226,14 @@ def test_single_runs_are_faint_and_the_mean_stands_out() -> None:
         summary = [line for line in ax.get_lines() if not line.get_label().startswith("_")]
         assert len(faint) == 2 * 3, name  # 3 runs of each of the two variants
         assert all(line.get_linewidth() <= 1.0 for line in faint)
-        assert len(summary) == 2 and all(line.get_linewidth() >= 2 for line in summary)
+        assert len(summary) == 2
+        assert all(line.get_linewidth() >= 2 for line in summary)
     curves = dict(BUILDERS["neuroevo"]())["curves.png"]
     for ax in curves.axes:
         widths = sorted(line.get_linewidth() for line in ax.get_lines() if line.get_linestyle())
         faint = [line for line in ax.get_lines() if (line.get_alpha() or 1.0) <= 0.2]
-        assert len(faint) == 3 and all(line.get_linewidth() <= 1.0 for line in faint)
+        assert len(faint) == 3
+        assert all(line.get_linewidth() <= 1.0 for line in faint)
         assert widths[-1] >= 2  # the median over the trials
 
 
@@ -234,7 +253,8 @@ def test_the_covariance_figure_shows_empirical_minus_theory_on_a_centred_scale()
         title = ax.get_title()
         assert f"max |diff| = {np.abs(difference).max():.2g}" in title
         se = float(sums.weights @ sums.weights) / np.sqrt(400)  # an off-diagonal entry's
-        assert f"{se:.2g} (off)" in title and "SE" in title
+        assert f"{se:.2g} (off)" in title
+        assert "SE" in title
 
 
 # ----------------------------------------------------------------------------- filmstrip
@@ -254,7 +274,8 @@ def test_filmstrip_frames_and_words_read_in_print(case: str) -> None:
     episode = EPISODES[case]()
     title = "double pole\ntheta*" if "double" in case else "CartPole-v1\nbest-nobias-1"
     width, height = _printed_inches(an.filmstrip_png(episode, title=title))
-    assert width <= PRINT_WIDTH_IN and height <= MAX_FIGURE_HEIGHT_IN  # printed at 100%
+    assert width <= PRINT_WIDTH_IN
+    assert height <= MAX_FIGURE_HEIGHT_IN
     printed = min(width, PRINT_WIDTH_IN)
     figure = an.filmstrip_figure(episode, title=title)
     assert len(figure.axes) == an.FILMSTRIP_FRAMES
@@ -268,6 +289,8 @@ def test_filmstrip_frames_and_words_read_in_print(case: str) -> None:
     # every word lies inside the PNG (the filmstrip is not cropped to its content)
     box = figure.bbox
     for text, extent in _drawn_boxes(figure):
-        assert box.x0 - 1 <= extent.x0 and extent.x1 <= box.x1 + 1, text
-        assert box.y0 - 1 <= extent.y0 and extent.y1 <= box.y1 + 1, text
+        assert box.x0 - 1 <= extent.x0, text
+        assert extent.x1 <= box.x1 + 1, text
+        assert box.y0 - 1 <= extent.y0, text
+        assert extent.y1 <= box.y1 + 1, text
     assert _overlaps(figure) == []

@@ -35,7 +35,8 @@ def test_figure1_draws_every_optimizer_without_warnings(budget: int) -> None:
         drawn = figures.figures(result)
     assert [name for name, _ in drawn] == ["figure1.png"]
     fig = drawn[0][1]
-    assert isinstance(fig, Figure) and fig.canvas.manager is None  # not pyplot's
+    assert isinstance(fig, Figure)
+    assert fig.canvas.manager is None
     axes = fig.axes
     assert [ax.get_title().split(" (")[0] for ax in axes] == [
         "CMA-ES",
@@ -68,12 +69,15 @@ def test_degenerate_runs_render_and_say_that_nothing_solved(trials: int, budget:
     for ax in fig.axes:
         assert "no trial solved" in texts_on(ax)
         legend = [t.get_text() for t in ax.get_legend().get_texts()]
-        assert legend and all(f"(0/{trials} solved)" in text for text in legend)
+        assert legend
+        assert all(f"(0/{trials} solved)" in text for text in legend)
         assert ax.get_xlabel() == "episodes"
-        assert whole_numbers(tick_labels(ax, "x")) and whole_numbers(tick_labels(ax, "y"))
+        assert whole_numbers(tick_labels(ax, "x"))
+        assert whole_numbers(tick_labels(ax, "y"))
         (line,) = ax.get_lines()
         if budget == 1:  # one point per curve: drawn as a marker, unclipped on the axis' edge
-            assert line.get_marker() == "o" and not line.get_clip_on()
+            assert line.get_marker() == "o"
+            assert not line.get_clip_on()
         for band in ax.collections:  # the quartile band of a count never dips below 0
             assert band.get_paths()[0].vertices[:, 1].min() >= 0
     assert fig.axes[0].get_ylabel()
@@ -86,5 +90,6 @@ def test_a_panel_with_a_success_has_no_note() -> None:
     solved = replace(result.settings[0], successes=1)  # as if one CMA-ES trial had solved
     drawn = figures.figure1(replace(result, settings=(solved, *result.settings[1:])))
     cma, random = drawn.axes
-    assert texts_on(cma) == [] and "(1/2 solved)" in cma.get_legend().get_texts()[0].get_text()
+    assert texts_on(cma) == []
+    assert "(1/2 solved)" in cma.get_legend().get_texts()[0].get_text()
     assert texts_on(random) == ["no trial solved"]

@@ -35,15 +35,18 @@ def test_every_figure_renders_with_labelled_axes(config: GaussConfig) -> None:
     for name, fig in drawn:
         png_bytes(fig)
         for ax in _panels(fig):
-            assert ax.get_xlabel() and ax.get_ylabel(), (name, ax.get_title())
+            assert ax.get_xlabel(), (name, ax.get_title())
+            assert ax.get_ylabel(), (name, ax.get_title())
     covariance, rank = dict(drawn)["covariance_zw.png"], dict(drawn)["rank.png"]
     n = config.dim
     coordinates = [str(k) for k in range(1, n + 1)]
     for ax in _panels(covariance):  # coordinates numbered 1..n, like covariance_zw.csv
-        assert tick_labels(ax, "x") == coordinates and tick_labels(ax, "y") == coordinates
+        assert tick_labels(ax, "x") == coordinates
+        assert tick_labels(ax, "y") == coordinates
     assert len(_panels(covariance)) == len(result.sums)  # empirical minus theory, per m
     (ax,) = rank.axes
-    assert whole_numbers(tick_labels(ax, "x")) and whole_numbers(tick_labels(ax, "y"))
+    assert whole_numbers(tick_labels(ax, "x"))
+    assert whole_numbers(tick_labels(ax, "y"))
     assert ax.get_ylim()[0] == 0  # a rank is never below 0
 
 
@@ -52,5 +55,6 @@ def test_an_observation_of_zero_says_the_likelihood_has_no_maximum() -> None:
     fig = likelihood_figure(replace(result, a=np.zeros(1)))
     png_bytes(fig)
     (ax,) = fig.axes
-    assert ax.get_xscale() == "linear" and ax.get_lines() == []
+    assert ax.get_xscale() == "linear"
+    assert ax.get_lines() == []
     assert any("no maximum" in text for text in texts_on(ax))

@@ -51,10 +51,13 @@ def test_a_slice_where_every_cell_is_equal_says_so() -> None:
     for ax in panels:
         assert texts_on(ax) == ["every cell: 5 steps"]
         assert "0% of cells balance 1000" in ax.get_title()
-        assert ax.get_xlabel() and ax.get_ylabel()
+        assert ax.get_xlabel()
+        assert ax.get_ylabel()
     (bar,) = [ax for ax in fig.axes if not ax.get_images()]
     labels = tick_labels(bar, "y")
-    assert "10" in labels and "1,000" in labels and whole_numbers(labels)
+    assert "10" in labels
+    assert "1,000" in labels
+    assert whole_numbers(labels)
 
 
 def test_every_cell_at_the_episode_cap_of_one_step() -> None:

@@ -100,7 +100,6 @@ def _trial(bias: bool, trial: int, *, solved: bool, evaluations: int, test: int 
         train_episodes=tuple((2 * i, 10) for i in range(evaluations)),
         test_episodes=((1, test), (3, test)),
         test_mirror_steps=(test, test),
-        wall_s=0.0,
     )
 
 
@@ -155,12 +154,14 @@ def test_every_figure_renders_degenerate_runs_and_says_what_is_missing(case: str
     for ax, summary in zip(curves.axes, result.by_architecture, strict=True):
         assert f"{summary.solved}/{summary.trials} solved" in ax.get_title()
         assert ax.get_xlabel() == "evaluations (episodes)"
-        assert whole_numbers(tick_labels(ax, "y")) and whole_numbers(tick_labels(ax, "x"))
+        assert whole_numbers(tick_labels(ax, "y"))
+        assert whole_numbers(tick_labels(ax, "x"))
         assert tick_labels(ax, "x"), "a labelled evaluation count"
         assert ax.get_ylim()[0] == 0
     assert curves.axes[0].get_ylabel()
     for ax in (left, right):
-        assert ax.get_xlabel() and ax.get_ylabel()
+        assert ax.get_xlabel()
+        assert ax.get_ylabel()
         notes = texts_on(ax)
         # one "no trial solved" above each architecture without a solution, none elsewhere
         assert notes.count("no trial solved") == sum(s.solved == 0 for s in result.by_architecture)
@@ -168,7 +169,8 @@ def test_every_figure_renders_degenerate_runs_and_says_what_is_missing(case: str
     assert left.get_yscale() == ("log" if solved_somewhere else "linear")
     if solved_somewhere:
         labels = tick_labels(left, "y")
-        assert len(labels) >= 2 and whole_numbers(labels)
+        assert len(labels) >= 2
+        assert whole_numbers(labels)
         assert len(set(labels)) == len(labels), labels  # 12 and 13, never 12, 12, 12, 13
     else:
         assert tick_labels(left, "y") == []  # no value, no scale: the notes say why
@@ -189,6 +191,7 @@ def test_log_ticks_on_a_narrow_count_span_are_distinct_whole_numbers(low, high) 
     ax.set_yscale("log")
     plain_log_ticks(ax, "y")
     labels = tick_labels(ax, "y")
-    assert len(labels) >= 2 and whole_numbers(labels)
+    assert len(labels) >= 2
+    assert whole_numbers(labels)
     assert len(set(labels)) == len(labels), labels
     assert _overlapping(_label_boxes(ax, "y")) == []

@@ -132,7 +132,8 @@ def test_a_lock_file_removed_under_a_run_is_taken_again(tmp_path: Path, monkeypa
     second = RunDir(tmp_path)
     second.open("shape")
     try:
-        assert (tmp_path / LOCK_NAME).exists() and opened  # retried on a fresh file
+        assert (tmp_path / LOCK_NAME).exists()
+        assert opened
         assert "orl shape" in (tmp_path / LOCK_NAME).read_text()
     finally:
         second.abandon()
@@ -159,7 +160,8 @@ def test_a_second_run_into_a_busy_out_exits_2_naming_the_holder(runner, tmp_path
         second = runner.invoke(app, [*QUICK, "--seed", "2", "--force", "--out", str(out)])
         assert second.exit_code == 2, second.output
         line = one_line(second.stderr)
-        assert "--out" in line and f"in use by orl doublepole (pid {first.pid})" in line
+        assert "--out" in line
+        assert f"in use by orl doublepole (pid {first.pid})" in line
         _, err = first.communicate(timeout=120)
     finally:
         first.kill()
@@ -186,7 +188,8 @@ def test_default_run_dirs_in_the_same_second_are_distinct(tmp_path: Path, monkey
         thread.join()
     names = sorted(p.name for p in made)
     assert len(set(names)) == 8
-    assert "gauss-20250101-120000" in names and "gauss-20250101-120000-2" in names
+    assert "gauss-20250101-120000" in names
+    assert "gauss-20250101-120000-2" in names
     assert all(p.is_dir() for p in made)
 
 
@@ -255,7 +258,8 @@ def test_a_directory_in_the_way_changes_nothing(gauss_run: Path, runner, tmp_pat
     result = runner.invoke(app, argv)
     assert result.exit_code == 1, result.output
     line = one_line(result.stderr)
-    assert "covariance_zw.csv" in line and "nothing was changed" in line
+    assert "covariance_zw.csv" in line
+    assert "nothing was changed" in line
     assert "Traceback" not in result.output
     assert snapshot(out) == before  # byte for byte, and nothing new
     assert not (out / STAGING_NAME).exists()
@@ -310,7 +314,8 @@ def test_an_interrupted_write_leaves_the_directory_as_it_was(
     before = snapshot(out)
     result = runner.invoke(app, [*GAUSS, "-q", "--seed", "2", "--force", "--out", str(out)])
     assert result.exit_code == 130, result.output
-    assert "interrupted" in one_line(result.stderr) and "resume" not in result.stderr
+    assert "interrupted" in one_line(result.stderr)
+    assert "resume" not in result.stderr
     assert snapshot(out) == before
     fresh = tmp_path / "fresh"
     result = runner.invoke(app, [*GAUSS, "-q", "--seed", "2", "--out", str(fresh)])
@@ -350,7 +355,8 @@ def test_an_interrupted_sweep_changes_only_its_trial_log_and_resumes(
     assert after == {k: v for k, v in before.items() if k != "trials.jsonl"}
     assert log is not None
     lines = log.decode().splitlines()
-    assert json.loads(lines[0])["seed"] == 2 and len(lines) == 1 + 3
+    assert json.loads(lines[0])["seed"] == 2
+    assert len(lines) == 1 + 3
 
     monkeypatch.setattr(engine, "run_trial", real)
     result = runner.invoke(

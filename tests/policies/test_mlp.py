@@ -55,7 +55,9 @@ def test_round_trip_random_vectors(bias: bool) -> None:
         assert np.array_equal(MLPPolicy.from_vector(v, bias).get_vector(), v)
         assert np.array_equal(flatten(unflatten(v, bias)), v)
         back, b, seed = parse_policy_document(policy_document(v, bias, 7))
-        assert np.array_equal(back, v) and b is bias and seed == 7
+        assert np.array_equal(back, v)
+        assert b is bias
+        assert seed == 7
 
 
 def test_forward_is_the_formula_and_action_is_sign() -> None:

@@ -217,9 +217,13 @@ def test_one_source_per_formula() -> None:
 
     source = r"We have $\sum_{i=1}^m w_i^2$ and $$\frac{a^2 - v}{2v^2}$$"
     gfm, html, typst = (convert([source], to)[0] for to in ("gfm", "html", "typst"))
-    assert r"$`\sum_{i=1}^m w_i^2`$" in gfm and "``` math" in gfm
-    assert "<math" in html and "<msubsup><mo>∑</mo>" in html and "<mfrac>" in html
-    assert "sum_(i = 1)^m" in typst and "frac(a^2 - v, 2 v^2)" in typst
+    assert r"$`\sum_{i=1}^m w_i^2`$" in gfm
+    assert "``` math" in gfm
+    assert "<math" in html
+    assert "<msubsup><mo>∑</mo>" in html
+    assert "<mfrac>" in html
+    assert "sum_(i = 1)^m" in typst
+    assert "frac(a^2 - v, 2 v^2)" in typst
 
 
 def test_prose_cannot_inject_markup() -> None:
@@ -227,7 +231,8 @@ def test_prose_cannot_inject_markup() -> None:
 
     source = "<script>alert(1)</script> `x` \\begin{document} <b>b</b>"
     html = convert([source], "html")[0]
-    assert "<script>" not in html and "<b>" not in html
+    assert "<script>" not in html
+    assert "<b>" not in html
     assert "#" not in convert(["#set page(width: 1pt)"], "typst")[0].replace("\\#", "")
 
 
@@ -270,7 +275,8 @@ def test_formulas_render_in_chromium(reports: Path, chromium: str, tmp_path: Pat
     assert all(width > 0 and height > 0 for width, height in sizes)
     assert overflow == 0  # every table fits 1280 px (cells wrap)
     shot = Image.open(tmp_path / "formula.png").convert("L")
-    assert shot.width > 50 and ImageStat.Stat(shot).stddev[0] > 20
+    assert shot.width > 50
+    assert ImageStat.Stat(shot).stddev[0] > 20
 
 
 @pytest.mark.slow

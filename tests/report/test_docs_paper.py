@@ -36,7 +36,8 @@ def test_the_page_is_the_report_of_the_committed_run() -> None:
 @committed
 def test_the_page_states_the_command_that_made_the_run() -> None:
     summary = json.loads((RUN / "summary.json").read_text())
-    assert summary["command"] == "paper" and summary["seed"] == 2008
+    assert summary["command"] == "paper"
+    assert summary["seed"] == 2008
     argv = summary["environment"]["argv"]
     typed = [a for a in argv if a not in ("--quiet", "--json")]
     assert f"$ {shlex.join(typed)}\n" in PAGE.read_text()

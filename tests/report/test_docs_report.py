@@ -36,5 +36,6 @@ def test_committed_pdf_report_is_current(tmp_path: Path) -> None:
 
 def test_the_docs_page_links_the_committed_report() -> None:
     page = (ROOT / "docs" / "assignment.md").read_text()
-    assert "assignment/run/report.md" in page and "assignment/run/report.pdf" in page
+    assert "assignment/run/report.md" in page
+    assert "assignment/run/report.pdf" in page
     assert "orl assignment --seed 2025 --report" in page

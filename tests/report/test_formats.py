@@ -70,7 +70,8 @@ def test_every_part_opens_with_its_exact_command(assignment_run: Path) -> None:
     assert [s.title for s in report.sections] == ["Overview", *(p.title for p in PARTS)]
     for part, section in zip(PARTS, report.sections[1:], strict=True):
         assert section.command == "orl " + " ".join(arguments[part.name])
-        assert section.notice and section.notice.startswith("orl assignment --quick")
+        assert section.notice
+        assert section.notice.startswith("orl assignment --quick")
 
 
 def test_html_in_chromium(assignment_run: Path, chromium: str, tmp_path: Path) -> None:
@@ -126,7 +127,8 @@ def test_pdf_text_figures_and_rendering(assignment_run: Path, pdftoppm: str, tmp
     for fact in ("Seed 7", f"orl version {summary['version']}", summary["timing"]["started"]):
         assert fact in flat, fact
     assert "class MLPPolicy(nn.Module):" in text  # the network, read from the package
-    assert "page 1 of" in flat and f"page {len(reader.pages)} of {len(reader.pages)}" in flat
+    assert "page 1 of" in flat
+    assert f"page {len(reader.pages)} of {len(reader.pages)}" in flat
     images = sum(len(page.images) for page in reader.pages)
     pngs = [
         f for p in PARTS for f in summary_of(assignment_run, p.name)["files"] if f.endswith(".png")

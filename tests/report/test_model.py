@@ -147,7 +147,8 @@ def test_any_command_and_extra_media_get_a_section(tmp_path: Path) -> None:
     _gif(run / "media" / "alone.gif")  # no still: the PDF shows its first frame
     report = read_report(run)
     titles = [s.title for _, s in report.walk()]
-    assert "Results" in titles and "Other figures and media" in titles
+    assert "Results" in titles
+    assert "Other figures and media" in titles
     other = next(s for _, s in report.walk() if s.title == "Other figures and media")
     assert [b.kind for b in other.blocks] == ["figure", "media", "media"]
     assert other.blocks[1].still is None
@@ -155,7 +156,8 @@ def test_any_command_and_extra_media_get_a_section(tmp_path: Path) -> None:
     html, md, pdf = write_report(run)
     assert 'src="data:image/gif;base64,' in html.read_text()
     assert "(media/policy.gif)" in md.read_text()
-    assert "media/policy.gif" in pdf_text(pdf) and "media/alone.gif" in pdf_text(pdf)
+    assert "media/policy.gif" in pdf_text(pdf)
+    assert "media/alone.gif" in pdf_text(pdf)
     from pypdf import PdfReader
 
     assert sum(len(page.images) for page in PdfReader(pdf).pages) == 3
@@ -184,7 +186,8 @@ def test_the_network_is_read_from_the_installed_source(monkeypatch, tmp_path: Pa
     spec = importlib.util.find_spec("orlcli.policies.mlp")
     installed = Path(spec.origin).read_text().splitlines()
     assert excerpt.text.splitlines()[0] == "class MLPPolicy(nn.Module):"
-    assert "def forward" in excerpt.text and "def set_vector" not in excerpt.text
+    assert "def forward" in excerpt.text
+    assert "def set_vector" not in excerpt.text
     first, last = excerpt.caption.split("lines ")[1].split(",")[0].split("-")
     assert excerpt.text == "\n".join(installed[int(first) - 1 : int(last)])
 

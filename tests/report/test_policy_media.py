@@ -30,7 +30,8 @@ def test_the_report_embeds_the_best_policy(runner, tmp_path: Path, argv: list[st
     assert (out / MEDIA_NAME).read_bytes().startswith(b"GIF8")
     assert (out / FILMSTRIP_NAME).read_bytes().startswith(b"\x89PNG")
     html = (out / "report.html").read_text()
-    assert "data:image/gif;base64," in html and "The best policy of the run" in html
+    assert "data:image/gif;base64," in html
+    assert "The best policy of the run" in html
     assert f"({MEDIA_NAME})" in (out / "report.md").read_text()
     pdf = pypdf.PdfReader(out / "report.pdf")
     assert "best policy of the run" in "".join(p.extract_text() for p in pdf.pages).lower()

@@ -29,7 +29,8 @@ def test_report_option_changes_no_result(gauss_run: Path, tmp_path: Path) -> Non
     assert result.exit_code == 0, result.output
     mine = json.loads((gauss_run / "summary.json").read_text())
     theirs = json.loads((plain / "summary.json").read_text())
-    assert mine["results"] == theirs["results"] and mine["files"] == theirs["files"]
+    assert mine["results"] == theirs["results"]
+    assert mine["files"] == theirs["files"]
     for name in theirs["files"]:
         if name.endswith(".csv"):
             assert (gauss_run / name).read_bytes() == (plain / name).read_bytes()
@@ -44,7 +45,8 @@ def test_orl_report_formats_and_out(gauss_run: Path, tmp_path: Path) -> None:
     assert result.stdout.split() == [str(out / "report.md")]
     assert sorted(p.name for p in out.iterdir()) == ["report.md"]
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", (out / "report.md").read_text())
-    assert links and all((out / link).is_file() for link in links)
+    assert links
+    assert all((out / link).is_file() for link in links)
     assert (gauss_run / "report.md").read_text() != (out / "report.md").read_text()
 
 
@@ -105,4 +107,5 @@ def test_a_run_without_figures_says_so(tmp_path: Path) -> None:
     result = CliRunner().invoke(app, [*arguments, "--report", "--quiet", "--out", str(out)])
     assert result.exit_code == 0, result.output
     markdown = (out / "report.md").read_text()
-    assert "The run wrote none of its figures" in markdown and "![" not in markdown
+    assert "The run wrote none of its figures" in markdown
+    assert "![" not in markdown

@@ -62,7 +62,9 @@ def test_symlinks_out_of_the_run_are_never_followed(run: Path, tmp_path: Path) -
     html = (run / "report.html").read_text()
     markdown = (run / "report.md").read_text()
     for text in (html, markdown):
-        assert SECRET not in text and encoded[:40] not in text and stolen not in text
+        assert SECRET not in text
+        assert encoded[:40] not in text
+        assert stolen not in text
     assert "Files skipped" in markdown
     for name in ("passwd.gif", "movie.mp4"):
         assert name in markdown  # named as skipped, never shown

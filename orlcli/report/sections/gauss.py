@@ -53,7 +53,7 @@ def _sums(claims: dict[str, dict[str, Any]], prefix: str, m_values: list[Any]) -
         key = f"{prefix}[m={m}]"
         parts = [claims.get(f"{key}.{name}") or {} for name in ("mean", "variance")]
         parts += [claims.get(f"{key}.{name}") or {} for name in ("covariance", "normal")]
-        mean, variance, covariance, normal = parts
+        _mean, variance, covariance, normal = parts
         rows.append(
             {
                 "m": m,

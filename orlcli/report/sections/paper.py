@@ -177,8 +177,14 @@ def paper(run: RunFiles) -> list[Section]:
         "Figure 2: the fitness landscape around theta*",
         make_table(
             "Steps balanced on each slice, the other four coordinates at theta*",
-            ["slice", "cells", "cells at 1000", "median steps", "largest plateau"]
-            + ["neighbours that differ"],
+            [
+                "slice",
+                "cells",
+                "cells at 1000",
+                "median steps",
+                "largest plateau",
+                "neighbours that differ",
+            ],
             slices,
             source_of(run, "landscape.slices"),
             "tnnntn",

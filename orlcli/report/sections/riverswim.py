@@ -28,8 +28,8 @@ ACTIONS = ("left", "right")
 
 def _mean_visits(variant: dict[str, Any]) -> list[list[float]]:
     """The visit counts N(s, a) at T, averaged over the variant's runs."""
-    tables = [r.get("visits") for r in variant.get("runs") or [] if isinstance(r, dict)]
-    tables = [t for t in tables if isinstance(t, list) and t]
+    visits = [r.get("visits") for r in variant.get("runs") or [] if isinstance(r, dict)]
+    tables = [t for t in visits if isinstance(t, list) and t]
     if not tables:
         return []
     return [
@@ -154,13 +154,19 @@ def _comparison_values(results: dict[str, Any], config: dict[str, Any], noise_q:
 
 def riverswim(run: RunFiles) -> list[Section]:
     results, config = run.results, run.config
-    gamma = config.get("gamma") if isinstance(config.get("gamma"), (int, float)) else 0.98
+    gamma = g if isinstance(g := config.get("gamma"), (int, float)) else 0.98
     q_star = results.get("q_star") or []
     v_star = results.get("v_star") or []
     policy = results.get("optimal_policy") or []
     rows = [
-        [number(s + 1), number(q[0], 6), number(q[1], 6), number(q[1] - q[0], 4)]
-        + [number(v, 6), str(p)]
+        [
+            number(s + 1),
+            number(q[0], 6),
+            number(q[1], 6),
+            number(q[1] - q[0], 4),
+            number(v, 6),
+            str(p),
+        ]
         for s, (q, v, p) in enumerate(zip(q_star, v_star, policy, strict=False))
     ]
     q_table = make_table(

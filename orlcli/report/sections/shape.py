@@ -114,9 +114,9 @@ def shape(run: RunFiles) -> list[Section]:
     names = results.get("state_names")
     phi = results.get("phi") or []
     reward, shaped = results.get("reward") or [], results.get("shaped_reward") or []
-    gamma = results.get("gamma") if isinstance(results.get("gamma"), (int, float)) else None
+    gamma = g if isinstance(g := results.get("gamma"), (int, float)) else None
     case = _is_assignment_case(results) and gamma is not None
-    closed = riverswim_shaped_reward(len(states), gamma) if case else []
+    closed = [] if gamma is None or not case else riverswim_shaped_reward(len(states), gamma)
     header = ["s", *(["name"] if names else []), "Φ(s)"]
     header += [f"R(s, {a})" for a in actions] + [f"R'(s, {a})" for a in actions]
     header += [f"closed form R'(s, {a})" for a in actions] if case else []
