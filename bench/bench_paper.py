@@ -138,14 +138,13 @@ def bench_enac(args: argparse.Namespace) -> None:
 
 
 def bench_kernel(args: argparse.Namespace) -> None:
-    """The double-pole kernel's rate, one episode at a time with libm against vectorised.
+    """The double-pole kernel's rate, one episode at a time against vectorised.
 
     Two populations: random-search thetas (a few steps each) and CMA-ES-like ones near
     theta* (hundreds of steps, many balancing all 1000), on one core; the two paths must
     give the same episode lengths.
     """
     from orlcli.envs import doublepole
-    from orlcli.envs.sincos import matches_libm
     from orlcli.experiments.doublepole import warm_up
 
     warm_up()
@@ -156,20 +155,20 @@ def bench_kernel(args: argparse.Namespace) -> None:
         + rng.normal(0.0, 0.3, (2_000, 6)),
     }
     paths = {
-        "scalar (libm, an episode at a time)": doublepole._rollout_batch,
-        "vectorised (all episodes together)": doublepole._rollout_lanes,
+        "scalar (an episode at a time)": False,
+        "vectorised (all episodes together)": True,
     }
     print(
-        f"kernel, one core, median of {args.repeats}; rollout_linear takes the vectorised "
-        f"path (the transcribed sincos equals this machine's libm): {matches_libm()}"
+        f"kernel, one core, median of {args.repeats}; both paths compute the same episodes "
+        "(the transcribed sin and cos in each)"
     )
     for label, thetas in populations.items():
         seconds: dict[str, list[float]] = {name: [] for name in paths}
         lengths = {}
         for _ in range(args.repeats):  # interleaved, so both see the same machine load
-            for name, kernel in paths.items():
+            for name, vectorised in paths.items():
                 started = time.perf_counter()
-                lengths[name] = kernel(thetas, doublepole._START, doublepole.MAX_STEPS)
+                lengths[name] = doublepole.rollout_linear(thetas, vectorised=vectorised)
                 seconds[name].append(time.perf_counter() - started)
         steps = int(next(iter(lengths.values())).sum())
         same = all(np.array_equal(v, next(iter(lengths.values()))) for v in lengths.values())

@@ -2,16 +2,66 @@
 
 from __future__ import annotations
 
+import re
 import socket
+import sys
 from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
 
 import pytest
+from orltest import COLLECTED
 from typer.testing import CliRunner
+
+if sys.dont_write_bytecode and sys.pycache_prefix is None:
+    # With PYTHONDONTWRITEBYTECODE set, every session would compile the test modules and
+    # rewrite their asserts again (seconds per process, per xdist worker). Their bytecode
+    # is kept under .pytest_cache instead, outside the source tree; child processes are
+    # left as the environment says.
+    sys.pycache_prefix = str(Path(__file__).resolve().parents[1] / ".pytest_cache" / "pycache")
+    sys.dont_write_bytecode = False
 
 
 @pytest.fixture
 def runner() -> CliRunner:
     return CliRunner()
+
+
+_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> object:
+    """Test ids without memory addresses, and every collected test kept for later.
+
+    An id made with ``ids=repr`` of an object (``<object object at 0x7f...>``) differs from
+    process to process, and pytest-xdist checks that every worker collected the same ids:
+    the address is replaced by a fixed placeholder. The tests collected, before ``-m`` or
+    ``-k`` deselect any, are kept for ``tests/test_quick_loop.py``.
+    """
+    for item in items:
+        if _ADDRESS.search(item.nodeid):
+            item._nodeid = _ADDRESS.sub(" at 0x...", item.nodeid)
+    config.stash[COLLECTED] = list(items)
+    return (yield)
+
+
+def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
+    """``--dist loadscope``, with every test of tests/report on one worker.
+
+    A module's tests run on one worker, so its module fixtures are made once; the report
+    modules also share session fixtures (``gauss_run``: a run and its three reports).
+    """
+    if config.getoption("dist") != "loadscope":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class ModuleScheduling(LoadScopeScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            module = nodeid.split("::", 1)[0]
+            return "tests/report" if module.startswith("tests/report/") else module
+
+    return ModuleScheduling(config, log)
 
 
 @pytest.hookimpl(wrapper=True)
@@ -35,8 +85,9 @@ def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> 
 
 
 @pytest.fixture(scope="session")
-def dask_scheduler() -> Iterator[str]:
-    """The address of a real ``distributed.LocalCluster`` on loopback: 2 worker processes.
+def dask_cluster() -> Iterator[Any]:
+    """A real ``distributed.LocalCluster`` on loopback: 2 worker processes, and its scheduler
+    in this process (``dask_cluster.scheduler``).
 
     One cluster serves the whole test session; it is shut down at the end.
     """
@@ -48,7 +99,13 @@ def dask_scheduler() -> Iterator[str]:
         host="127.0.0.1",
         dashboard_address=None,
     ) as local:
-        yield local.scheduler_address
+        yield local
+
+
+@pytest.fixture(scope="session")
+def dask_scheduler(dask_cluster: Any) -> str:
+    """The scheduler address of the session's ``dask_cluster``."""
+    return dask_cluster.scheduler_address
 
 
 @pytest.fixture

@@ -10,6 +10,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import pytest
+
 
 def orl_command() -> list[str]:
     """The installed console script, or the same entry point through this interpreter."""
@@ -183,3 +185,12 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
+
+
+# ----------------------------------------------------------------------------- the quick loop
+
+
+#: The ``config.stash`` key of every test collected in this session, before ``-m`` or ``-k``
+#: deselected any (``conftest.pytest_collection_modifyitems`` fills it in;
+#: ``tests/test_quick_loop.py`` reads its markers).
+COLLECTED = pytest.StashKey[list]()

@@ -144,9 +144,10 @@ def _broken(paths: list[Path], forbidden: tuple[str, ...]) -> list[str]:
         inside = path.is_relative_to(PACKAGE)
         allowed = EXCEPTIONS.get(path.relative_to(PACKAGE).as_posix(), set()) if inside else set()
         for name in sorted(_imports(path)):
-            if any(name == f or name.startswith(f + ".") for f in forbidden):
-                if not any(name == a or name.startswith(a + ".") for a in allowed):
-                    hits.append(f"{_label(path)}: {name}")
+            if any(name == f or name.startswith(f + ".") for f in forbidden) and not any(
+                name == a or name.startswith(a + ".") for a in allowed
+            ):
+                hits.append(f"{_label(path)}: {name}")
     return hits
 
 

@@ -31,14 +31,6 @@ from orlcli.parallel import check_dask_address, run_tasks
 distributed = pytest.importorskip("distributed")
 
 
-def _scheduler_tasks(address: str) -> dict:
-    """The tasks the scheduler at ``address`` knows; the session's LocalCluster runs it here."""
-    from distributed.scheduler import Scheduler
-
-    (scheduler,) = [s for s in Scheduler._instances if s.address == address]
-    return scheduler.tasks
-
-
 @pytest.mark.slow
 def test_real_trials_through_dask_equal_a_serial_run(dask_scheduler: str) -> None:
     config = DoublePoleConfig(
@@ -87,7 +79,8 @@ def test_a_failing_task_raises_in_the_caller(dask_scheduler: str) -> None:
 
 
 @pytest.mark.slow
-def test_interrupt_cancels_outstanding_tasks_and_keeps_delivered_ones(dask_scheduler: str) -> None:
+def test_interrupt_cancels_outstanding_tasks_and_keeps_delivered_ones(dask_cluster: Any) -> None:
+    dask_scheduler = dask_cluster.scheduler_address
     delivered: list[int] = []
 
     def interrupt(i: int, _r: object) -> None:
@@ -97,11 +90,12 @@ def test_interrupt_cancels_outstanding_tasks_and_keeps_delivered_ones(dask_sched
     with pytest.raises(KeyboardInterrupt):
         run_tasks(time.sleep, [0.3] * 12, on_result=interrupt, dask_address=dask_scheduler)
     assert len(delivered) == 1
-    # The scheduler forgets every task once the client cancelled them.
+    # The scheduler (in this process: the session's LocalCluster runs it here) forgets every
+    # task once the client cancelled them.
     deadline = time.monotonic() + 10
-    while _scheduler_tasks(dask_scheduler) and time.monotonic() < deadline:
+    while dask_cluster.scheduler.tasks and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not _scheduler_tasks(dask_scheduler)
+    assert not dask_cluster.scheduler.tasks
     assert run_tasks(math.sqrt, [1.0, 4.0], dask_address=dask_scheduler) == [1.0, 2.0]
 
 
@@ -525,11 +519,8 @@ def test_a_junk_listener_exits_2_on_the_cli(runner, tmp_path) -> None:
 
 
 @pytest.mark.slow
-def test_a_dask_worker_is_not_a_scheduler(dask_scheduler: str) -> None:
-    from distributed.scheduler import Scheduler
-
-    (scheduler,) = [s for s in Scheduler._instances if s.address == dask_scheduler]
-    worker = next(iter(scheduler.workers))
+def test_a_dask_worker_is_not_a_scheduler(dask_cluster: Any) -> None:
+    worker = next(iter(dask_cluster.scheduler.workers))
     with pytest.raises(ConfigError) as info:
         check_dask_address(worker, timeout_s=5)
     assert "not a Dask scheduler" in info.value.message()
@@ -574,12 +565,12 @@ def test_no_worker_for_longer_than_the_timeout_is_cluster_lost() -> None:
 
 
 def test_a_lost_cluster_is_one_line_exit_1_and_the_resume_hint(capsys) -> None:
-    from orlcli.cli.app import _interrupted
+    from orlcli.cli.app import report_interruption
     from orlcli.parallel import ClusterLost
 
     lost = ClusterLost("no worker connected to the Dask scheduler at tcp://127.0.0.1:1 for 4 s")
     lost.resume_command = "orl doublepole --resume runs/x"  # as the command sets it
-    assert _interrupted("orl doublepole", lost) == 1
+    assert report_interruption("orl doublepole", lost) == 1
     assert capsys.readouterr().err == (
         "orl doublepole: error: no worker connected to the Dask scheduler at tcp://127.0.0.1:1 "
         "for 4 s; finished work was kept; resume with: orl doublepole --resume runs/x\n"

@@ -176,7 +176,8 @@ def test_after_sigkill_the_workers_and_the_resource_tracker_exit(tmp_path: Path)
         wait_for(lambda: len(trial_lines(log)) >= 2, process, "the two quick trials")
         left = children(process.pid)
         workers = [pid for pid, line in left.items() if "spawn_main" in line]
-        assert len(workers) == 2 and all(running(pid) for pid in workers), left
+        assert len(workers) == 2, left
+        assert all(running(pid) for pid in workers), left
         assert any("resource_tracker" in line for line in left.values()), left
         process.kill()
         process.wait(timeout=10)
@@ -196,7 +197,7 @@ KERNEL_LOOP = textwrap.dedent(
     import os, random, signal, threading
     from typing import NamedTuple
     from numba import njit
-    from orlcli.cli.app import Terminated, _on_signal
+    from orlcli.cli.app import Terminated, on_signal
 
     class State(NamedTuple):
         t: int
@@ -209,7 +210,7 @@ KERNEL_LOOP = textwrap.dedent(
             x = 0.5 * x + 1.0
         return State(state.t + 1, x)
 
-    signal.signal(signal.SIGTERM, _on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     step(State(0, 0.0), 1)
     rng = random.Random(5)
     caught = 0

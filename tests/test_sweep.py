@@ -56,7 +56,7 @@ def test_a_damaged_log_entry_is_run_again(tmp_path) -> None:
 
 
 def test_duplicate_keys_are_refused() -> None:
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="trial keys must be unique"):
         run_sweep(square, [Spec(1), Spec(1)], Outcome)
 
 

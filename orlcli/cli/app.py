@@ -88,8 +88,9 @@ def _raise_once_outside(frame: Any, _event: str, _arg: Any) -> None:
         raise _signal_error(_pending.pop("signum"))
 
 
-def _on_signal(signum: int, frame: Any) -> None:
-    """SIGTERM raises ``Terminated``, SIGINT ``KeyboardInterrupt``, where raising is safe.
+def on_signal(signum: int, frame: Any) -> None:
+    """The SIGTERM and SIGINT handler of a running command: SIGTERM raises ``Terminated``,
+    SIGINT ``KeyboardInterrupt``, where raising is safe.
 
     Inside a compiled function's callback the exception waits: a profile function raises
     it at the first call or return outside the callback (microseconds later). Raising it
@@ -130,8 +131,9 @@ def _interruption(error: BaseException | None) -> BaseException | None:
     return error
 
 
-def _interrupted(prefix: str, error: BaseException | None) -> int:
-    """Say how the run was cut short, in one line, and return its exit code.
+def report_interruption(prefix: str, error: BaseException | None) -> int:
+    """Say how the run was cut short (``error``: what unwound it), in one line on stderr,
+    and return its exit code.
 
     An ``OrlError`` that unwinds like an interruption (``orlcli.parallel.ClusterLost``: the
     cluster went away) is a failed run, exit 1, whose finished trials were kept too.
@@ -189,12 +191,12 @@ class OrlGroup(TyperGroup):
             for signum in (signal.SIGTERM, signal.SIGINT):
                 # an ignored SIGINT (a background job of a script) stays ignored
                 if signal.getsignal(signum) is not signal.SIG_IGN:
-                    previous[signum] = signal.signal(signum, _on_signal)
+                    previous[signum] = signal.signal(signum, on_signal)
         self._interruption = None
         try:
             code = super().main(args=args, prog_name=program, standalone_mode=False, **extra)
             if code == EXIT_SIGINT:  # Typer turns Ctrl-C into this exit code without a word
-                code = _interrupted(prefix, self._interruption)
+                code = report_interruption(prefix, self._interruption)
         except UsageError as error:
             message = error.format_message()
             if not message:  # bare `orl`: the help was printed, which is not an error
@@ -212,7 +214,7 @@ class OrlGroup(TyperGroup):
             _error_line(prefix, str(error))
             code = 1
         except (KeyboardInterrupt, typer.Abort) as error:
-            code = _interrupted(prefix, error)
+            code = report_interruption(prefix, error)
         except Exception as error:  # a bug: say so in one line; ORL_DEBUG=1 shows the traceback
             debug = bool(os.environ.get("ORL_DEBUG"))
             if debug:

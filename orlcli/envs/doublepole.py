@@ -63,18 +63,18 @@ of many episodes), ``START_ARRAY`` and ``STATE_SCALE_ARRAY``.
 
 ``rollout_linear`` advances all its episodes together (``step_lanes``), a control
 step at a time in loops that LLVM vectorises (``LANE_WIDTH`` lanes), with the
-branch-free sine and cosine below; a lane whose step met an angle outside their
-range is redone by ``step_scalars``, so every episode is bit for bit the
-one-at-a-time kernel's (``episode_steps``), and faster.
+branch-free sine and cosine below (|angle| < 0.855 rad); a lane whose step met an
+angle outside that range is redone by ``step_scalars``, so every episode is bit for
+bit the one-at-a-time kernel's (``episode_steps``), and faster.
 
 ## Sine and cosine
 Every kernel here, scalar or vectorised, and so the Gymnasium env, the replays and
 the eNAC kernel, takes its sines and cosines from ``orlcli.envs.sincos``: glibc
-2.36's ``__sincos_fma`` transcribed, which defines them for |angle| < 0.855 rad, on
-every OS and CPU (its ``fma`` rounds once everywhere). Only outside that range (an
-intermediate RK4 stage of a fast-spinning pole, or NaN) does libm serve. ``KERNEL``
-names this definition, and ``kernel_identity`` is what a run records of it in
-summary.json.
+2.36's ``__sincos_fma`` transcribed, which defines them for |angle| < 105414336 rad,
+on every OS and CPU (its ``fma`` rounds once everywhere). Only beyond that, and for
+inf and NaN (an overflowing state, which has failed), does libm serve; no finite
+stage angle of the simulator comes near it. ``KERNEL`` names this definition, and
+``kernel_identity`` is what a run records of it in summary.json.
 
 >>> import numpy as np
 >>> rollout_linear(np.zeros((2, 6))).tolist()
@@ -122,7 +122,7 @@ START_ARRAY = np.array(START_STATE)
 #: The simulator's definition, as summary.json records it (``kernel_identity``).
 KERNEL = (
     f"Shark DoublePole, RK4 tau={TAU:g} s x{SUBSTEPS} per step, float64; "
-    "sin/cos: glibc 2.36 __sincos_fma transcribed (libm for |x| >= 0.855)"
+    "sin/cos: glibc 2.36 __sincos_fma transcribed (libm for |x| >= 105414336)"
 )
 
 
@@ -139,7 +139,7 @@ def _accelerations(trig, force: float, y1: float, y2: float, y3: float, y4: floa
 
     ``trig`` is the scalar ``_scalar_sincos`` or the branch-free ``sincos`` of
     ``orlcli.envs.sincos``; ``exact`` is False where an angle was outside the latter's
-    range, whose values must then not be trusted.
+    range (|x| >= 0.855), whose values must then not be trusted.
     The divisions by constants are not turned into multiplications: they must round
     as the simulator's do (numba's "numpy" error model only drops the zero-divisor
     checks, which no divisor here can meet and which would stop vectorisation).
@@ -326,7 +326,7 @@ def _rk4_lanes(n: int, force, src, dst, exact) -> None:
     LLVM vectorises this loop, 4 lanes wide with AVX2. ``src`` and ``dst`` must be
     different arrays: a loop that reads and writes one array fails LLVM's run-time
     overlap check and runs scalar. Lane j's ``exact`` is cleared where it met an angle
-    outside the transcribed range.
+    outside the branch-free range.
     """
     for j in range(n):
         z0, z1, z2, z3, z4, z5, ok = _rk4(
@@ -347,8 +347,8 @@ def step_lanes(n: int, force, y, w, z, exact) -> None:
 
     Exactly ``step_scalars`` for every lane. Each RK4 step is its own vectorised loop (a
     loop holding both has more table loads than LLVM's dependence analysis accepts), and
-    a lane whose step met an angle outside the transcribed range is redone by
-    ``step_scalars``, which takes libm's values for exactly those angles.
+    a lane whose step met an angle outside the branch-free range is redone by
+    ``step_scalars``, whose ``sin_cos`` transcribes glibc's other paths there.
     The loops run on to ``padded_lanes(n)``: the lanes past n hold finished episodes'
     states, whose results nobody reads.
     """
@@ -495,13 +495,22 @@ def _check_steps(max_steps: int) -> int:
 
 
 def rollout_linear(
-    thetas: np.ndarray, max_steps: int = MAX_STEPS, start: np.ndarray | None = None
+    thetas: np.ndarray,
+    max_steps: int = MAX_STEPS,
+    start: np.ndarray | None = None,
+    *,
+    vectorised: bool = True,
 ) -> np.ndarray:
-    """Episode lengths (N,) of the N linear policies ``thetas`` (N, 6), one episode each."""
+    """Episode lengths (N,) of the N linear policies ``thetas`` (N, 6), one episode each.
+
+    ``vectorised=False`` runs the episodes one at a time with the scalar kernel: the same
+    lengths, more slowly (the benchmarks' baseline).
+    """
     t = np.ascontiguousarray(thetas, dtype=np.float64)
     if t.ndim != 2 or t.shape[1] != N_STATE:
         raise ValueError(f"thetas must have shape (N, {N_STATE}), got {t.shape}")
-    return _rollout_lanes(t, _start(start), _check_steps(max_steps))
+    kernel = _rollout_lanes if vectorised else _rollout_batch
+    return kernel(t, _start(start), _check_steps(max_steps))
 
 
 def episode_length(
@@ -592,4 +601,3 @@ def kernel_identity(*paths: str) -> dict[str, Any]:
 
 
 # Kept while bench/bench_paper.py reads this name; it moves to START_ARRAY.
-_START = START_ARRAY

@@ -4,17 +4,18 @@ The double-pole simulator is chaotic near the optimum, so the last bit of every
 sine and cosine is part of its definition. This module is that definition: for
 |x| < 105414336, sin and cos are glibc 2.36's ``__sincos_fma``, the x86-64 build that
 glibc selects on CPUs with FMA and AVX2 (what Shark's C++ simulator computes on such
-a Linux machine), transcribed operation for operation. glibc takes one of three
-paths below that bound, and the transcription computes all three:
+a Linux machine), transcribed operation for operation. Below that bound glibc takes
+one of three paths, and so does the transcription:
 
 - |x| < 0.855: ``do_sin(x, 0)`` and ``do_cos(x, 0)``, a Taylor polynomial below
   0.126 and otherwise the table of sin and cos at multiples of 1/128 with
   polynomials in the remainder;
 - 0.855 <= |x| < 2.426: the same functions of pi/2 - |x|, formed to 106 bits as
   a + da: sin x = copysign(do_cos(a, da), x) and cos x = do_sin(a, da);
-- 2.426 <= |x| < 105414336 (2**26.65): ``reduce_sincos``, x - n pi/2 to 136 bits as
-  b + db (pi/2 in four parts, n the nearest integer to x 2/pi), then do_sin and
-  do_cos of it, exchanged for an odd n and signed by its quadrant.
+- 2.426 <= |x| < 105414336: ``reduce_sincos``, x - n pi/2 to 136 bits as b + db
+  (pi/2 in four parts, n the integer nearest to x 2/pi), then do_sin and do_cos of
+  it: for n = 1 or 2 of b + db negated, for an odd n exchanged, and the cosine
+  negated for n = 2 or 3, as ``s_sincos.c`` does.
 
 glibc is where the arithmetic comes from, not what runs: every double-pole kernel
 computes this transcription, whatever C library and CPU the process has. Each ``fma``
@@ -23,31 +24,32 @@ or else the C library's correctly rounded ``fma``), and the rest is plain IEEE
 arithmetic and a table, so these values are the same on every OS and CPU.
 
 Beyond the bound (where glibc switches to its multi-precision ``__branred``), and for
-inf and NaN, libm's ``sin`` and ``cos`` serve. Every state has its angles within 36
-degrees (0.63 rad), and an intermediate RK4 stage of a fast-spinning pole, which can
-pass 0.855 rad, stays far below the bound: in none of 340,000 random policies (near
-theta*, in random search's box, and wide) did a finite stage angle reach it, and only
-an overflowing, already failed state (NaN) still meets libm.
+inf and NaN, libm's ``sin`` and ``cos`` serve. No finite angle of the simulator gets
+there: a state's angles are within 36 degrees (0.63 rad), and the largest
+intermediate RK4 stage angle in 340,000 random policies (near theta*, in random
+search's box and wide) was 56 rad, in a failing step. Only a state that has
+overflowed (NaN, already failed) meets libm.
 
-``sincos(x)`` is the transcription without branches: every path is computed and one
-is selected, so that LLVM vectorises a loop over many episodes (4 lanes with AVX2,
-gathering the table). It also says whether x lies in the range (``exact``), and a
-caller must take libm's values where it does not. ``sin_cos(x)`` does that: the
-simulator's sine and cosine of any x.
+``sincos(x)`` is the first path without branches: both of do_sin's branches are
+computed and one is selected, so that LLVM vectorises a loop over many episodes (4
+lanes with AVX2, gathering the table). It also says whether x lies in its range
+(``exact``), and a caller must take ``sin_cos``'s values where it does not.
+``sin_cos(x)`` is the simulator's sine and cosine of any x: ``sincos`` in its range,
+else ``wide_sin_cos``, the other two paths (scalar, with glibc's branches) and libm
+beyond them.
 
 Source: glibc 2.36, ``sysdeps/ieee754/dbl-64/s_sincos.c`` and ``s_sin.c``
 (``do_sin``, ``do_cos``, ``TAYLOR_SIN``, ``reduce_sincos``), the coefficients of
 ``usncs.h`` and the table ``sincostab.c``. The constants, and which products the
-compiler fused into an addition, are those of the built ``__sincos_fma``: in its
-machine code every product of ``reduce_sincos`` is fused, and for n = 1 or 2 it
-negates b + db before do_sin and do_cos rather than their results. On a machine with
-that very glibc and FMA, ``tests/envs/test_sincos.py`` compares the transcription
-with ``math.sin`` and ``math.cos`` bit for bit on tens of millions of arguments.
+compiler fused into an addition (in ``reduce_sincos``, all of them), are those of the
+built ``__sincos_fma``, read from its machine code. On a machine with that very glibc
+and FMA, ``tests/envs/test_sincos.py`` compares the transcription with ``math.sin``
+and ``math.cos`` bit for bit on tens of millions of arguments.
 
->>> sincos(0.3)[2], sincos(1e9)[2]  # the second is beyond the range: libm's
+>>> sincos(0.3)[2], sincos(1.0)[2]  # the second is outside the branch-free range
 (True, False)
->>> sin_cos(2.0) == sincos(2.0)[:2]
-True
+>>> sin_cos(0.5) == sincos(0.5)[:2], sin_cos(2.0) == wide_sin_cos(2.0)
+(True, True)
 """
 
 from __future__ import annotations
@@ -81,17 +83,6 @@ def fma(typingctx, a, b, c):
     return sig, codegen
 
 
-@intrinsic
-def low_bits(typingctx, x):
-    """The integer whose two's complement is the bit pattern of float ``x`` (vectorisable)."""
-    sig = types.int64(types.float64)
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.IntType(64))
-
-    return sig, codegen
-
-
 def _double(bits: int) -> float:
     return float(np.array(bits, dtype=np.uint64).view(np.float64))
 
@@ -101,7 +92,7 @@ _TAYLOR_LIMIT = _double(0x3FC020C49BA5E354)  # 0.126: below it, sin is a polynom
 _TINY_LIMIT = _double(0x3E40000000000000)  # 2**-27: below it, sin x = x and cos x = 1
 # glibc compares the high word of |x|, so each limit is a double with a zero low word
 _TABLE_LIMIT = _double(0x3FEB600000000000)  # 0.85546875: below it, x itself is looked up
-_HALF_PI_LIMIT = _double(0x400368FD00000000)  # 2.42626...: below it, pi/2 - |x| is
+_HALF_PI_LIMIT = _double(0x400368FD00000000)  # 2.4262638: |pi/2 - |x|| stays in the table
 _REDUCE_LIMIT = _double(0x419921FB00000000)  # 105414336: the end of the transcribed range
 _LAST_ROW = 109.0 / 128.0  # the table's last argument
 _SN3 = _double(0xBFC5555555555515)
@@ -117,8 +108,8 @@ _S5 = _double(0xBE5ADDFFC2FCDF59)
 # pi/2 as hp0 + hp1 (106 bits), for pi/2 - |x|
 _HP0 = _double(0x3FF921FB54442D18)
 _HP1 = _double(0x3C91A62633145C07)
-# reduce_sincos: 2/pi, and pi/2 in four parts; mp1, mp2 and pp3 are short (26 or 27
-# significant bits), so that their products with n < 2**26 are exact
+# reduce_sincos: 2/pi, and pi/2 in four parts; mp1, mp2 and pp3 have at most 27
+# significant bits, so that their products with n < 2**26 are exact
 _HPINV = _double(0x3FE45F306DC9C883)
 _TOINT = _double(0x4338000000000000)  # 1.5 * 2**52: toint + y rounds y to an integer
 _MP1 = _double(0x3FF921FB58000000)
@@ -579,7 +570,7 @@ _TABLE = np.array(
 def _do_sin_cos(u: float, du: float) -> tuple[float, float]:
     """glibc's do_sin(u, du) and do_cos(u, du) for |u| < 0.855, both branches of do_sin computed.
 
-    u + du is the argument, du a correction below u's last bit (0 when u is x itself).
+    u + du is the argument, du a correction below u's last bit (+0.0 for x itself).
     """
     au = abs(u)
     hi = (_BIG + au) - _BIG
@@ -616,17 +607,38 @@ def _do_sin_cos(u: float, du: float) -> tuple[float, float]:
 
 @njit(cache=True, inline="always", error_model="numpy")
 def sincos(x: float) -> tuple[float, float, bool]:
-    """(sin x, cos x, exact): the simulator's values wherever ``exact`` (|x| < 105414336).
+    """(sin x, cos x, exact): the simulator's values wherever ``exact`` (|x| < 0.855).
 
-    Where ``exact`` is False the values mean nothing and the caller takes libm's
-    (``sin_cos``). All three of glibc's paths are computed and one is selected, so a
-    loop over this function vectorises.
+    glibc's first path, do_sin(x, 0) and do_cos(x, 0), with both of do_sin's branches
+    computed and one selected, so that a loop over this function vectorises. Where
+    ``exact`` is False the values mean nothing, and the caller takes ``sin_cos``'s.
+    """
+    sin, cos = _do_sin_cos(x, 0.0)
+    if abs(x) < _TINY_LIMIT:
+        sin = x
+        cos = 1.0
+    return sin, cos, abs(x) < _TABLE_LIMIT
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def wide_sin_cos(x: float) -> tuple[float, float]:
+    """(sin x, cos x) for |x| >= 0.855: glibc's second and third paths, libm's beyond them.
+
+    Scalar, with glibc's branches. Branch-free in ``sincos``, the second path made the
+    vectorised kernel 34% slower and both 46%, for the few stage angles that need them:
+    every lane then carries a correction term, and the table row depends on the reduced
+    argument, whose whole computation LLVM then repeats lane by lane to address the table.
     """
     ax = abs(x)
-    # pi/2 - |x| = a + da
-    y = _HP0 - ax
-    a = y + _HP1
-    da = (y - a) + _HP1
+    if ax < _HALF_PI_LIMIT:
+        # pi/2 - |x| = a + da
+        y = _HP0 - ax
+        a = y + _HP1
+        da = (y - a) + _HP1
+        sin, cos = _do_sin_cos(a, da)
+        return math.copysign(cos, x), sin
+    if not ax < _REDUCE_LIMIT:  # NaN included
+        return math.sin(x), math.cos(x)
     # reduce_sincos: x - n pi/2 = b + db
     t = fma(x, _HPINV, _TOINT)
     xn = t - _TOINT
@@ -635,38 +647,25 @@ def sincos(x: float) -> tuple[float, float, bool]:
     db = fma(-xn, _PP3, y - t2)
     b = fma(-xn, _PP4, t2)
     db = db + fma(-xn, _PP4, t2 - b)
-    n = low_bits(t) & 3
-    negated = (n == 1) | (n == 2)
-    b = -b if negated else b
-    db = -db if negated else db
-    direct = ax < _TABLE_LIMIT
-    half_pi = ax < _HALF_PI_LIMIT
-    # du = +0.0 for x itself: do_sin(x, 0) and do_cos(x, 0) then keep their signed zeros
-    sin_u, cos_u = _do_sin_cos(
-        x if direct else (a if half_pi else b),
-        0.0 if direct else (da if half_pi else db),
-    )
-    cos_n = -cos_u if n >= 2 else cos_u
-    odd = (n & 1) == 1
-    if direct:
-        sin, cos = sin_u, cos_u
-    elif half_pi:
-        sin, cos = math.copysign(cos_u, x), sin_u
-    else:
-        sin, cos = (cos_n, sin_u) if odd else (sin_u, cos_n)
-    if ax < _TINY_LIMIT:
-        sin = x
-        cos = 1.0
-    return sin, cos, ax < _REDUCE_LIMIT
+    n = int(xn) & 3  # glibc reads n & 3 from t's low bits: the same number
+    if n == 1 or n == 2:
+        b = -b
+        db = -db
+    sin, cos = _do_sin_cos(b, db)
+    if n & 2:
+        cos = -cos
+    if n & 1:
+        return cos, sin
+    return sin, cos
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def sin_cos(x: float) -> tuple[float, float]:
-    """The simulator's (sin x, cos x) for any x: ``sincos`` in its range, libm's outside."""
+    """The simulator's (sin x, cos x) for any x: the transcription in its range, libm's outside."""
     sin, cos, exact = sincos(x)
     if exact:
         return sin, cos
-    return math.sin(x), math.cos(x)
+    return wide_sin_cos(x)
 
 
 @njit(cache=True, error_model="numpy")
@@ -675,7 +674,8 @@ def _both(xs: np.ndarray):
     libm = np.empty((xs.size, 2))
     exact = np.empty(xs.size, dtype=np.bool_)
     for j in range(xs.size):
-        ours[j, 0], ours[j, 1], exact[j] = sincos(xs[j])
+        ours[j, 0], ours[j, 1] = sin_cos(xs[j])
+        exact[j] = abs(xs[j]) < _REDUCE_LIMIT
         libm[j, 0] = math.sin(xs[j])
         libm[j, 1] = math.cos(xs[j])
     return ours, libm, exact
@@ -713,7 +713,7 @@ def check_arguments() -> np.ndarray:
 
 @functools.cache
 def matches_libm() -> bool:
-    """Whether ``sincos`` equals this machine's libm bit for bit where it says it is exact.
+    """Whether the transcription (``sin_cos``) equals this machine's libm bit for bit in its range.
 
     Only a diagnostic: no kernel depends on it. Checked on ``check_arguments()``.
     """

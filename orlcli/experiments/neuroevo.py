@@ -591,7 +591,7 @@ class NeuroevoResult:
     def documents(self) -> list[tuple[str, dict]]:
         """Each trial's policy file (``orlcli.policies.layout`` schema)."""
         return [
-            (t.policy_file, policy_document(list(t.vector), t.bias, t.solved_on_reset_seed))
+            (t.policy_file, policy_document(np.asarray(t.vector), t.bias, t.solved_on_reset_seed))
             for t in self.trials
         ]
 

@@ -198,7 +198,7 @@ class Stage:
     def _still(self, steps: int) -> None:
         """Draw the still parts for episodes of ``steps`` steps, and keep them as a bitmap."""
         if self._steps != steps:
-            labels, _, ends = _overlay(0, steps, 0.0, None)
+            labels, _, ends = overlay_line(0, steps, 0.0, None)
             self.labels.set_text(labels)
             # Each number ends at its column: a monospace character is one fixed advance.
             renderer = self.canvas.get_renderer()
@@ -233,7 +233,8 @@ class Stage:
             self.force.set_marker(">" if force > 0 else "<")
         else:
             self.force.set_data([], [])
-        for text, number in zip(self.numbers, _overlay(step, steps, time_s, force)[1], strict=True):
+        _, numbers, _ = overlay_line(step, steps, time_s, force)
+        for text, number in zip(self.numbers, numbers, strict=True):
             text.set_text(number)
         failure = failure_of(self.system, state)
         self.verdict.set_text("" if failure is None else f"failed: {failure}")
@@ -258,7 +259,7 @@ class Stage:
         )
 
 
-def _overlay(
+def overlay_line(
     step: int, steps: int, time_s: float, force: float | None
 ) -> tuple[str, list[str], list[int]]:
     """The overlay line: its labels (drawn once), its numbers, and the column each number ends.

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from orlcli.seeding import MAX_SEED
 
@@ -52,7 +51,7 @@ class Weights:
         return self.hidden_bias is not None
 
 
-def unflatten(vector: ArrayLike, bias: bool) -> Weights:
+def unflatten(vector: np.ndarray, bias: bool) -> Weights:
     """Split a parameter vector in the documented order into weight arrays (copies)."""
     v = np.asarray(vector, dtype=np.float64).ravel()
     if v.size != n_params(bias):
@@ -81,7 +80,7 @@ def flatten(weights: Weights) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def policy_document(vector: ArrayLike, bias: bool, solved_on_reset_seed: int | None) -> dict:
+def policy_document(vector: np.ndarray, bias: bool, solved_on_reset_seed: int | None) -> dict:
     """The policy file's JSON object (docs/neuroevo.md, "Outputs"), weights listed explicitly."""
     w = unflatten(vector, bias)
     return {

@@ -241,6 +241,7 @@ def test_only_a_regular_file_of_bounded_size_is_read(runner, tmp_path: Path, wha
     assert str(path) in line
 
 
+@pytest.mark.slow
 def test_dev_zero_and_a_directory_fail_fast_as_a_real_process(tmp_path: Path) -> None:
     for path in ("/dev/zero", str(tmp_path)):
         done = subprocess.run(

@@ -343,7 +343,7 @@ def test_the_from_python_snippet_of_the_docs_runs_and_matches_the_cli(
     snippet = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
     monkeypatch.chdir(tmp_path)
     exec(compile(snippet, "docs/doublepole.md", "exec"), {})
-    assert capsys.readouterr().out == "1\n"  # seed 1: one of three solves without active update
+    assert capsys.readouterr().out == "3\n"  # seed 1: all three solve without active update
     argv = ["doublepole", "--optimizer", "cma", "--sigma0", "1", "--trials", "3", "--seed", "1"]
     cli = tmp_path / "cli"
     result = runner.invoke(app, [*argv, "--workers", "1", "--no-plots", "--out", str(cli)])
@@ -360,7 +360,7 @@ def test_the_from_python_snippet_of_the_docs_runs_and_matches_the_cli(
 SWEEP_KERNEL = {
     "doublepole": {
         "simulator": "Shark DoublePole, RK4 tau=0.01 s x2 per step, float64; "
-        "sin/cos: glibc 2.36 __sincos_fma transcribed (libm for |x| >= 0.855)",
+        "sin/cos: glibc 2.36 __sincos_fma transcribed (libm for |x| >= 105414336)",
         "paths": ["vectorised, 4 lanes", "scalar"],
     }
 }

@@ -112,7 +112,7 @@ def _steps_past_the_sincos_range(theta: np.ndarray) -> int:
 
 
 def test_env_equals_both_kernels_where_a_step_leaves_the_sincos_range() -> None:
-    """There libm gives the sine and cosine, in the env, the scalar and the vectorised kernel."""
+    """Past the branch-free range the scalar transcription serves, in the env and both kernels."""
     rng = np.random.default_rng(4)
     thetas = np.array(dp.THETA_STAR) + rng.normal(0, 0.3, (60, 6))
     chosen = [t for t in thetas if _steps_past_the_sincos_range(t) > 0]

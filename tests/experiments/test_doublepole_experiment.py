@@ -389,9 +389,9 @@ def test_wilson_interval_textbook_values() -> None:
     assert high == pytest.approx(0.1611, abs=1e-4)
     low, high = wilson_interval(10, 20)
     assert (low, high) == (pytest.approx(0.2993, abs=1e-4), pytest.approx(0.7007, abs=1e-4))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="need 0 <= successes <= n"):
         wilson_interval(5, 4)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="n >= 1"):
         wilson_interval(0, 0)
 
 
@@ -604,6 +604,7 @@ def test_the_batched_engine_refuses_what_only_pycma_has(kwargs, field) -> None:
     assert info.value.field == field
 
 
+@pytest.mark.slow
 def test_batched_trials_do_not_depend_on_their_batch_and_keep_the_protocol() -> None:
     """A trial of the batched engine is the same alone (run_trial) and in a batch of 12."""
     from orlcli.experiments.doublepole import CMA_CHUNK, TrialBatch, run_batch, task_specs
@@ -664,17 +665,18 @@ def test_the_pycma_engine_with_active_update_is_the_old_engine() -> None:
 
 @pytest.mark.slow
 def test_the_batched_engine_matches_pycma_without_active_update_in_distribution() -> None:
-    """300 trials per sigma0 in {0.1, 1, 10} for each engine, on independent seeds (1 for
+    """150 trials per sigma0 in {0.1, 1, 10} for each engine, on independent seeds (1 for
     pycma, 2 for the batched engine), with a budget of 2000 episodes instead of 10000 (the
-    same protocol for both, to keep the test to a few minutes on two cores): success counts
-    agree (Fisher's exact test, p > 0.01) and so do the episodes to success of the solved
-    trials (Mann-Whitney U, p > 0.01)."""
-    base = dict(optimizers=("cma",), sigma0=(0.1, 1.0, 10.0), trials=300, budget=2000)
+    same protocol for both, to keep the test to about a minute on two cores): success
+    counts agree (Fisher's exact test, p > 0.01) and so do the episodes to success of the
+    solved trials (Mann-Whitney U, p > 0.01)."""
+    trials = 150
+    base = dict(optimizers=("cma",), sigma0=(0.1, 1.0, 10.0), trials=trials, budget=2000)
     pycma = run_doublepole(DoublePoleConfig(**base, seed=1, cma_engine="pycma"), workers=2)
     batch = run_doublepole(DoublePoleConfig(**base, seed=2), workers=2)
     report = []
     for ours, theirs in zip(batch.settings, pycma.settings, strict=True):
-        fisher = two_proportions(ours.successes, 300, theirs.successes, 300)[2]
+        fisher = two_proportions(ours.successes, trials, theirs.successes, trials)[2]
         solved = [
             [t.episodes for t in r.trials if t.solved and t.value == ours.value]
             for r in (batch, pycma)

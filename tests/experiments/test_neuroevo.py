@@ -187,6 +187,7 @@ def test_trial_runs_without_torch() -> None:
     assert torch_loaded == "False"
 
 
+@pytest.mark.slow  # a memory bound over 8000 episodes
 def test_balance_steps_does_not_copy_the_vector_per_episode() -> None:
     import tracemalloc
 

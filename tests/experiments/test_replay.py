@@ -103,7 +103,7 @@ def test_doublepole_episode_is_the_kernels_and_the_envs(index: int) -> None:
     assert episode.length == dp.episode_length(theta)
     np.testing.assert_array_equal(episode.states, dp.trajectory(theta))
     env = DoublePoleEnv()
-    obs, info = env.reset()
+    _, info = env.reset()
     for k in range(episode.length):
         action = dp.policy_output(theta, info["state"])
         assert dp.force_of(action) == episode.forces[k]  # the force of step k + 1
@@ -371,6 +371,7 @@ def test_best_policy_media_of_training_runs(runner, tmp_path: Path) -> None:
     assert best_policy_media(tmp_path) is None  # not a run directory
 
 
+@pytest.mark.slow
 def test_best_policy_media_of_replay_and_retest_runs(runner, tmp_path: Path) -> None:
     from PIL import Image
 

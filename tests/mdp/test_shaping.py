@@ -188,6 +188,7 @@ def mdps_large_phi(draw):
     return P, R, phi * 10.0**exponent, min(gamma, 0.95)
 
 
+@pytest.mark.slow
 @settings(max_examples=80, deadline=None)
 @given(mdps_large_phi())
 def test_property_large_potentials_verify_with_the_rounding_allowance(case) -> None:
@@ -210,6 +211,7 @@ def mdps_any_phi(draw):
     return P, R, phi * 10.0 ** draw(st.integers(0, 300)), gamma
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(mdps_any_phi())
 def test_property_invariance_never_holds_while_the_optimal_sets_differ(case) -> None:

@@ -123,7 +123,7 @@ def test_frame_steps_caps_and_drops_frames_keeping_the_last() -> None:
 
 
 def test_overlay_numbers_fill_the_gaps_of_the_labels() -> None:
-    labels, numbers, ends = an._overlay(250, 500, 5.0, -10.0)
+    labels, numbers, ends = an.overlay_line(250, 500, 5.0, -10.0)
     assert labels == "step    /500  t =       s  F =         N"
     assert numbers == ["250", "5.00", "-10.0"]
     line = list(labels)
@@ -211,7 +211,7 @@ def test_state_frame_draws_gymnasium_cartpole_without_pygame() -> None:
 
 def test_check_animation_path_refuses_what_it_cannot_write(tmp_path: Path, monkeypatch) -> None:
     for bad in ("out.png", "out", "out.gif.txt"):
-        with pytest.raises(ConfigError, match="gif or .mp4") as caught:
+        with pytest.raises(ConfigError, match=r"gif or \.mp4") as caught:
             an.check_animation_path(tmp_path / bad)
         assert caught.value.option == "--render"
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))

@@ -118,21 +118,10 @@ BUILDERS = {
 }
 
 
-#: The layouts beyond each command's first: in the full suite only (rendering is slow).
-MORE_LAYOUTS = {
-    "gauss n=1",
-    "gauss five m",
-    "gauss nine m",
-    "shape 40 states",
-    "neuroevo one architecture",
-    "doublepole fig1d",
-    "landscape 1 slice",
-    "landscape 6 slices",
-}
-CASES = [
-    pytest.param(case, marks=pytest.mark.slow) if case in MORE_LAYOUTS else case
-    for case in BUILDERS
-]
+#: The figures checked in the quick loop; the full suite checks every command and layout
+#: (rendering is slow).
+QUICK_CASES = ("doublepole",)
+CASES = [c if c in QUICK_CASES else pytest.param(c, marks=pytest.mark.slow) for c in BUILDERS]
 
 
 def _texts(figure) -> list[matplotlib.text.Text]:
@@ -219,6 +208,7 @@ def test_lines_of_a_panel_differ_in_more_than_colour(case: str) -> None:
             assert len(set(looks[:8])) == len(looks[:8]), (case, name, ax.get_title(), looks)
 
 
+@pytest.mark.slow
 def test_single_runs_are_faint_and_the_mean_stands_out() -> None:
     for name, figure in BUILDERS["riverswim"]():
         (ax,) = figure.axes
@@ -269,7 +259,9 @@ EPISODES = {
 }
 
 
-@pytest.mark.parametrize("case", list(EPISODES))
+@pytest.mark.parametrize(
+    "case", [pytest.param(c, marks=pytest.mark.slow) if "falls" in c else c for c in EPISODES]
+)
 def test_filmstrip_frames_and_words_read_in_print(case: str) -> None:
     episode = EPISODES[case]()
     title = "double pole\ntheta*" if "double" in case else "CartPole-v1\nbest-nobias-1"

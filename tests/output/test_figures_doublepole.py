@@ -60,7 +60,15 @@ def _run(trials: int, budget: int):
 
 
 # tiny budgets: no setting solves, so every panel is a setting with 0 successes
-@pytest.mark.parametrize(("trials", "budget"), [(2, 12), (1, 12), (3, 1), (1, 1)])
+@pytest.mark.parametrize(
+    ("trials", "budget"),
+    [
+        pytest.param(2, 12, marks=pytest.mark.slow),
+        pytest.param(1, 12, marks=pytest.mark.slow),
+        pytest.param(3, 1, marks=pytest.mark.slow),
+        (1, 1),
+    ],
+)
 def test_degenerate_runs_render_and_say_that_nothing_solved(trials: int, budget: int) -> None:
     result = _run(trials, budget)
     assert sum(s.successes for s in result.settings) == 0

@@ -22,11 +22,14 @@ def _panels(fig) -> list:
 @pytest.mark.parametrize(
     "config",
     [
-        GaussConfig(dim=1, m=(1,), samples=500, seed=3),
-        GaussConfig(dim=1, samples=500, seed=3),  # m = 1, 2 (n // 2 = 0 is dropped)
-        GaussConfig(dim=3, m=(4,), samples=500, seed=3),
+        pytest.param(GaussConfig(dim=1, m=(1,), samples=500, seed=3), id="n=1, m=1"),
+        pytest.param(  # m = 1, 2 (n // 2 = 0 is dropped)
+            GaussConfig(dim=1, samples=500, seed=3), id="n=1, default m", marks=pytest.mark.slow
+        ),
+        pytest.param(
+            GaussConfig(dim=3, m=(4,), samples=500, seed=3), id="n=3, m=4", marks=pytest.mark.slow
+        ),
     ],
-    ids=["n=1, m=1", "n=1, default m", "n=3, m=4"],
 )
 def test_every_figure_renders_with_labelled_axes(config: GaussConfig) -> None:
     result = run_gauss(config)

@@ -52,6 +52,7 @@ def test_log_ticks_do_not_overlap(low: float, high: float) -> None:
     assert all("10^" not in text and "times" not in text for text, _ in boxes)
 
 
+@pytest.mark.slow
 def test_figures_of_a_real_run_have_readable_log_axes() -> None:
     config = ne.NeuroevoConfig(compare=True, trials=2, seed=4, budget=250, test_episodes=3)
     result = ne.run_neuroevo(config, workers=1)
@@ -144,7 +145,13 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+#: The cases rendered in the quick loop; the full suite renders every case.
+QUICK_CASES = ("no trial solved",)
+
+
+@pytest.mark.parametrize(
+    "case", [c if c in QUICK_CASES else pytest.param(c, marks=pytest.mark.slow) for c in CASES]
+)
 def test_every_figure_renders_degenerate_runs_and_says_what_is_missing(case: str) -> None:
     result = CASES[case]
     drawn = dict(figures.figures(result))

@@ -22,7 +22,13 @@ def _texts(figure) -> list[str]:
 
 
 @pytest.mark.parametrize(
-    ("horizon", "runs"), [(1, 1), (2, 1), (50, 1), (50, 3)], ids=["T1", "T2", "one-run", "three"]
+    ("horizon", "runs"),
+    [
+        pytest.param(1, 1, id="T1"),
+        pytest.param(2, 1, id="T2", marks=pytest.mark.slow),
+        pytest.param(50, 1, id="one-run"),
+        pytest.param(50, 3, id="three", marks=pytest.mark.slow),
+    ],
 )
 def test_every_figure_renders_for_tiny_runs(horizon: int, runs: int) -> None:
     result = run_riverswim(

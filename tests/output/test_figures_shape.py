@@ -10,7 +10,14 @@ from orlcli.experiments.shape import ShapeConfig, run_shape
 from orlcli.output.figures_shape import figures
 
 
-@pytest.mark.parametrize(("runs", "steps"), [(1, 1), (1, 2), (2, 50)], ids=["1x1", "1x2", "2x50"])
+@pytest.mark.parametrize(
+    ("runs", "steps"),
+    [
+        pytest.param(1, 1, id="1x1"),
+        pytest.param(1, 2, id="1x2", marks=pytest.mark.slow),
+        pytest.param(2, 50, id="2x50", marks=pytest.mark.slow),
+    ],
+)
 def test_every_figure_renders_for_tiny_learning_runs(runs: int, steps: int) -> None:
     result = run_shape(ShapeConfig(learn=True, runs=runs, steps=steps, seed=2))
     made = dict(figures(result))

@@ -116,7 +116,8 @@ def test_a_lock_file_removed_under_a_run_is_taken_again(tmp_path: Path, monkeypa
 
     first = RunDir(tmp_path)
     first.open("gauss")
-    stale = open(tmp_path / LOCK_NAME, "a+")  # opened while the first run holds it
+    # opened while the first run holds it; the second run takes the handle over and closes it
+    stale = open(tmp_path / LOCK_NAME, "a+")  # noqa: SIM115
     first.abandon()
     first.close()  # removes the file the stale handle still points to
     opened = []

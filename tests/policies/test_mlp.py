@@ -86,39 +86,45 @@ def _doc(bias: bool = True) -> dict:
     return policy_document(np.linspace(-1, 1, n_params(bias)), bias, None)
 
 
+HIDDEN_WEIGHT = '"hidden_weight" must be a 5x4 list of finite numbers'
+SEED = '"solved_on_reset_seed" must be an integer from 0 to 2'
+
+
 @pytest.mark.parametrize(
-    "mutate",
+    ("mutate", "match"),
     [
-        lambda d: d.pop("hidden_weight"),
-        lambda d: d.__setitem__("hidden_weight", [[1.0] * 4] * 4),
-        lambda d: d.__setitem__("output_weight", [[1.0] * 4]),
-        lambda d: d.__setitem__("hidden_bias", None),
-        lambda d: d.__setitem__("hidden_bias", [1.0, 2.0]),
-        lambda d: d["architecture"].__setitem__("hidden", 6),
-        lambda d: d["architecture"].__setitem__("bias", "yes"),
-        lambda d: d["architecture"].__setitem__("bias", False),  # biases present but bias false
-        lambda d: d.__setitem__("solved_on_reset_seed", -1),
-        lambda d: d.__setitem__("solved_on_reset_seed", 1.5),
-        lambda d: d["hidden_weight"][0].__setitem__(0, "x"),
-        lambda d: d["hidden_weight"][0].__setitem__(0, True),
-        lambda d: d["hidden_weight"][0].__setitem__(0, 10**400),  # overflows a float
-        lambda d: d["hidden_weight"][0].__setitem__(0, float("nan")),
-        lambda d: d["output_bias"].__setitem__(0, float("inf")),
-        lambda d: d.pop("solved_on_reset_seed"),
-        lambda d: d.__setitem__("solved_on_reset_seed", 2**32),
-        lambda d: d.__setitem__("solved_on_reset_seed", 10**400),
+        (lambda d: d.pop("hidden_weight"), 'missing "hidden_weight"'),
+        (lambda d: d.__setitem__("hidden_weight", [[1.0] * 4] * 4), HIDDEN_WEIGHT),
+        (lambda d: d.__setitem__("output_weight", [[1.0] * 4]), '"output_weight" must be a 1x5'),
+        (lambda d: d.__setitem__("hidden_bias", None), '"hidden_bias" must be a 5 list'),
+        (lambda d: d.__setitem__("hidden_bias", [1.0, 2.0]), '"hidden_bias" must be a 5 list'),
+        (lambda d: d["architecture"].__setitem__("hidden", 6), '"architecture" must be'),
+        (lambda d: d["architecture"].__setitem__("bias", "yes"), r"architecture\.bias"),
+        # biases present but bias false
+        (lambda d: d["architecture"].__setitem__("bias", False), "must be null when bias is"),
+        (lambda d: d.__setitem__("solved_on_reset_seed", -1), SEED),
+        (lambda d: d.__setitem__("solved_on_reset_seed", 1.5), SEED),
+        (lambda d: d["hidden_weight"][0].__setitem__(0, "x"), HIDDEN_WEIGHT),
+        (lambda d: d["hidden_weight"][0].__setitem__(0, True), HIDDEN_WEIGHT),
+        # an integer that overflows a float
+        (lambda d: d["hidden_weight"][0].__setitem__(0, 10**400), HIDDEN_WEIGHT),
+        (lambda d: d["hidden_weight"][0].__setitem__(0, float("nan")), HIDDEN_WEIGHT),
+        (lambda d: d["output_bias"].__setitem__(0, float("inf")), '"output_bias" must be a 1 list'),
+        (lambda d: d.pop("solved_on_reset_seed"), 'missing "solved_on_reset_seed"'),
+        (lambda d: d.__setitem__("solved_on_reset_seed", 2**32), SEED),
+        (lambda d: d.__setitem__("solved_on_reset_seed", 10**400), SEED),
     ],
 )
-def test_malformed_documents_are_refused(mutate) -> None:
+def test_malformed_documents_are_refused(mutate, match: str) -> None:
     doc = copy.deepcopy(_doc())
     mutate(doc)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=match):
         parse_policy_document(doc)
 
 
 def test_refuses_non_objects() -> None:
     for doc in ([], 3, None, "x"):
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match="the top level must be a JSON object"):
             parse_policy_document(doc)
 
 
@@ -129,6 +135,7 @@ def test_seed_range_ends_are_accepted() -> None:
         assert parse_policy_document(doc)[2] == seed
 
 
+@pytest.mark.slow
 def test_layout_lives_in_a_torch_free_module() -> None:
     """mlp re-exports the layout; importing the layout alone does not import torch."""
     import subprocess

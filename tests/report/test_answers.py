@@ -58,7 +58,9 @@ def test_every_item_is_in_the_package_in_order() -> None:
     assert [item.number for item in ITEMS] == ASSIGNMENT_ITEMS
     for item in ITEMS:
         restated = question(item).source
-        assert restated and "{{" not in restated and "\n\n" not in restated, item.number
+        assert restated, item.number
+        assert "{{" not in restated, item.number
+        assert "\n\n" not in restated, item.number
 
 
 def test_math_takes_numbers_only() -> None:
@@ -66,7 +68,7 @@ def test_math_takes_numbers_only() -> None:
     assert math("3.2e-16") == r"3.2 \times 10^{-16}"
     assert math(float("inf")) == r"\infty"
     for bad in ("1}", "x", "[1, 2]", "1 \\\\", "$1$"):
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match="not a number, cannot go into math"):
             math(bad)
 
 
@@ -184,6 +186,7 @@ def _pdf_text(path: Path) -> str:
     return "\n".join(page.extract_text() for page in PdfReader(path).pages)
 
 
+@pytest.mark.slow
 def test_a_graders_checklist_in_pdf(reports: Path) -> None:
     text = _pdf_text(reports / "report.pdf")
     at = 0

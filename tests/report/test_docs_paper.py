@@ -44,6 +44,7 @@ def test_the_page_states_the_command_that_made_the_run() -> None:
     assert f"$ {REGENERATE.removeprefix('run: ')}\n" in PAGE.read_text()
 
 
+@pytest.mark.slow
 @committed
 def test_the_committed_pdf_report_is_current(tmp_path: Path) -> None:
     from pypdf import PdfReader

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from orlcli.report import write_report
 from orlcli.report.reader import read_report
 from orlcli.report.templating import render_markdown
@@ -23,6 +25,7 @@ def test_committed_markdown_report_is_current() -> None:
     assert render_markdown(read_report(RUN)) == (RUN / "report.md").read_text(), REGENERATE
 
 
+@pytest.mark.slow
 def test_committed_pdf_report_is_current(tmp_path: Path) -> None:
     from pypdf import PdfReader
 

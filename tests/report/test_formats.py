@@ -193,4 +193,6 @@ def test_the_three_formats_say_the_same(assignment_run: Path) -> None:
         ).split()
     )
     for value in key_numbers(assignment_run):
-        assert value in html and value in markdown and value in pdf, value
+        assert value in html, value
+        assert value in markdown, value
+        assert value in pdf, value

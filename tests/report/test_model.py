@@ -89,6 +89,7 @@ def test_the_report_follows_the_gauss_run(gauss_run: Path) -> None:
     assert figures == {name for name in summary["files"] if name.endswith(".png")}
 
 
+@pytest.mark.slow
 def test_a_changed_result_changes_every_format(gauss_run: Path, copy_of) -> None:
     run = copy_of(gauss_run)
     summary = json.loads((run / "summary.json").read_text())
@@ -208,5 +209,5 @@ def test_the_network_is_read_from_the_installed_source(monkeypatch, tmp_path: Pa
 def test_a_directory_without_a_summary_is_refused(tmp_path: Path) -> None:
     from orlcli.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="summary.json"):
+    with pytest.raises(ConfigError, match=r"summary\.json"):
         read_report(tmp_path)

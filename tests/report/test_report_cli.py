@@ -22,6 +22,7 @@ def test_report_option_writes_the_three_files_after_the_summary(gauss_run: Path)
     assert not any(name.startswith("report.") for name in summary["files"])
 
 
+@pytest.mark.slow
 def test_report_option_changes_no_result(gauss_run: Path, tmp_path: Path) -> None:
     plain = tmp_path / "plain"
     arguments = ["gauss", "--dim", "3", "--samples", "2e3", "--seed", "5", "--quiet"]

@@ -27,7 +27,8 @@ def report(*arguments: str):
 def one_line_error(result, option: str) -> None:
     assert result.exit_code == 2, result.output
     lines = [line for line in result.output.splitlines() if line.strip()]
-    assert len(lines) == 1 and option in lines[0], result.output
+    assert len(lines) == 1, result.output
+    assert option in lines[0], result.output
     assert "Traceback" not in result.output
 
 
@@ -171,6 +172,7 @@ def test_a_file_the_user_wrote_is_replaced_only_with_force(run: Path) -> None:
     assert report(str(run)).exit_code == 0  # now an earlier report wrote it
 
 
+@pytest.mark.slow
 def test_a_long_table_shows_its_head_and_a_count(tmp_path: Path) -> None:
     from orlcli.report.sections.common import MAX_TABLE_ROWS, make_table
 
