@@ -530,6 +530,7 @@ def test_help_names_every_option(runner) -> None:
         assert option in result.stdout, option
 
 
+@pytest.mark.slow
 def test_copying_a_finished_run_and_resuming_changes_nothing(
     compare_run, runner, tmp_path: Path
 ) -> None:

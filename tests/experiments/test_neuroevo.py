@@ -136,6 +136,7 @@ def bias_trial():
     return ne.run_trial(ne.trial_specs(config)[0])
 
 
+@pytest.mark.slow
 def test_with_bias_solution_replays_in_plain_gymnasium(bias_trial) -> None:
     t = bias_trial
     assert t.bias

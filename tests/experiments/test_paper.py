@@ -118,6 +118,7 @@ def test_one_log_holds_both_sweeps_without_a_collision(logged) -> None:
     assert sum(k.startswith("fig1d/") for k in keys) == CONFIG.trials
 
 
+@pytest.mark.slow
 def test_a_resumed_run_reruns_nothing_and_gives_the_same_files(logged) -> None:
     result, log = logged
     again = MemoryLog(log.appended)
@@ -212,6 +213,7 @@ def test_the_papers_own_counts_satisfy_its_statements() -> None:
     assert all(c.p_value == 1.0 for c in sixth)
 
 
+@pytest.mark.slow
 def test_a_statement_that_fails_says_where_with_its_numbers() -> None:
     rows = paper_rows(cma={20.0: 250, 0.001: 9})  # sigma0 = 20 no longer the worst
     statements = check_statements(rows, summary("nac", 0.01, 0, nac_sigma=1.0))
@@ -233,6 +235,7 @@ def test_a_statement_that_fails_says_where_with_its_numbers() -> None:
     assert seventh.p_value == 1.0
 
 
+@pytest.mark.slow
 def test_statement_4_compares_the_spreads_and_tests_equal_rates() -> None:
     rows = paper_rows()
     (case,) = check_statements(rows, summary("nac", 0.01, 145, nac_sigma=1.0))[3].cases

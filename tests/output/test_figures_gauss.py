@@ -22,7 +22,9 @@ def _panels(fig) -> list:
 @pytest.mark.parametrize(
     "config",
     [
-        pytest.param(GaussConfig(dim=1, m=(1,), samples=500, seed=3), id="n=1, m=1"),
+        pytest.param(
+            GaussConfig(dim=1, m=(1,), samples=500, seed=3), id="n=1, m=1", marks=pytest.mark.slow
+        ),
         pytest.param(  # m = 1, 2 (n // 2 = 0 is dropped)
             GaussConfig(dim=1, samples=500, seed=3), id="n=1, default m", marks=pytest.mark.slow
         ),

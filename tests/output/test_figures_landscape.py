@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from orltest import png_bytes, texts_on, tick_labels, whole_numbers
 
 from orlcli.envs.doublepole import THETA_STAR
@@ -60,6 +61,7 @@ def test_a_slice_where_every_cell_is_equal_says_so() -> None:
     assert whole_numbers(labels)
 
 
+@pytest.mark.slow
 def test_every_cell_at_the_episode_cap_of_one_step() -> None:
     result = run_landscape(LandscapeConfig(slices=((1, 2),), grid=3, max_steps=1))
     ((_, fig),) = figures(result)

@@ -24,7 +24,7 @@ def _texts(figure) -> list[str]:
 @pytest.mark.parametrize(
     ("horizon", "runs"),
     [
-        pytest.param(1, 1, id="T1"),
+        pytest.param(1, 1, id="T1", marks=pytest.mark.slow),
         pytest.param(2, 1, id="T2", marks=pytest.mark.slow),
         pytest.param(50, 1, id="one-run"),
         pytest.param(50, 3, id="three", marks=pytest.mark.slow),

@@ -94,13 +94,23 @@ def test_a_directory_that_is_not_a_run_is_refused_without_a_walk(tmp_path: Path)
 @pytest.mark.parametrize(
     "edit",
     [
-        lambda s: s.update(results=[1]),
-        lambda s: s.update(config="x"),
-        lambda s: s["results"].update(claims="not a list"),
-        lambda s: s["results"].update(claims=[{"id": 1, "statement": None, "passed": "yes"}]),
-        lambda s: s["results"].update(rank_by_m=[[1, 2]]),
+        pytest.param(lambda s: s.update(results=[1]), id="results-list"),
+        pytest.param(lambda s: s.update(config="x"), id="config-string", marks=pytest.mark.slow),
+        pytest.param(
+            lambda s: s["results"].update(claims="not a list"),
+            id="claims-string",
+            marks=pytest.mark.slow,
+        ),
+        pytest.param(
+            lambda s: s["results"].update(claims=[{"id": 1, "statement": None, "passed": "yes"}]),
+            id="claim-types",
+        ),
+        pytest.param(
+            lambda s: s["results"].update(rank_by_m=[[1, 2]]),
+            id="rank-rows",
+            marks=pytest.mark.slow,
+        ),
     ],
-    ids=["results-list", "config-string", "claims-string", "claim-types", "rank-rows"],
 )
 def test_fields_of_the_wrong_type_are_exit_2(run: Path, edit) -> None:
     summary = json.loads((run / "summary.json").read_text())
