@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 import socket
 import sys
 from collections.abc import Iterator
@@ -27,21 +26,13 @@ def runner() -> CliRunner:
     return CliRunner()
 
 
-_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
-
-
 @pytest.hookimpl(wrapper=True)
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> object:
-    """Test ids without memory addresses, and every collected test kept for later.
+    """Every collected test kept for later.
 
-    An id made with ``ids=repr`` of an object (``<object object at 0x7f...>``) differs from
-    process to process, and pytest-xdist checks that every worker collected the same ids:
-    the address is replaced by a fixed placeholder. The tests collected, before ``-m`` or
-    ``-k`` deselect any, are kept for ``tests/test_quick_loop.py``.
+    The tests collected, before ``-m`` or ``-k`` deselect any, are kept for
+    ``tests/test_quick_loop.py``.
     """
-    for item in items:
-        if _ADDRESS.search(item.nodeid):
-            item._nodeid = _ADDRESS.sub(" at 0x...", item.nodeid)
     config.stash[COLLECTED] = list(items)
     return (yield)
 

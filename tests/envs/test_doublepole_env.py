@@ -206,7 +206,12 @@ ACTIONS_REFUSED = [
 ]
 
 
-@pytest.mark.parametrize("action", ACTIONS_REFUSED, ids=repr)
+def _action_id(action: object) -> str:
+    # a bare object's repr holds its address, which differs between pytest-xdist workers
+    return "object()" if type(action) is object else repr(action)
+
+
+@pytest.mark.parametrize("action", ACTIONS_REFUSED, ids=_action_id)
 def test_malformed_and_non_finite_actions_are_refused(action) -> None:
     """Refused before anything moves, naming the action and the space (not an all-NaN step)."""
     env = DoublePoleEnv()
