@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import socket
 import sys
 from collections.abc import Iterator
@@ -19,6 +20,12 @@ if sys.dont_write_bytecode and sys.pycache_prefix is None:
     # left as the environment says.
     sys.pycache_prefix = str(Path(__file__).resolve().parents[1] / ".pytest_cache" / "pycache")
     sys.dont_write_bytecode = False
+
+
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    # pytest-xdist's workers ignore SIGINT, and an ignored signal stays ignored in every
+    # child they start: the Ctrl-C tests' subprocesses would never see their SIGINT.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
@@ -61,10 +68,10 @@ def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> 
 
     A process pool costs seconds per run (every worker imports torch and loads the compiled
     kernels), and results never depend on the worker count: ``tests/test_sweep.py`` checks
-    that in the quick loop, and the tests marked ``slow`` check it for every engine and
-    command, with the real default (all cores). A test that passes ``--workers`` or
-    ``workers=`` still gets what it asks for. Patched around the whole test, so the module
-    fixtures it sets up run the same way.
+    that in the quick loop; the tests marked ``slow`` keep the real default (all cores),
+    among them each engine's check that its results do not depend on the worker count. A
+    test that passes ``--workers`` or ``workers=`` still gets what it asks for. Patched
+    around the whole test, so the module fixtures it sets up run the same way.
     """
     if item.get_closest_marker("slow") is not None:
         return (yield)
