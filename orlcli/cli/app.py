@@ -54,8 +54,10 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread so it unwinds like Ctrl-C (finished work is kept)."""
 
 
-#: The module whose Python code a numba-compiled function's wrapper calls back into.
-_NUMBA_CALLBACKS = "numba.core.serialize"
+#: numba's modules whose Python code runs as a callback where an exception is lost: the
+#: unpickling a compiled function's wrapper calls into, and the weakref callback that
+#: drops a type from numba's type cache (an exception there is printed and ignored).
+_NUMBA_CALLBACKS = frozenset({"numba.core.serialize", "numba.core.types.abstract"})
 
 
 def _in_compiled_call(frame: Any) -> bool:
@@ -67,7 +69,7 @@ def _in_compiled_call(frame: Any) -> bool:
     found among the Python frames below the handler.
     """
     while frame is not None:
-        if frame.f_globals.get("__name__") == _NUMBA_CALLBACKS:
+        if frame.f_globals.get("__name__") in _NUMBA_CALLBACKS:
             return True
         frame = frame.f_back
     return False
